@@ -1,0 +1,1 @@
+"""Symbolic derivation of the ballbot models and the Rust emitter."""

@@ -1,0 +1,53 @@
+"""Command line: regenerate the Rust models and test fixtures, or check them.
+
+    python -m ballbot_codegen           write every generated file
+    python -m ballbot_codegen --check   exit 1 if a checked-in file differs
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+from pathlib import Path
+
+from . import emit_ballbot, fixture
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def outputs() -> dict[Path, str]:
+    """Every generated file, by path relative to the repository root."""
+    return {
+        Path("crates/ballbot-core/src/generated/ballbot.rs"): emit_ballbot.render(),
+        Path("tests/fixtures/ballbot_dynamics.json"): fixture.ballbot_fixture(),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="ballbot_codegen", description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="compare with the checked-in files, write nothing")
+    args = parser.parse_args(argv)
+    stale = []
+    for rel, text in outputs().items():
+        path = ROOT / rel
+        old = path.read_text() if path.exists() else ""
+        if old == text:
+            continue
+        if args.check:
+            stale.append(rel)
+            diff = difflib.unified_diff(old.splitlines(), text.splitlines(), str(rel), "fresh", lineterm="", n=1)
+            sys.stderr.write("\n".join(list(diff)[:40]) + "\n")
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
+            print(f"wrote {rel}")
+    if stale:
+        sys.stderr.write(f"codegen --check: {len(stale)} generated file(s) out of date: "
+                         + ", ".join(map(str, stale)) + "\nrun scripts/codegen to regenerate\n")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per model: bodies, constraints and forces."""

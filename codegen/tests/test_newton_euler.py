@@ -1,0 +1,150 @@
+"""Checks of the independent Newton-Euler formulation (newton_euler.py) and its
+agreement with the symbolic derivation's fixture.
+
+Spec: shared/spec/ballbot-model.md. Fixture: tests/fixtures/ballbot_dynamics.json
+at the repository root, written by the symbolic derivation.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import newton_euler as ne
+
+FIXTURE = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "ballbot_dynamics.json"
+
+# A second, deliberately asymmetric parameter set (solid ball, I_rx != I_ry,
+# other contact angle, heavy wheels) so no check leans on the defaults' symmetry.
+OTHER = dict(ne.default_params(), k_b=0.4, I_rx=0.31, I_ry=0.22, I_rz=0.09,
+             m_w=0.4, J_ws=3e-3, J_wt=1e-3, theta_c=np.radians(45.0), l=0.6)
+PARAMS = {"default": ne.default_params(), "other": OTHER}
+
+
+def random_states(seed, count=20):
+    """Moving states (q, q_dot): tilts up to 0.6 rad, speeds up to 2 (m/s, rad/s)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        q = np.concatenate([rng.uniform(-1, 1, 2), rng.uniform(-0.6, 0.6, 2), rng.uniform(-np.pi, np.pi, 1)])
+        yield q, rng.uniform(-2, 2, 5)
+
+
+def time_derivative(f, q, q_dot, q_ddot):
+    """d/dt f(q, q_dot) along the motion, by complex step."""
+    return f(q + 1j * ne.H * q_dot, q_dot + 1j * ne.H * q_ddot).imag / ne.H
+
+
+@pytest.mark.parametrize("name", PARAMS)
+def test_constraints_leave_exactly_the_five_spec_speeds(name):
+    """J has full rank 31 and its null space is spanned by the spec's kinematics."""
+    p = PARAMS[name]
+    for q, _ in random_states(0, 5):
+        J = ne.constraint_matrix(p, q)
+        assert J.shape == (31, 36) and np.linalg.matrix_rank(J) == 31
+        G = np.column_stack([ne.maximal_velocities(p, q, e) for e in np.eye(5)])
+        assert np.linalg.matrix_rank(G) == 5
+        assert np.max(np.abs(J @ G)) <= 1e-12 * np.max(np.abs(G))
+
+
+@pytest.mark.parametrize("name", PARAMS)
+@pytest.mark.parametrize("driven", [False, True])
+def test_power_balance(name, driven):
+    """d(T + V)/dt = sum_i tau_i theta_i_dot (= 0 unpowered), 1e-9 relative."""
+    p = PARAMS[name]
+    rng = np.random.default_rng(2)
+    for q, q_dot in random_states(1):
+        tau = rng.uniform(-0.5, 0.5, 4) if driven else np.zeros(4)
+        q_ddot = ne.forward_dynamics(p, q, q_dot, tau)
+        d_e = time_derivative(lambda a, b: ne.energy(p, a, b), q, q_dot, q_ddot)
+        d_v = time_derivative(lambda a, b: ne.potential_energy(p, a), q, q_dot, q_ddot)
+        power = ne.motor_power(p, q, q_dot, tau)
+        scale = max(abs(d_e - d_v), abs(d_v), abs(power))  # |dT/dt|, |dV/dt|, |P|
+        assert abs(d_e - power) <= 1e-9 * scale, (d_e, power, scale)
+
+
+@pytest.mark.parametrize("name", PARAMS)
+def test_dalembert_principle(name):
+    """For every admissible virtual velocity G dq (G = d v / d q_dot), the inertial
+    forces d/dt(M v) balance the applied ones: G^T (d/dt(M v) - f) = 0. Here d/dt(M v)
+    is taken by complex step along the motion, not from the hand-written gyroscopic
+    terms, which do no work and so escape the power balance."""
+    p = PARAMS[name]
+    rng = np.random.default_rng(6)
+    for q, q_dot in random_states(5, 5):
+        tau = rng.uniform(-0.5, 0.5, 4)
+        q_ddot = ne.forward_dynamics(p, q, q_dot, tau)
+        momentum_rate = time_derivative(
+            lambda a, b: ne.mass_matrix(p, a) @ ne.maximal_velocities(p, a, b), q, q_dot, q_ddot)
+        G = np.column_stack([ne.maximal_velocities(p, q, e) for e in np.eye(5)])
+        inertial, applied = G.T @ momentum_rate, G.T @ ne.applied_forces(p, q, tau)
+        scale = max(np.max(np.abs(inertial)), np.max(np.abs(applied)))
+        assert np.max(np.abs(inertial - applied)) <= 1e-12 * scale, (inertial, applied)
+
+
+@pytest.mark.parametrize("name", PARAMS)
+def test_maximal_accelerations_follow_the_reduced_motion(name):
+    """All 36 Newton-Euler accelerations equal d/dt of the spec's kinematics at q_ddot,
+    i.e. reading q_ddot off the ball and body alone loses nothing."""
+    p = PARAMS[name]
+    rng = np.random.default_rng(3)
+    for q, q_dot in random_states(4, 5):
+        tau = rng.uniform(-0.5, 0.5, 4)
+        v_dot = ne.maximal_accelerations(p, q, q_dot, tau)
+        q_ddot = ne.forward_dynamics(p, q, q_dot, tau)
+        kin = time_derivative(lambda a, b: ne.maximal_velocities(p, a, b), q, q_dot, q_ddot)
+        assert np.max(np.abs(v_dot - kin)) <= 1e-12 * np.max(np.abs(v_dot))
+
+
+def test_default_parameters_match_spec_table():
+    p = ne.default_params()
+    assert p["I_rx"] == pytest.approx(0.264583, abs=1e-6)
+    assert p["I_rz"] == pytest.approx(0.1125, abs=1e-12)
+    assert p["J_ws"] == pytest.approx(2.10252e-4, abs=1e-9)
+    assert p["J_wt"] == pytest.approx(2.2875e-5, abs=1e-12)
+
+
+def test_upright_rest_is_an_equilibrium():
+    q_ddot = ne.forward_dynamics(ne.default_params(), np.zeros(5), np.zeros(5), np.zeros(4))
+    assert np.max(np.abs(q_ddot)) <= 1e-12
+
+
+def test_linearised_tilt_instability():
+    """Spec 'Default parameters': unstable pair +-6.84 rad/s per tilt plane; the
+    other six eigenvalues (x, y, psi_z and their rates) are zero."""
+    p = ne.default_params()
+
+    def f(state):
+        return np.concatenate([state[5:], ne.forward_dynamics(p, state[:5], state[5:], np.zeros(4))])
+
+    h = 1e-6
+    A = np.column_stack([(f(h * e) - f(-h * e)) / (2 * h) for e in np.eye(10)])
+    lam = np.linalg.eigvals(A)
+    real = np.sort(lam.real[np.abs(lam) > 1.0])
+    assert np.allclose(real, [-6.84, -6.84, 6.84, 6.84], atol=5e-3), lam
+    assert np.max(np.abs(lam.imag)) <= 1e-5 and np.sum(np.abs(lam) <= 1e-5) == 6
+
+
+@pytest.mark.parametrize("tau, signs", [
+    # spec 'Thesis behaviour': initial response from rest, signs of (x, y, psi_x, psi_y, psi_z)
+    ((0.1, 0, -0.1, 0), (-1, 0, 0, 1, 0)),
+    ((0.1, 0, 0.1, 0), (0, 0, 0, 0, -1)),
+    ((0.1, 0.1, 0, 0), (-1, 1, 1, 1, -1)),
+])
+def test_thesis_sign_behaviours(tau, signs):
+    q_ddot = ne.forward_dynamics(ne.default_params(), np.zeros(5), np.zeros(5), np.array(tau))
+    moving = np.abs(q_ddot) > 1e-9 * np.max(np.abs(q_ddot))
+    assert np.array_equal(np.sign(q_ddot) * moving, signs), q_ddot
+
+
+def test_agrees_with_symbolic_fixture():
+    """Every fixture case: |a - b|_inf <= 1e-10 max(|b|_inf, 1)."""
+    assert FIXTURE.is_file(), f"missing {FIXTURE} (written by the symbolic derivation)"
+    data = json.loads(FIXTURE.read_text())
+    assert data["cases"], "fixture has no cases"
+    for n, case in enumerate(data["cases"]):
+        p = data["parameter_sets"][case["set"]]["params"]
+        ours = ne.forward_dynamics(p, case["q"], case["q_dot"], case["tau"])
+        ref = np.asarray(case["q_ddot"])
+        err = np.max(np.abs(ours - ref)) / max(np.max(np.abs(ref)), 1.0)
+        assert err <= 1e-10, f"case {n}: relative error {err:.3e}, ours {ours}, fixture {ref}"

@@ -1,0 +1,9 @@
+//! Equations of motion emitted by `codegen/`; never edited by hand.
+//!
+//! Each file is flat straight-line code (see its header for how it was
+//! made). It is exempt from formatting and lints because it is checked by
+//! `scripts/codegen --check` against a fresh derivation instead.
+
+#[rustfmt::skip]
+#[allow(non_snake_case, clippy::all, clippy::pedantic)]
+pub mod ballbot;

@@ -1,0 +1,440 @@
+//! Adaptive Dormand–Prince 5(4) with dense output.
+//!
+//! Coefficients, error norm, initial step and step-size controller follow
+//! Hairer's DOPRI5 as implemented by scipy's `RK45`, so step counts are
+//! comparable. The seventh stage of an accepted step is the first stage of the
+//! next (FSAL), so a step costs six derivative evaluations.
+
+use super::{all_finite, lincomb, IntegrationError, Tableau};
+use crate::{Dynamics, Real};
+
+const TABLEAU: Tableau<6> = Tableau {
+    a: [
+        [0.0; 6],
+        [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+        [
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+            0.0,
+            0.0,
+        ],
+        [
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+            0.0,
+        ],
+    ],
+    c: [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0],
+};
+/// Fifth-order weights (the step taken).
+const B: [f64; 6] = [
+    35.0 / 384.0,
+    0.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+];
+/// Fifth- minus fourth-order weights over all seven stages (error estimate).
+const E: [f64; 7] = [
+    -71.0 / 57600.0,
+    0.0,
+    71.0 / 16695.0,
+    -71.0 / 1920.0,
+    17253.0 / 339200.0,
+    -22.0 / 525.0,
+    1.0 / 40.0,
+];
+/// Continuous extension of order 4: stage `j` weighs `sum_m P[j][m] theta^(m+1)`.
+const P: [[f64; 4]; 7] = [
+    [
+        1.0,
+        -8048581381.0 / 2820520608.0,
+        8663915743.0 / 2820520608.0,
+        -12715105075.0 / 11282082432.0,
+    ],
+    [0.0; 4],
+    [
+        0.0,
+        131558114200.0 / 32700410799.0,
+        -68118460800.0 / 10900136933.0,
+        87487479700.0 / 32700410799.0,
+    ],
+    [
+        0.0,
+        -1754552775.0 / 470086768.0,
+        14199869525.0 / 1410260304.0,
+        -10690763975.0 / 1880347072.0,
+    ],
+    [
+        0.0,
+        127303824393.0 / 49829197408.0,
+        -318862633887.0 / 49829197408.0,
+        701980252875.0 / 199316789632.0,
+    ],
+    [
+        0.0,
+        -282668133.0 / 205662961.0,
+        2019193451.0 / 616988883.0,
+        -1453857185.0 / 822651844.0,
+    ],
+    [
+        0.0,
+        40617522.0 / 29380423.0,
+        -110615467.0 / 29380423.0,
+        69997945.0 / 29380423.0,
+    ],
+];
+
+/// Tolerances and step-size control of [`Dopri5`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dopri5Options<T> {
+    /// Relative tolerance, > 0.
+    pub rtol: T,
+    /// Absolute tolerance (state units), > 0.
+    pub atol: T,
+    /// First step size (s); 0 selects it automatically (Hairer's algorithm).
+    pub h0: T,
+    /// Largest step size (s); may be infinite.
+    pub max_step: T,
+    /// Step attempts (accepted and rejected) allowed per [`Dopri5::advance`].
+    pub max_steps: usize,
+    /// Safety factor on the optimal step size, in (0, 1].
+    pub safety: T,
+    /// Smallest step-size factor after a rejection, in (0, 1).
+    pub min_factor: T,
+    /// Largest step-size factor after an acceptance, > 1.
+    pub max_factor: T,
+}
+
+impl<T: Real> Default for Dopri5Options<T> {
+    /// `rtol = 1e-6`, `atol = 1e-9`, automatic first step, unlimited step size,
+    /// 100 000 steps, and scipy's controller constants (0.9, 0.2, 10).
+    fn default() -> Self {
+        Self {
+            rtol: T::lit(1e-6),
+            atol: T::lit(1e-9),
+            h0: T::zero(),
+            max_step: T::lit(f64::INFINITY),
+            max_steps: 100_000,
+            safety: T::lit(0.9),
+            min_factor: T::lit(0.2),
+            max_factor: T::lit(10.0),
+        }
+    }
+}
+
+impl<T: Real> Dopri5Options<T> {
+    /// Integrates from `x0` at `t0` to `t_end` (s) with input `u`; returns the
+    /// final state and the work done.
+    pub fn integrate<D, const N: usize, const M: usize>(
+        &self,
+        sys: &D,
+        t0: T,
+        x0: &[T; N],
+        u: &[T; M],
+        t_end: T,
+    ) -> Result<([T; N], Stats), IntegrationError>
+    where
+        D: Dynamics<T, N, M> + ?Sized,
+    {
+        let mut s = Dopri5::new(*self, t0, x0)?;
+        s.advance(sys, u, &[t_end], |_, _| {})?;
+        Ok((s.x, s.stats))
+    }
+
+    fn validate(&self) -> Result<(), IntegrationError> {
+        let (one, zero) = (T::one(), T::zero());
+        let fin_pos = |v: T| v > zero && v.is_finite();
+        let checks = [
+            (fin_pos(self.rtol), "rtol must be positive and finite"),
+            (fin_pos(self.atol), "atol must be positive and finite"),
+            (
+                self.h0 >= zero && self.h0.is_finite(),
+                "h0 must be finite and >= 0 (0 = automatic)",
+            ),
+            (self.max_step > zero, "max_step must be positive"),
+            (self.max_steps > 0, "max_steps must be at least 1"),
+            (
+                self.safety > zero && self.safety <= one,
+                "safety must be in (0, 1]",
+            ),
+            (
+                self.min_factor > zero && self.min_factor < one,
+                "min_factor must be in (0, 1)",
+            ),
+            (
+                self.max_factor > one && self.max_factor.is_finite(),
+                "max_factor must be finite and > 1",
+            ),
+        ];
+        match checks.iter().find(|(ok, _)| !ok) {
+            Some(&(_, what)) => Err(IntegrationError::InvalidOptions(what)),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Work counters, cumulative over a stepper's life.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Accepted steps.
+    pub accepted: usize,
+    /// Rejected step attempts.
+    pub rejected: usize,
+    /// Derivative evaluations.
+    pub evaluations: usize,
+}
+
+/// The interval (s) covered by an accepted step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepInfo<T> {
+    /// Start of the step (s).
+    pub t_old: T,
+    /// End of the step, the stepper's new time (s).
+    pub t: T,
+}
+
+/// A Dormand–Prince 5(4) stepper for `N` states and `M` inputs.
+///
+/// The input may change between steps; the first stage is then re-evaluated
+/// instead of reused.
+#[derive(Clone, Debug)]
+pub struct Dopri5<T, const N: usize, const M: usize> {
+    opts: Dopri5Options<T>,
+    t: T,
+    x: [T; N],
+    /// Next step size to try (s); 0 until chosen.
+    h: T,
+    t_old: T,
+    x_old: [T; N],
+    /// Stages of the last accepted step; `k[6] = f(t, x, u)`.
+    k: [[T; N]; 7],
+    /// The input `k` was evaluated with; `None` before the first step.
+    u: Option<[T; M]>,
+    stats: Stats,
+}
+
+impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
+    /// A stepper at state `x0` and time `t0` (s).
+    pub fn new(opts: Dopri5Options<T>, t0: T, x0: &[T; N]) -> Result<Self, IntegrationError> {
+        opts.validate()?;
+        if !t0.is_finite() {
+            return Err(IntegrationError::InvalidOptions("t0 must be finite"));
+        }
+        if !all_finite(x0) {
+            return Err(IntegrationError::NonFinite { t: t0.to_f64() });
+        }
+        Ok(Self {
+            opts,
+            t: t0,
+            x: *x0,
+            h: opts.h0,
+            t_old: t0,
+            x_old: *x0,
+            k: [[T::zero(); N]; 7],
+            u: None,
+            stats: Stats::default(),
+        })
+    }
+
+    /// Current time (s).
+    pub fn t(&self) -> T {
+        self.t
+    }
+
+    /// Current state.
+    pub fn x(&self) -> &[T; N] {
+        &self.x
+    }
+
+    /// Work done so far.
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    /// Takes one accepted step, ending no later than `t_limit` (s), with input
+    /// `u` held constant. On error the state is left at the last accepted step.
+    pub fn step<D>(
+        &mut self,
+        sys: &D,
+        u: &[T; M],
+        t_limit: T,
+    ) -> Result<StepInfo<T>, IntegrationError>
+    where
+        D: Dynamics<T, N, M> + ?Sized,
+    {
+        let (t, x, o) = (self.t, self.x, self.opts);
+        if !(t_limit > t && t_limit.is_finite()) {
+            return Err(IntegrationError::InvalidOptions(
+                "t_limit must be finite and after the current time",
+            ));
+        }
+        let mut k = [[T::zero(); N]; 7];
+        k[0] = match &self.u {
+            Some(v) if v == u => self.k[6],
+            _ => self.eval(sys, t, &x, u),
+        };
+        if !all_finite(&k[0]) {
+            return Err(IntegrationError::NonFinite { t: t.to_f64() });
+        }
+        if self.h == T::zero() {
+            self.h = self.initial_step(sys, u, &k[0], t_limit);
+        }
+        let min_step = T::lit(10.0) * T::epsilon() * t.abs();
+        let mut h = self.h.min(o.max_step).max(min_step);
+        let (mut rejected, mut non_finite) = (false, false);
+        loop {
+            if !(h > T::zero() && h >= min_step) {
+                return Err(if non_finite {
+                    IntegrationError::NonFinite { t: t.to_f64() }
+                } else {
+                    IntegrationError::StepTooSmall {
+                        t: t.to_f64(),
+                        h: h.to_f64(),
+                    }
+                });
+            }
+            let t_new = (t + h).min(t_limit);
+            h = t_new - t;
+            TABLEAU.stages(sys, t, &x, u, h, &mut k);
+            let x_new = lincomb(&x, h, &k[..6], &B.map(T::lit));
+            k[6] = sys.derivative(t_new, &x_new, u);
+            self.stats.evaluations += 6;
+
+            let e = lincomb(&[T::zero(); N], h, &k, &E.map(T::lit));
+            let err = rms(N, |i| {
+                e[i] / (o.atol + o.rtol * x[i].abs().max(x_new[i].abs()))
+            });
+            non_finite = !(all_finite(&x_new) && err.is_finite());
+            let factor = o.safety * err.powf(T::lit(-0.2));
+            if err < T::one() && !non_finite {
+                let grow = o.max_factor.min(factor);
+                self.h = h * if rejected { grow.min(T::one()) } else { grow };
+                self.t_old = t;
+                self.x_old = x;
+                self.t = t_new;
+                self.x = x_new;
+                self.k = k;
+                self.u = Some(*u);
+                self.stats.accepted += 1;
+                return Ok(StepInfo { t_old: t, t: t_new });
+            }
+            h *= o.min_factor.max(factor);
+            rejected = true;
+            self.stats.rejected += 1;
+        }
+    }
+
+    /// The state at `t` (s) inside the last accepted step, from the
+    /// fourth-order continuous extension; exactly [`Dopri5::x`] at its end.
+    /// Outside `[t_old, t]` this extrapolates; before the first step only the
+    /// current time is meaningful.
+    pub fn dense(&self, t: T) -> [T; N] {
+        if t == self.t {
+            return self.x;
+        }
+        let h = self.t - self.t_old;
+        let th = (t - self.t_old) / h;
+        let w = P.map(|p| {
+            th * (T::lit(p[0]) + th * (T::lit(p[1]) + th * (T::lit(p[2]) + th * T::lit(p[3]))))
+        });
+        lincomb(&self.x_old, h, &self.k, &w)
+    }
+
+    /// Integrates to the last of `times` (s; non-decreasing, none before
+    /// [`Dopri5::t`]) with input `u`, calling `out(t_i, &x(t_i))` once per
+    /// entry, in order, from dense output. Steps are not shortened to hit
+    /// output times. At most `max_steps` step attempts per call.
+    pub fn advance<D, F>(
+        &mut self,
+        sys: &D,
+        u: &[T; M],
+        times: &[T],
+        mut out: F,
+    ) -> Result<(), IntegrationError>
+    where
+        D: Dynamics<T, N, M> + ?Sized,
+        F: FnMut(T, &[T; N]),
+    {
+        let (Some(&first), Some(&t_end)) = (times.first(), times.last()) else {
+            return Ok(());
+        };
+        if !(first >= self.t && t_end.is_finite() && times.windows(2).all(|w| w[0] <= w[1])) {
+            return Err(IntegrationError::InvalidOptions(
+                "t_end / output times must be finite, non-decreasing and not before t",
+            ));
+        }
+        let attempts = |s: &Stats| s.accepted + s.rejected;
+        let start = attempts(&self.stats);
+        let mut pending = times.iter().copied().peekable();
+        loop {
+            while let Some(ti) = pending.next_if(|&ti| ti <= self.t) {
+                out(ti, &self.dense(ti));
+            }
+            if pending.peek().is_none() {
+                return Ok(());
+            }
+            let steps = attempts(&self.stats) - start;
+            if steps >= self.opts.max_steps {
+                return Err(IntegrationError::MaxSteps {
+                    t: self.t.to_f64(),
+                    steps,
+                });
+            }
+            self.step(sys, u, t_end)?;
+        }
+    }
+
+    /// `f(t, x, u)`, counted.
+    fn eval<D>(&mut self, sys: &D, t: T, x: &[T; N], u: &[T; M]) -> [T; N]
+    where
+        D: Dynamics<T, N, M> + ?Sized,
+    {
+        self.stats.evaluations += 1;
+        sys.derivative(t, x, u)
+    }
+
+    /// Hairer's initial step (scipy's `select_initial_step`, error order 4),
+    /// given `f0 = f(t, x, u)`; one extra evaluation.
+    fn initial_step<D>(&mut self, sys: &D, u: &[T; M], f0: &[T; N], t_limit: T) -> T
+    where
+        D: Dynamics<T, N, M> + ?Sized,
+    {
+        let (o, t0, x0) = (self.opts, self.t, self.x);
+        let interval = t_limit - t0;
+        let scale: [T; N] = core::array::from_fn(|i| o.atol + x0[i].abs() * o.rtol);
+        let d0 = rms(N, |i| x0[i] / scale[i]);
+        let d1 = rms(N, |i| f0[i] / scale[i]);
+        let small = T::lit(1e-5);
+        let h0 = if d0 < small || d1 < small {
+            T::lit(1e-6)
+        } else {
+            T::lit(0.01) * d0 / d1
+        }
+        .min(interval);
+        let x1 = lincomb(&x0, h0, core::slice::from_ref(f0), &[T::one()]);
+        let f1 = self.eval(sys, t0 + h0, &x1, u);
+        let d2 = rms(N, |i| (f1[i] - f0[i]) / scale[i]) / h0;
+        let tiny = T::lit(1e-15);
+        let h1 = if d1 <= tiny && d2 <= tiny {
+            T::lit(1e-6).max(h0 * T::lit(1e-3))
+        } else {
+            (T::lit(0.01) / d1.max(d2)).powf(T::lit(0.2))
+        };
+        (T::lit(100.0) * h0).min(h1).min(interval).min(o.max_step)
+    }
+}
+
+/// Root mean square of `v(0), ..., v(n - 1)`: `|v|_2 / sqrt(n)`.
+#[inline(always)]
+fn rms<T: Real>(n: usize, v: impl Fn(usize) -> T) -> T {
+    (0..n).map(v).fold(T::zero(), |s, vi| s + vi * vi).sqrt() / T::lit(n as f64).sqrt()
+}

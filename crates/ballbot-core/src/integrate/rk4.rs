@@ -1,0 +1,119 @@
+//! Classic fixed-step fourth-order Runge–Kutta.
+
+use super::{all_finite, lincomb, IntegrationError, Tableau};
+use crate::{Dynamics, Real};
+
+const TABLEAU: Tableau<4> = Tableau {
+    a: [
+        [0.0; 4],
+        [0.5, 0.0, 0.0, 0.0],
+        [0.0, 0.5, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+    ],
+    c: [0.0, 0.5, 0.5, 1.0],
+};
+const B: [f64; 4] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
+
+/// One RK4 step of `dt` (s) from state `x` at time `t` (s) with input `u`
+/// held constant; four derivative evaluations.
+#[inline]
+pub fn rk4_step<T, D, const N: usize, const M: usize>(
+    sys: &D,
+    t: T,
+    x: &[T; N],
+    u: &[T; M],
+    dt: T,
+) -> [T; N]
+where
+    T: Real,
+    D: Dynamics<T, N, M> + ?Sized,
+{
+    let mut k = [[T::zero(); N]; 4];
+    k[0] = sys.derivative(t, x, u);
+    TABLEAU.stages(sys, t, x, u, dt, &mut k);
+    lincomb(x, dt, &k, &B.map(T::lit))
+}
+
+/// Fixed-step RK4 over an interval.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rk4<T> {
+    /// Step size (s), positive and finite.
+    pub dt: T,
+}
+
+impl<T: Real> Rk4<T> {
+    /// Integrates from `x0` at `t0` to `t_end` (s) and returns the final state.
+    ///
+    /// Takes whole steps of `dt` starting at `t0 + k dt`, then one final step
+    /// of at most `dt` that lands exactly on `t_end`.
+    pub fn integrate<D, const N: usize, const M: usize>(
+        &self,
+        sys: &D,
+        t0: T,
+        x0: &[T; N],
+        u: &[T; M],
+        t_end: T,
+    ) -> Result<[T; N], IntegrationError>
+    where
+        D: Dynamics<T, N, M> + ?Sized,
+    {
+        self.integrate_with(sys, t0, x0, u, t_end, |_, _| {})
+    }
+
+    /// As [`Rk4::integrate`], calling `out(t, &x)` after every step.
+    pub fn integrate_with<D, F, const N: usize, const M: usize>(
+        &self,
+        sys: &D,
+        t0: T,
+        x0: &[T; N],
+        u: &[T; M],
+        t_end: T,
+        mut out: F,
+    ) -> Result<[T; N], IntegrationError>
+    where
+        D: Dynamics<T, N, M> + ?Sized,
+        F: FnMut(T, &[T; N]),
+    {
+        let n = self.step_count(t0, t_end)?;
+        let mut x = *x0;
+        for k in 0..n {
+            let t = t0 + T::lit(k as f64) * self.dt;
+            let (t_next, h) = if k + 1 == n {
+                (t_end, t_end - t)
+            } else {
+                (t0 + T::lit((k + 1) as f64) * self.dt, self.dt)
+            };
+            let x_next = rk4_step(sys, t, &x, u, h);
+            if !all_finite(&x_next) {
+                return Err(IntegrationError::NonFinite { t: t.to_f64() });
+            }
+            x = x_next;
+            out(t_next, &x);
+        }
+        Ok(x)
+    }
+
+    /// Number of steps from `t0` to `t_end`: `ceil((t_end - t0) / dt)`, where a
+    /// remainder below two ulps of the interval counts as rounding noise.
+    fn step_count(&self, t0: T, t_end: T) -> Result<usize, IntegrationError> {
+        let dt = self.dt.to_f64();
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(IntegrationError::InvalidOptions(
+                "dt must be positive and finite",
+            ));
+        }
+        let (t0, t_end) = (t0.to_f64(), t_end.to_f64());
+        if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
+            return Err(IntegrationError::InvalidOptions(
+                "t0 and t_end must be finite with t_end >= t0",
+            ));
+        }
+        let steps = libm::ceil((t_end - t0) / dt * (1.0 - 2.0 * T::epsilon().to_f64()));
+        if steps > 9_007_199_254_740_992.0 {
+            return Err(IntegrationError::InvalidOptions(
+                "dt is too small for the interval (more than 2^53 steps)",
+            ));
+        }
+        Ok(steps as usize)
+    }
+}

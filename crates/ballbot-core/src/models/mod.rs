@@ -1,0 +1,4 @@
+//! The robot models: parameters, validation and the explicit dynamics
+//! around the generated equations.
+
+pub mod ballbot;

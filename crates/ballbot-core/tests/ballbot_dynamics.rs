@@ -1,0 +1,276 @@
+//! The physical ballbot against the SymPy fixture and the physics it must obey.
+
+mod common;
+
+use ballbot_core::generated::ballbot as gen;
+use ballbot_core::integrate::Dopri5Options;
+use ballbot_core::models::ballbot::split_state;
+use ballbot_core::{Ballbot, BallbotParams, Dynamics};
+use common::dual::Dual;
+use common::{rel_err, Fixture, Rng};
+
+fn default_model() -> Ballbot<f64> {
+    Ballbot::new(BallbotParams::default()).unwrap()
+}
+
+fn dual_model(p: &BallbotParams<f64>) -> Ballbot<Dual> {
+    Ballbot::new(BallbotParams::from_array(&p.to_array().map(|v| Dual::new(v, 0.0)))).unwrap()
+}
+
+#[test]
+fn accelerations_match_sympy_fixture_in_f64() {
+    let fx = Fixture::load();
+    assert!(fx.cases.len() >= 20 && fx.parameter_sets.len() >= 2);
+    let mut worst: f64 = 0.0;
+    for case in &fx.cases {
+        let model = Ballbot::new(fx.params(case.set)).unwrap();
+        let qdd = model.accelerations(&case.q, &case.q_dot, &case.tau);
+        let err = rel_err(&qdd, &case.q_ddot, 1e-300);
+        assert!(err < 1e-10, "set {} q {:?}: {qdd:?} vs {:?} ({err:e})", case.set, case.q, case.q_ddot);
+        worst = worst.max(err);
+    }
+    eprintln!("worst f64 relative error against SymPy: {worst:e}");
+}
+
+#[test]
+fn accelerations_match_sympy_fixture_in_f32() {
+    let fx = Fixture::load();
+    let mut worst: f64 = 0.0;
+    for case in &fx.cases {
+        let p = BallbotParams::from_array(&fx.params(case.set).to_array().map(|v| v as f32));
+        let model = Ballbot::new(p).unwrap();
+        let qdd = model.accelerations(&case.q.map(|v| v as f32), &case.q_dot.map(|v| v as f32), &case.tau.map(|v| v as f32));
+        let err = rel_err(&qdd.map(f64::from), &case.q_ddot, 1e-300);
+        worst = worst.max(err);
+    }
+    eprintln!("worst f32 relative error against SymPy: {worst:e}");
+    // f32 carries 6e-8 relative; the solve and cancellations in F lose about
+    // three more digits at strongly tilted, fast states.
+    assert!(worst < 1e-4, "{worst:e}");
+}
+
+#[test]
+fn mass_matrix_is_symmetric_positive_definite() {
+    let model = default_model();
+    let mut rng = Rng::new(7);
+    for _ in 0..200 {
+        let (q, q_dot) = split_state(&rng.state());
+        let (m, _) = model.mass_matrix_and_forcing(&q, &q_dot, &[0.0; 4]);
+        let mat = nalgebra::SMatrix::<f64, 5, 5>::from_fn(|i, j| m[i][j]);
+        assert_eq!(mat, mat.transpose(), "M not symmetric at {q:?}");
+        let min = mat.symmetric_eigenvalues().min();
+        assert!(min > 0.0, "M not positive definite at {q:?}: {min}");
+    }
+}
+
+#[test]
+fn kinetic_energy_is_the_mass_matrix_quadratic_form() {
+    let model = default_model();
+    let mut rng = Rng::new(11);
+    for _ in 0..100 {
+        let x = rng.state();
+        let (q, q_dot) = split_state(&x);
+        let (m, _) = model.mass_matrix_and_forcing(&q, &q_dot, &[0.0; 4]);
+        let quad: f64 = (0..5).map(|i| (0..5).map(|j| q_dot[i] * m[i][j] * q_dot[j]).sum::<f64>()).sum();
+        let (t, _) = model.energy(&x);
+        assert!((t - quad / 2.0).abs() < 1e-12 * t, "{t} vs {}", quad / 2.0);
+    }
+}
+
+/// d(T+V)/dt along the motion, exactly: energy evaluated on dual numbers
+/// moving along (q_dot, q_ddot).
+fn energy_rate(p: &BallbotParams<f64>, x: &[f64; 10], x_dot: &[f64; 10]) -> f64 {
+    let xd: [Dual; 10] = core::array::from_fn(|i| Dual::new(x[i], x_dot[i]));
+    let (t, v) = dual_model(p).energy(&xd);
+    (t + v).d
+}
+
+#[test]
+fn power_balance_holds_at_random_states() {
+    let fx = Fixture::load();
+    for set in 0..fx.parameter_sets.len() {
+        let p = fx.params(set);
+        let model = Ballbot::new(p).unwrap();
+        let mut rng = Rng::new(13 + set as u64);
+        for _ in 0..200 {
+            let x = rng.state();
+            let tau = rng.torques();
+            let x_dot = model.derivative(0.0, &x, &tau);
+            let power: f64 = model.wheel_speeds(&x).iter().zip(&tau).map(|(w, t)| w * t).sum();
+            let rate = energy_rate(&p, &x, &x_dot);
+            // Relative to the size of the terms that cancel.
+            let xd_free = model.derivative(0.0, &x, &[0.0; 4]);
+            let scale = energy_rate(&p, &x, &{
+                let mut v = xd_free;
+                v[5..].fill(0.0);
+                v
+            })
+            .abs()
+            .max(power.abs())
+            .max(1.0);
+            assert!((rate - power).abs() < 1e-9 * scale, "dE/dt {rate} vs power {power} at {x:?}");
+        }
+    }
+}
+
+#[test]
+fn energy_is_conserved_without_torque() {
+    let model = default_model();
+    let x0 = [0.1, -0.2, 0.15, -0.1, 0.3, 0.4, -0.3, 0.8, -0.5, 1.2];
+    let (t0, v0) = model.energy(&x0);
+    let e0 = t0 + v0;
+    let opts = Dopri5Options { rtol: 1e-10, atol: 1e-12, ..Dopri5Options::default() };
+    let mut stepper = ballbot_core::integrate::Dopri5::new(opts, 0.0, &x0).unwrap();
+    let times: Vec<f64> = (1..=40).map(|i| i as f64 * 0.05).collect();
+    let mut worst: f64 = 0.0;
+    stepper
+        .advance(&model, &[0.0; 4], &times, |_, x| {
+            let (t, v) = model.energy(x);
+            worst = worst.max(((t + v) - e0).abs() / e0.abs());
+        })
+        .unwrap();
+    eprintln!("energy drift over 2 s: {worst:e} relative (E0 = {e0} J)");
+    assert!(worst < 1e-8, "{worst:e}");
+    // The motion is not trivial: the robot fell noticeably.
+    assert!((stepper.x()[2] - x0[2]).abs() > 0.1);
+}
+
+/// Exact directional derivative of the state derivative along (dx, du).
+fn derivative_jvp(p: &BallbotParams<f64>, x: &[f64; 10], u: &[f64; 4], dx: &[f64; 10], du: &[f64; 4]) -> [f64; 10] {
+    let xd: [Dual; 10] = core::array::from_fn(|i| Dual::new(x[i], dx[i]));
+    let ud: [Dual; 4] = core::array::from_fn(|i| Dual::new(u[i], du[i]));
+    dual_model(p).derivative(Dual::lit(0.0), &xd, &ud).map(|v| v.d)
+}
+
+use ballbot_core::Real;
+
+#[test]
+fn jacobians_match_automatic_and_finite_differences() {
+    let p = BallbotParams::default();
+    let model = Ballbot::new(p).unwrap();
+    let mut rng = Rng::new(17);
+    for _ in 0..20 {
+        let x = rng.state();
+        let u = rng.torques();
+        let (a, b) = model.jacobians(&x, &u);
+        for j in 0..14 {
+            let mut dx = [0.0; 10];
+            let mut du = [0.0; 4];
+            if j < 10 {
+                dx[j] = 1.0;
+            } else {
+                du[j - 10] = 1.0;
+            }
+            let exact = derivative_jvp(&p, &x, &u, &dx, &du);
+            let col: Vec<f64> = (0..10).map(|i| if j < 10 { a[i][j] } else { b[i][j - 10] }).collect();
+            assert!(rel_err(&col, &exact, 1.0) < 1e-10, "column {j}: {col:?} vs {exact:?}");
+            // Central finite differences, step 1e-6: truncation error ~1e-12.
+            let h = 1e-6;
+            let shift = |s: f64| {
+                let xs: [f64; 10] = core::array::from_fn(|i| x[i] + s * dx[i]);
+                let us: [f64; 4] = core::array::from_fn(|i| u[i] + s * du[i]);
+                model.derivative(0.0, &xs, &us)
+            };
+            let (fp, fm) = (shift(h), shift(-h));
+            let fd: Vec<f64> = (0..10).map(|i| (fp[i] - fm[i]) / (2.0 * h)).collect();
+            assert!(rel_err(&col, &fd, 1.0) < 1e-6, "column {j}: {col:?} vs fd {fd:?}");
+        }
+    }
+}
+
+/// Integrates 0.2 s from rest at the upright with constant torques.
+fn response(tau: [f64; 4]) -> [f64; 10] {
+    let model = default_model();
+    let opts = Dopri5Options { rtol: 1e-10, atol: 1e-13, ..Dopri5Options::default() };
+    opts.integrate(&model, 0.0, &[0.0; 10], &tau, 0.2).unwrap().0
+}
+
+fn moved(x: &[f64; 10]) -> [bool; 5] {
+    core::array::from_fn(|i| x[i].abs() > 1e-9)
+}
+
+#[test]
+fn opposite_torques_on_wheels_1_and_3_move_only_x_and_psi_y() {
+    let x = response([0.1, 0.0, -0.1, 0.0]);
+    assert_eq!(moved(&x), [true, false, false, true, false], "{x:?}");
+}
+
+#[test]
+fn equal_torques_on_wheels_1_and_3_move_only_the_heading() {
+    let x = response([0.1, 0.0, 0.1, 0.0]);
+    assert_eq!(moved(&x), [false, false, false, false, true], "{x:?}");
+}
+
+#[test]
+fn torques_on_wheels_1_and_2_give_the_thesis_initial_signs() {
+    let model = default_model();
+    let qdd = model.accelerations(&[0.0; 5], &[0.0; 5], &[0.1, 0.1, 0.0, 0.0]);
+    // x decreases, y increases, psi_x increases, psi_y increases, psi_z decreases.
+    let signs = qdd.map(f64::signum);
+    assert_eq!(signs, [-1.0, 1.0, 1.0, 1.0, -1.0], "{qdd:?}");
+    let x = response([0.1, 0.1, 0.0, 0.0]);
+    assert_eq!(x[..5].iter().map(|v| v.signum()).collect::<Vec<_>>(), signs.to_vec());
+}
+
+/// The sagittal plane (x, psi_y) written from scratch: ball, body, the four
+/// wheel masses and transverse inertias, and wheels 1 and 3 as one virtual
+/// wheel of spin inertia 2 cos^2(theta_c) J_ws. Returns the unstable
+/// eigenvalue of its linearisation at the upright (1/s).
+fn planar_unstable_eigenvalue(p: &BallbotParams<f64>) -> f64 {
+    let (r, rw, l) = (p.ball_radius, p.wheel_radius, p.body_com_height);
+    let (s, c) = (p.contact_zenith.sin(), p.contact_zenith.cos());
+    let d = r + rw; // ball centre to wheel centre
+    let (mw, jws, jwt) = (p.wheel_mass, p.wheel_spin_inertia, p.wheel_transverse_inertia);
+    let j_virtual = 2.0 * c * c * jws;
+    // Kinetic energy 1/2 [m_xx x_dot^2 + 2 m_xp x_dot phi_dot + m_pp phi_dot^2] at phi = 0.
+    let ball = p.ball_mass + p.ball_inertia_factor * p.ball_mass;
+    let m_xx = ball + p.body_mass + 4.0 * mw + j_virtual / (rw * rw);
+    let m_xp = p.body_mass * l + 4.0 * mw * d * c - j_virtual * d / (rw * rw);
+    let wheel_arms = 2.0 * (d * s).powi(2) + 4.0 * (d * c).powi(2); // sum of X^2 + Z^2
+    let m_pp = p.body_mass * l * l
+        + p.body_inertia_y
+        + mw * wheel_arms
+        + 2.0 * jwt // wheels 2 and 4 turn with the body about their transverse axis
+        + 2.0 * jwt * s * s // wheels 1 and 3: the part of the tilt rate off their axle
+        + j_virtual * d * d / (rw * rw);
+    // V = g (m_r l + 4 m_w d cos(theta_c)) cos(phi): negative stiffness on phi.
+    let gravity = p.gravity * (p.body_mass * l + 4.0 * mw * d * c);
+    let det = m_xx * m_pp - m_xp * m_xp;
+    (gravity * m_xx / det).sqrt()
+}
+
+fn unstable_eigenvalue_3d(model: &Ballbot<f64>) -> f64 {
+    let (a, _) = model.jacobians(&[0.0; 10], &[0.0; 4]);
+    let m = nalgebra::SMatrix::<f64, 10, 10>::from_fn(|i, j| a[i][j]);
+    m.complex_eigenvalues().iter().map(|e| e.re).fold(f64::MIN, f64::max)
+}
+
+#[test]
+fn sagittal_plane_model_gives_the_same_unstable_eigenvalue() {
+    let fx = Fixture::load();
+    for set in 0..fx.parameter_sets.len() {
+        let p = fx.params(set);
+        let planar = planar_unstable_eigenvalue(&p);
+        let full = unstable_eigenvalue_3d(&Ballbot::new(p).unwrap());
+        eprintln!("{}: planar {planar}, 3-D {full}", fx.parameter_sets[set].name);
+        assert!((planar - full).abs() < 1e-9 * planar, "planar {planar} vs 3-D {full}");
+    }
+    let full = unstable_eigenvalue_3d(&default_model());
+    assert!((full - 6.84).abs() < 0.005, "spec: +-6.84 rad/s, got {full}");
+}
+
+#[test]
+fn ball_angular_velocity_is_rolling_without_spin() {
+    let model = default_model();
+    let x = [0.0, 0.0, 0.1, 0.2, 0.3, 0.5, -0.25, 1.0, 2.0, 3.0];
+    let w = model.ball_angular_velocity(&x);
+    let r = BallbotParams::<f64>::default().ball_radius;
+    assert_eq!(w, [0.25 / r, 0.5 / r, 0.0]);
+}
+
+#[test]
+fn parameter_cache_matches_the_generated_order() {
+    let p = BallbotParams::<f64>::default();
+    assert_eq!(BallbotParams::from_array(&p.to_array()), p);
+    assert_eq!(BallbotParams::<f64>::NAMES.len(), gen::PARAM_LEN);
+}

@@ -1,0 +1,81 @@
+#!/usr/bin/env python3
+"""Reference step counts of scipy's RK45 on one period of the Arenstorf orbit.
+
+Writes tests/fixtures/arenstorf_scipy.json, read by
+crates/ballbot-core/tests/integrators.rs to check that the Rust Dopri5 takes a
+comparable number of steps. With --check, exits 1 if the checked-in file
+differs from a fresh run instead of writing it.
+
+    .venv/bin/python tests/reference/arenstorf_scipy.py [--check]
+"""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import scipy
+from scipy.integrate import solve_ivp
+
+MU = 0.012277471
+X0 = [0.994, 0.0, 0.0, -2.00158510637908252240537862224]
+PERIOD = 17.0652165601579625588917206249
+TOLERANCES = [1e-7, 1e-10]
+FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "arenstorf_scipy.json"
+
+
+def arenstorf(_t, x):
+    """Restricted three-body problem (Hairer, Norsett & Wanner, eq. II.0.1)."""
+    y1, y2, v1, v2 = x
+    mu_ = 1.0 - MU
+    d1 = ((y1 + MU) ** 2 + y2**2) ** 1.5
+    d2 = ((y1 - mu_) ** 2 + y2**2) ** 1.5
+    a1 = y1 + 2.0 * v2 - mu_ * (y1 + MU) / d1 - MU * (y1 - mu_) / d2
+    a2 = y2 - 2.0 * v1 - mu_ * y2 / d1 - MU * y2 / d2
+    return np.array([v1, v2, a1, a2])
+
+
+def reference():
+    cases = []
+    for tol in TOLERANCES:
+        sol = solve_ivp(arenstorf, (0.0, PERIOD), X0, method="RK45", rtol=tol, atol=tol)
+        assert sol.success, sol.message
+        cases.append(
+            {
+                "rtol": tol,
+                "atol": tol,
+                "nfev": int(sol.nfev),
+                "steps": len(sol.t) - 1,
+                "x_end": [float(v) for v in sol.y[:, -1]],
+            }
+        )
+    return {
+        "problem": "Arenstorf orbit, one period, scipy.integrate.solve_ivp(method='RK45')",
+        "mu": MU,
+        "x0": X0,
+        "period": PERIOD,
+        "scipy_version": scipy.__version__,
+        "cases": cases,
+    }
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="compare instead of writing")
+    args = parser.parse_args()
+    fresh = reference()
+    text = json.dumps(fresh, indent=2) + "\n"
+    if args.check:
+        if not FIXTURE.exists() or json.loads(FIXTURE.read_text()) != fresh:
+            print(f"{FIXTURE} is stale; rerun {Path(__file__).name} without --check", file=sys.stderr)
+            return 1
+        print(f"{FIXTURE} is up to date")
+        return 0
+    FIXTURE.write_text(text)
+    print(f"wrote {FIXTURE}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
