@@ -173,6 +173,7 @@ class Function:
         replacements, reduced = sp.cse(
             flat, symbols=sp.numbered_symbols("t", real=True), optimizations="basic", order="canonical"
         )
+        replacements, reduced = _hoist_power_bases(replacements, reduced)
         printer = Printer(names)
         body = []
         for sym, value in replacements:
@@ -200,6 +201,32 @@ class Function:
             + "".join(line + "\n" for line in prelude + body)
             + f"    {result}\n}}\n"
         )
+
+
+def _hoist_power_bases(replacements, reduced):
+    """Binds every compound base of an integer power to its own symbol, so
+    that `(a + b)^2` is computed as `t * t` with `t = a + b` once."""
+    fresh = sp.numbered_symbols("p", real=True)
+    bound: dict = {}
+    out = []
+
+    def rewrite(e):
+        def visit(node):
+            if isinstance(node, sp.Pow) and node.exp.is_Integer and not isinstance(node.base, sp.Symbol):
+                base = visit(node.base)
+                if base not in bound:
+                    bound[base] = next(fresh)
+                    out.append((bound[base], base))
+                return sp.Pow(bound[base], node.exp, evaluate=False)
+            if node.args and not node.is_Atom:
+                return node.func(*[visit(a) for a in node.args], evaluate=False)
+            return node
+        return visit(e)
+
+    for sym, value in replacements:
+        value = rewrite(value)
+        out.append((sym, value))
+    return out, [rewrite(e) for e in reduced]
 
 
 class ParameterCache:

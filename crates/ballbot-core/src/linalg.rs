@@ -8,6 +8,8 @@ use crate::real::Real;
 /// Branch-free: a matrix that is not positive definite (or contains NaN)
 /// yields a non-finite `x` instead of an error, so callers on the hot path
 /// check the result once.
+// Index loops mirror the textbook recurrences; iterator forms obscure them.
+#[allow(clippy::needless_range_loop)]
 #[inline]
 pub fn cholesky_solve<T: Real, const N: usize>(a: &[[T; N]; N], b: &[T; N]) -> [T; N] {
     let mut l = *a;

@@ -14,9 +14,7 @@ pub trait Dynamics<T: Real, const N: usize, const M: usize> {
     fn derivative(&self, t: T, x: &[T; N], u: &[T; M]) -> [T; N];
 }
 
-impl<T: Real, const N: usize, const M: usize, S: Dynamics<T, N, M> + ?Sized> Dynamics<T, N, M>
-    for &S
-{
+impl<T: Real, const N: usize, const M: usize, S: Dynamics<T, N, M> + ?Sized> Dynamics<T, N, M> for &S {
     #[inline(always)]
     fn derivative(&self, t: T, x: &[T; N], u: &[T; M]) -> [T; N] {
         (**self).derivative(t, x, u)

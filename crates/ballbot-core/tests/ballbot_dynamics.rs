@@ -39,7 +39,11 @@ fn accelerations_match_sympy_fixture_in_f32() {
     for case in &fx.cases {
         let p = BallbotParams::from_array(&fx.params(case.set).to_array().map(|v| v as f32));
         let model = Ballbot::new(p).unwrap();
-        let qdd = model.accelerations(&case.q.map(|v| v as f32), &case.q_dot.map(|v| v as f32), &case.tau.map(|v| v as f32));
+        let qdd = model.accelerations(
+            &case.q.map(|v| v as f32),
+            &case.q_dot.map(|v| v as f32),
+            &case.tau.map(|v| v as f32),
+        );
         let err = rel_err(&qdd.map(f64::from), &case.q_ddot, 1e-300);
         worst = worst.max(err);
     }
@@ -136,7 +140,13 @@ fn energy_is_conserved_without_torque() {
 }
 
 /// Exact directional derivative of the state derivative along (dx, du).
-fn derivative_jvp(p: &BallbotParams<f64>, x: &[f64; 10], u: &[f64; 4], dx: &[f64; 10], du: &[f64; 4]) -> [f64; 10] {
+fn derivative_jvp(
+    p: &BallbotParams<f64>,
+    x: &[f64; 10],
+    u: &[f64; 4],
+    dx: &[f64; 10],
+    du: &[f64; 4],
+) -> [f64; 10] {
     let xd: [Dual; 10] = core::array::from_fn(|i| Dual::new(x[i], dx[i]));
     let ud: [Dual; 4] = core::array::from_fn(|i| Dual::new(u[i], du[i]));
     dual_model(p).derivative(Dual::lit(0.0), &xd, &ud).map(|v| v.d)

@@ -75,28 +75,15 @@ impl Dynamics<f64, 1, 1> for Integrator {
 /// Options that never reject and take steps of exactly `h` (s), so the
 /// fifth-order solution is seen with a fixed step.
 fn fixed_step(h: f64) -> Dopri5Options<f64> {
-    Dopri5Options {
-        rtol: 1e10,
-        atol: 1e10,
-        h0: h,
-        max_step: h,
-        ..Default::default()
-    }
+    Dopri5Options { rtol: 1e10, atol: 1e10, h0: h, max_step: h, ..Default::default() }
 }
 
 fn tol(t: f64) -> Dopri5Options<f64> {
-    Dopri5Options {
-        rtol: t,
-        atol: t,
-        ..Default::default()
-    }
+    Dopri5Options { rtol: t, atol: t, ..Default::default() }
 }
 
 fn max_abs_diff<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
 }
 
 /// Observed order from the errors at step `h` and `h / 2`.
@@ -116,17 +103,8 @@ fn rk4_converges_at_order_4() {
         let x = rk4(dt).integrate(&Riccati, 0.0, &[1.0], &[], 2.0).unwrap();
         (x[0] - riccati_exact(2.0)).abs()
     };
-    let harmonic = |dt| {
-        harmonic_error(
-            &rk4(dt)
-                .integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 2.0)
-                .unwrap(),
-        )
-    };
-    for p in [
-        order(riccati(0.1), riccati(0.05)),
-        order(harmonic(0.1), harmonic(0.05)),
-    ] {
+    let harmonic = |dt| harmonic_error(&rk4(dt).integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 2.0).unwrap());
+    for p in [order(riccati(0.1), riccati(0.05)), order(harmonic(0.1), harmonic(0.05))] {
         assert!((p - 4.0).abs() < 0.3, "RK4 order {p}");
     }
 }
@@ -134,9 +112,7 @@ fn rk4_converges_at_order_4() {
 #[test]
 fn dopri5_converges_at_order_5() {
     let err = |h: f64| {
-        let (x, stats) = fixed_step(h)
-            .integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 2.0)
-            .unwrap();
+        let (x, stats) = fixed_step(h).integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 2.0).unwrap();
         assert_eq!(stats.rejected, 0);
         harmonic_error(&x)
     };
@@ -148,23 +124,17 @@ fn dopri5_converges_at_order_5() {
 fn rk4_steps_land_on_t_end() {
     let mut times = Vec::new();
     let rk4 = Rk4 { dt: 0.1 };
-    rk4.integrate_with(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.05, |t, _| times.push(t))
-        .unwrap();
+    rk4.integrate_with(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.05, |t, _| times.push(t)).unwrap();
     assert_eq!(times.len(), 11);
     assert_eq!(times[9], 1.0);
     assert_eq!(*times.last().unwrap(), 1.05);
     // A whole number of steps (up to rounding of 0.1) takes no extra tiny step.
     times.clear();
-    rk4.integrate_with(&Harmonic, 0.0, &[1.0, 0.0], &[], 0.7, |t, _| times.push(t))
-        .unwrap();
+    rk4.integrate_with(&Harmonic, 0.0, &[1.0, 0.0], &[], 0.7, |t, _| times.push(t)).unwrap();
     assert_eq!(times.len(), 7);
     // The single-step function is the same method.
     let x = rk4_step(&Harmonic, 0.0, &[1.0, 0.0], &[], 0.1);
-    assert_eq!(
-        rk4.integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 0.1)
-            .unwrap(),
-        x
-    );
+    assert_eq!(rk4.integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 0.1).unwrap(), x);
 }
 
 #[derive(Deserialize)]
@@ -185,25 +155,14 @@ struct ScipyCase {
 
 #[test]
 fn dopri5_arenstorf_matches_tolerance_and_scipy_step_counts() {
-    let json = include_str!(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../tests/fixtures/arenstorf_scipy.json"
-    ));
+    let json =
+        include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/arenstorf_scipy.json"));
     let reference: ScipyReference = serde_json::from_str(json).unwrap();
-    assert_eq!(
-        (reference.mu, reference.x0, reference.period),
-        (MU, ARENSTORF_X0, ARENSTORF_PERIOD)
-    );
+    assert_eq!((reference.mu, reference.x0, reference.period), (MU, ARENSTORF_X0, ARENSTORF_PERIOD));
     assert!(!reference.cases.is_empty());
     for case in &reference.cases {
-        let opts = Dopri5Options {
-            rtol: case.rtol,
-            atol: case.atol,
-            ..Default::default()
-        };
-        let (x, stats) = opts
-            .integrate(&Arenstorf, 0.0, &ARENSTORF_X0, &[], ARENSTORF_PERIOD)
-            .unwrap();
+        let opts = Dopri5Options { rtol: case.rtol, atol: case.atol, ..Default::default() };
+        let (x, stats) = opts.integrate(&Arenstorf, 0.0, &ARENSTORF_X0, &[], ARENSTORF_PERIOD).unwrap();
         let err = max_abs_diff(&x, &ARENSTORF_X0);
         let scipy_err = max_abs_diff(&case.x_end, &ARENSTORF_X0);
         println!(
@@ -212,26 +171,14 @@ fn dopri5_arenstorf_matches_tolerance_and_scipy_step_counts() {
             case.rtol, stats.accepted, stats.rejected, stats.evaluations, case.steps, case.nfev
         );
         // The orbit amplifies local errors by about 1e4 over one period.
-        assert!(
-            err < 1e5 * case.rtol,
-            "error {err:e} at tol {:e}",
-            case.rtol
-        );
-        assert!(
-            err < 10.0 * scipy_err,
-            "error {err:e} vs scipy {scipy_err:e}"
-        );
+        assert!(err < 1e5 * case.rtol, "error {err:e} at tol {:e}", case.rtol);
+        assert!(err < 10.0 * scipy_err, "error {err:e} vs scipy {scipy_err:e}");
         // Same controller and initial step as scipy, so counts should agree;
         // 10 % allows for details that legitimately differ (rounding of the
         // error norm and dense sums changes accept/reject decisions near
         // err = 1, which shifts the step sequence after that point).
         let diff = stats.accepted.abs_diff(case.steps) as f64;
-        assert!(
-            diff <= 0.1 * case.steps as f64,
-            "{} steps vs scipy {}",
-            stats.accepted,
-            case.steps
-        );
+        assert!(diff <= 0.1 * case.steps as f64, "{} steps vs scipy {}", stats.accepted, case.steps);
         assert_eq!(
             stats.evaluations,
             2 + 6 * (stats.accepted + stats.rejected),
@@ -252,11 +199,16 @@ fn dense_output_matches_exact_solution() {
         .unwrap();
         // Global error after ~1.6 periods stays within a small multiple of the tolerance.
         assert!(worst < 20.0 * rtol, "dense error {worst:e} at tol {rtol:e}");
-        // Output times do not shorten steps.
-        let (_, plain) = tol(rtol)
-            .integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 10.0)
-            .unwrap();
-        assert_eq!(s.stats(), plain);
+        // Interpolation adds little to the error at the step ends, and output
+        // times do not shorten steps.
+        let mut plain = Dopri5::new(tol(rtol), 0.0, &[1.0, 0.0]).unwrap();
+        let mut worst_end: f64 = 0.0;
+        while plain.t() < 10.0 {
+            plain.step(&Harmonic, &[], 10.0).unwrap();
+            worst_end = worst_end.max(max_abs_diff(plain.x(), &harmonic_exact(plain.t())));
+        }
+        assert!(worst < 1.5 * worst_end, "dense {worst:e} vs step ends {worst_end:e}");
+        assert_eq!(s.stats(), plain.stats());
     }
 }
 
@@ -283,8 +235,7 @@ fn dense_output_at_step_ends_is_exact_and_called_once_per_time() {
     times.insert(1, ends[1]);
     let mut seen = Vec::new();
     let mut s = Dopri5::new(opts, 0.0, &[1.0, 0.0]).unwrap();
-    s.advance(&Harmonic, &[], &times, |t, x| seen.push((t, *x)))
-        .unwrap();
+    s.advance(&Harmonic, &[], &times, |t, x| seen.push((t, *x))).unwrap();
     assert_eq!(seen.iter().map(|p| p.0).collect::<Vec<_>>(), times);
     for (t, x) in &seen {
         if let Some(i) = ends.iter().position(|e| e == t) {
@@ -304,63 +255,36 @@ fn changing_input_between_steps_is_honoured() {
 
 #[test]
 fn blowup_returns_an_error() {
-    let err = tol(1e-8)
-        .integrate(&Blowup, 0.0, &[1.0], &[], 2.0)
-        .unwrap_err();
+    let err = tol(1e-8).integrate(&Blowup, 0.0, &[1.0], &[], 2.0).unwrap_err();
     match err {
         IntegrationError::NonFinite { t }
         | IntegrationError::StepTooSmall { t, .. }
         | IntegrationError::MaxSteps { t, .. } => assert!((t - 1.0).abs() < 1e-3, "{err}"),
         IntegrationError::InvalidOptions(_) => panic!("{err}"),
     }
-    let err = Rk4 { dt: 0.01 }
-        .integrate(&Blowup, 0.0, &[1.0], &[], 2.0)
-        .unwrap_err();
-    assert!(
-        matches!(err, IntegrationError::NonFinite { t } if t <= 1.1),
-        "{err}"
-    );
+    let err = Rk4 { dt: 0.01 }.integrate(&Blowup, 0.0, &[1.0], &[], 2.0).unwrap_err();
+    assert!(matches!(err, IntegrationError::NonFinite { t } if t <= 1.1), "{err}");
 }
 
 #[test]
 fn step_budget_is_enforced() {
-    let opts = Dopri5Options {
-        max_steps: 5,
-        ..tol(1e-10)
-    };
-    let err = opts
-        .integrate(&Arenstorf, 0.0, &ARENSTORF_X0, &[], ARENSTORF_PERIOD)
-        .unwrap_err();
-    assert!(
-        matches!(err, IntegrationError::MaxSteps { steps: 5, .. }),
-        "{err}"
-    );
+    let opts = Dopri5Options { max_steps: 5, ..tol(1e-10) };
+    let err = opts.integrate(&Arenstorf, 0.0, &ARENSTORF_X0, &[], ARENSTORF_PERIOD).unwrap_err();
+    assert!(matches!(err, IntegrationError::MaxSteps { steps: 5, .. }), "{err}");
     assert!(err.to_string().contains("after 5 steps"), "{err}");
 }
 
 #[test]
 fn non_finite_derivative_returns_non_finite() {
-    let err = tol(1e-8)
-        .integrate(&NanAfter(-1.0), 0.0, &[0.0], &[], 1.0)
-        .unwrap_err();
+    let err = tol(1e-8).integrate(&NanAfter(-1.0), 0.0, &[0.0], &[], 1.0).unwrap_err();
     assert_eq!(err, IntegrationError::NonFinite { t: 0.0 });
-    assert_eq!(
-        err.to_string(),
-        "state or derivative became non-finite at t = 0 s"
-    );
-    let err = Rk4 { dt: 0.1 }
-        .integrate(&NanAfter(-1.0), 0.0, &[0.0], &[], 1.0)
-        .unwrap_err();
+    assert_eq!(err.to_string(), "state or derivative became non-finite at t = 0 s");
+    let err = Rk4 { dt: 0.1 }.integrate(&NanAfter(-1.0), 0.0, &[0.0], &[], 1.0).unwrap_err();
     assert_eq!(err, IntegrationError::NonFinite { t: 0.0 });
 
     // Breaks down at t = 1: the stepper closes in on it, then reports it.
-    let err = tol(1e-8)
-        .integrate(&NanAfter(1.0), 0.0, &[0.0], &[], 2.0)
-        .unwrap_err();
-    assert!(
-        matches!(err, IntegrationError::NonFinite { t } if (t - 1.0).abs() < 1e-9),
-        "{err}"
-    );
+    let err = tol(1e-8).integrate(&NanAfter(1.0), 0.0, &[0.0], &[], 2.0).unwrap_err();
+    assert!(matches!(err, IntegrationError::NonFinite { t } if (t - 1.0).abs() < 1e-9), "{err}");
     let err = Dopri5::<f64, 1, 0>::new(tol(1e-8), 0.0, &[f64::NAN]).unwrap_err();
     assert_eq!(err, IntegrationError::NonFinite { t: 0.0 });
 }
@@ -370,95 +294,48 @@ fn invalid_options_are_rejected() {
     let base = tol(1e-8);
     let bad = [
         Dopri5Options { rtol: 0.0, ..base },
-        Dopri5Options {
-            rtol: -1e-6,
-            ..base
-        },
-        Dopri5Options {
-            rtol: f64::NAN,
-            ..base
-        },
+        Dopri5Options { rtol: -1e-6, ..base },
+        Dopri5Options { rtol: f64::NAN, ..base },
         Dopri5Options { atol: 0.0, ..base },
-        Dopri5Options {
-            atol: f64::INFINITY,
-            ..base
-        },
+        Dopri5Options { atol: f64::INFINITY, ..base },
         Dopri5Options { h0: -1.0, ..base },
-        Dopri5Options {
-            max_step: 0.0,
-            ..base
-        },
-        Dopri5Options {
-            max_steps: 0,
-            ..base
-        },
-        Dopri5Options {
-            safety: 1.5,
-            ..base
-        },
-        Dopri5Options {
-            min_factor: 0.0,
-            ..base
-        },
-        Dopri5Options {
-            max_factor: 1.0,
-            ..base
-        },
+        Dopri5Options { max_step: 0.0, ..base },
+        Dopri5Options { max_steps: 0, ..base },
+        Dopri5Options { safety: 1.5, ..base },
+        Dopri5Options { min_factor: 0.0, ..base },
+        Dopri5Options { max_factor: 1.0, ..base },
     ];
     for opts in bad {
-        let err = opts
-            .integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.0)
-            .unwrap_err();
-        assert!(
-            matches!(err, IntegrationError::InvalidOptions(_)),
-            "{opts:?}: {err}"
-        );
+        let err = opts.integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.0).unwrap_err();
+        assert!(matches!(err, IntegrationError::InvalidOptions(_)), "{opts:?}: {err}");
     }
-    let err = base
-        .integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], f64::NAN)
-        .unwrap_err();
+    let err = base.integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], f64::NAN).unwrap_err();
     assert!(matches!(err, IntegrationError::InvalidOptions(_)), "{err}");
-    let err = base
-        .integrate(&Harmonic, 1.0, &[1.0, 0.0], &[], 0.0)
-        .unwrap_err();
+    let err = base.integrate(&Harmonic, 1.0, &[1.0, 0.0], &[], 0.0).unwrap_err();
     assert!(err.to_string().contains("t_end"), "{err}");
     let mut s = Dopri5::new(base, 0.0, &[1.0, 0.0]).unwrap();
-    let err = s
-        .advance(&Harmonic, &[], &[0.5, 0.2], |_, _| {})
-        .unwrap_err();
+    let err = s.advance(&Harmonic, &[], &[0.5, 0.2], |_, _| {}).unwrap_err();
     assert!(matches!(err, IntegrationError::InvalidOptions(_)), "{err}");
     let err = s.step(&Harmonic, &[], 0.0).unwrap_err();
     assert!(err.to_string().contains("t_limit"), "{err}");
     assert_eq!(s.stats(), Stats::default(), "nothing evaluated");
 
     for dt in [0.0, -0.1, f64::NAN, f64::INFINITY] {
-        let err = Rk4 { dt }
-            .integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.0)
-            .unwrap_err();
+        let err = Rk4 { dt }.integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.0).unwrap_err();
         assert!(err.to_string().contains("dt"), "dt = {dt}: {err}");
     }
-    let err = Rk4 { dt: 0.1 }
-        .integrate(&Harmonic, 1.0, &[1.0, 0.0], &[], 0.0)
-        .unwrap_err();
+    let err = Rk4 { dt: 0.1 }.integrate(&Harmonic, 1.0, &[1.0, 0.0], &[], 0.0).unwrap_err();
     assert!(err.to_string().contains("t_end"), "{err}");
-    let err = Rk4 { dt: 1e-300 }
-        .integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.0)
-        .unwrap_err();
+    let err = Rk4 { dt: 1e-300 }.integrate(&Harmonic, 0.0, &[1.0, 0.0], &[], 1.0).unwrap_err();
     assert!(matches!(err, IntegrationError::InvalidOptions(_)), "{err}");
 }
 
 #[test]
 fn f32_works() {
     let exact = riccati_exact(2.0);
-    let x = Rk4 { dt: 0.01f32 }
-        .integrate(&Riccati, 0.0, &[1.0], &[], 2.0)
-        .unwrap();
+    let x = Rk4 { dt: 0.01f32 }.integrate(&Riccati, 0.0, &[1.0], &[], 2.0).unwrap();
     assert!((f64::from(x[0]) - exact).abs() < 1e-5, "{x:?}");
-    let opts = Dopri5Options::<f32> {
-        rtol: 1e-5,
-        atol: 1e-6,
-        ..Default::default()
-    };
+    let opts = Dopri5Options::<f32> { rtol: 1e-5, atol: 1e-6, ..Default::default() };
     let (x, stats) = opts.integrate(&Riccati, 0.0f32, &[1.0], &[], 2.0).unwrap();
     assert!((f64::from(x[0]) - exact).abs() < 1e-4, "{x:?} {stats:?}");
     let mut s = Dopri5::new(opts, 0.0f32, &[1.0, 0.0]).unwrap();
@@ -474,22 +351,12 @@ fn runs_are_bit_identical() {
     let run = || {
         let mut out = Vec::new();
         let mut s = Dopri5::new(tol(1e-9), 0.0, &ARENSTORF_X0).unwrap();
-        s.advance(&Arenstorf, &[], &[1.0, 5.0, ARENSTORF_PERIOD], |_, x| {
-            out.push(*x)
-        })
-        .unwrap();
-        let rk4 = Rk4 { dt: 1e-3 }
-            .integrate(&Arenstorf, 0.0, &ARENSTORF_X0, &[], 2.0)
-            .unwrap();
+        s.advance(&Arenstorf, &[], &[1.0, 5.0, ARENSTORF_PERIOD], |_, x| out.push(*x)).unwrap();
+        let rk4 = Rk4 { dt: 1e-3 }.integrate(&Arenstorf, 0.0, &ARENSTORF_X0, &[], 2.0).unwrap();
         (out, s.stats(), rk4)
     };
     let bits = |r: &(Vec<[f64; 4]>, Stats, [f64; 4])| {
-        let v: Vec<u64> =
-            r.0.iter()
-                .chain([&r.2])
-                .flatten()
-                .map(|v| v.to_bits())
-                .collect();
+        let v: Vec<u64> = r.0.iter().chain([&r.2]).flatten().map(|v| v.to_bits()).collect();
         (v, r.1)
     };
     assert_eq!(bits(&run()), bits(&run()));

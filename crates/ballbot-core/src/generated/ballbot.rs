@@ -20,7 +20,7 @@ pub const CACHE_LEN: usize = 45;
 ///
 /// Operations: 244 (79 intermediate terms).
 #[inline]
-pub fn cache<T: Real>(p: &[T; PARAM_LEN]) -> [T; 45] {
+pub fn cache<T: Real>(p: &[T; PARAM_LEN]) -> [T; CACHE_LEN] {
     let r_b = p[0];
     let m_b = p[1];
     let k_b = p[2];

@@ -5,92 +5,32 @@
 //! comparable. The seventh stage of an accepted step is the first stage of the
 //! next (FSAL), so a step costs six derivative evaluations.
 
-use super::{all_finite, lincomb, IntegrationError, Tableau};
+use super::{all_finite, lincomb, IntegrationError};
 use crate::{Dynamics, Real};
 
-const TABLEAU: Tableau<6> = Tableau {
-    a: [
-        [0.0; 6],
-        [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-        [
-            19372.0 / 6561.0,
-            -25360.0 / 2187.0,
-            64448.0 / 6561.0,
-            -212.0 / 729.0,
-            0.0,
-            0.0,
-        ],
-        [
-            9017.0 / 3168.0,
-            -355.0 / 33.0,
-            46732.0 / 5247.0,
-            49.0 / 176.0,
-            -5103.0 / 18656.0,
-            0.0,
-        ],
-    ],
-    c: [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0],
-};
-/// Fifth-order weights (the step taken).
-const B: [f64; 6] = [
-    35.0 / 384.0,
-    0.0,
-    500.0 / 1113.0,
-    125.0 / 192.0,
-    -2187.0 / 6784.0,
-    11.0 / 84.0,
-];
-/// Fifth- minus fourth-order weights over all seven stages (error estimate).
-const E: [f64; 7] = [
-    -71.0 / 57600.0,
-    0.0,
-    71.0 / 16695.0,
-    -71.0 / 1920.0,
-    17253.0 / 339200.0,
-    -22.0 / 525.0,
-    1.0 / 40.0,
-];
-/// Continuous extension of order 4: stage `j` weighs `sum_m P[j][m] theta^(m+1)`.
-const P: [[f64; 4]; 7] = [
-    [
-        1.0,
-        -8048581381.0 / 2820520608.0,
-        8663915743.0 / 2820520608.0,
-        -12715105075.0 / 11282082432.0,
-    ],
-    [0.0; 4],
-    [
-        0.0,
-        131558114200.0 / 32700410799.0,
-        -68118460800.0 / 10900136933.0,
-        87487479700.0 / 32700410799.0,
-    ],
-    [
-        0.0,
-        -1754552775.0 / 470086768.0,
-        14199869525.0 / 1410260304.0,
-        -10690763975.0 / 1880347072.0,
-    ],
-    [
-        0.0,
-        127303824393.0 / 49829197408.0,
-        -318862633887.0 / 49829197408.0,
-        701980252875.0 / 199316789632.0,
-    ],
-    [
-        0.0,
-        -282668133.0 / 205662961.0,
-        2019193451.0 / 616988883.0,
-        -1453857185.0 / 822651844.0,
-    ],
-    [
-        0.0,
-        40617522.0 / 29380423.0,
-        -110615467.0 / 29380423.0,
-        69997945.0 / 29380423.0,
-    ],
+// Butcher tableau, stages numbered 1 to 7 as in Hairer, Norsett & Wanner,
+// Table II.5.2. Stage 2 has zero weight in the solution, the error estimate
+// and the dense output, so `B`, `E` and `P` skip it.
+const C: [f64; 5] = [1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0];
+const A2: [f64; 1] = [1.0 / 5.0];
+const A3: [f64; 2] = [3.0 / 40.0, 9.0 / 40.0];
+const A4: [f64; 3] = [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0];
+const A5: [f64; 4] = [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0];
+const A6: [f64; 5] = [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0];
+/// Fifth-order weights of stages 1, 3, 4, 5, 6 (the step taken).
+const B: [f64; 5] = [35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0];
+/// Fifth- minus fourth-order weights of stages 1, 3, 4, 5, 6, 7.
+const E: [f64; 6] =
+    [-71.0 / 57600.0, 71.0 / 16695.0, -71.0 / 1920.0, 17253.0 / 339200.0, -22.0 / 525.0, 1.0 / 40.0];
+/// Continuous extension of order 4: stage `j` of 1, 3, 4, 5, 6, 7 weighs
+/// `sum_m P[j][m] theta^(m+1)` at `theta = (t - t_old) / h`.
+const P: [[f64; 4]; 6] = [
+    [1.0, -8048581381.0 / 2820520608.0, 8663915743.0 / 2820520608.0, -12715105075.0 / 11282082432.0],
+    [0.0, 131558114200.0 / 32700410799.0, -68118460800.0 / 10900136933.0, 87487479700.0 / 32700410799.0],
+    [0.0, -1754552775.0 / 470086768.0, 14199869525.0 / 1410260304.0, -10690763975.0 / 1880347072.0],
+    [0.0, 127303824393.0 / 49829197408.0, -318862633887.0 / 49829197408.0, 701980252875.0 / 199316789632.0],
+    [0.0, -282668133.0 / 205662961.0, 2019193451.0 / 616988883.0, -1453857185.0 / 822651844.0],
+    [0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 29380423.0],
 ];
 
 /// Tolerances and step-size control of [`Dopri5`].
@@ -156,24 +96,12 @@ impl<T: Real> Dopri5Options<T> {
         let checks = [
             (fin_pos(self.rtol), "rtol must be positive and finite"),
             (fin_pos(self.atol), "atol must be positive and finite"),
-            (
-                self.h0 >= zero && self.h0.is_finite(),
-                "h0 must be finite and >= 0 (0 = automatic)",
-            ),
+            (self.h0 >= zero && self.h0.is_finite(), "h0 must be finite and >= 0 (0 = automatic)"),
             (self.max_step > zero, "max_step must be positive"),
             (self.max_steps > 0, "max_steps must be at least 1"),
-            (
-                self.safety > zero && self.safety <= one,
-                "safety must be in (0, 1]",
-            ),
-            (
-                self.min_factor > zero && self.min_factor < one,
-                "min_factor must be in (0, 1)",
-            ),
-            (
-                self.max_factor > one && self.max_factor.is_finite(),
-                "max_factor must be finite and > 1",
-            ),
+            (self.safety > zero && self.safety <= one, "safety must be in (0, 1]"),
+            (self.min_factor > zero && self.min_factor < one, "min_factor must be in (0, 1)"),
+            (self.max_factor > one && self.max_factor.is_finite(), "max_factor must be finite and > 1"),
         ];
         match checks.iter().find(|(ok, _)| !ok) {
             Some(&(_, what)) => Err(IntegrationError::InvalidOptions(what)),
@@ -215,8 +143,8 @@ pub struct Dopri5<T, const N: usize, const M: usize> {
     h: T,
     t_old: T,
     x_old: [T; N],
-    /// Stages of the last accepted step; `k[6] = f(t, x, u)`.
-    k: [[T; N]; 7],
+    /// Stages 1, 3, 4, 5, 6, 7 of the last accepted step; `k[5] = f(t, x, u)`.
+    k: [[T; N]; 6],
     /// The input `k` was evaluated with; `None` before the first step.
     u: Option<[T; M]>,
     stats: Stats,
@@ -239,7 +167,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
             h: opts.h0,
             t_old: t0,
             x_old: *x0,
-            k: [[T::zero(); N]; 7],
+            k: [[T::zero(); N]; 6],
             u: None,
             stats: Stats::default(),
         })
@@ -262,12 +190,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
 
     /// Takes one accepted step, ending no later than `t_limit` (s), with input
     /// `u` held constant. On error the state is left at the last accepted step.
-    pub fn step<D>(
-        &mut self,
-        sys: &D,
-        u: &[T; M],
-        t_limit: T,
-    ) -> Result<StepInfo<T>, IntegrationError>
+    pub fn step<D>(&mut self, sys: &D, u: &[T; M], t_limit: T) -> Result<StepInfo<T>, IntegrationError>
     where
         D: Dynamics<T, N, M> + ?Sized,
     {
@@ -277,16 +200,15 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
                 "t_limit must be finite and after the current time",
             ));
         }
-        let mut k = [[T::zero(); N]; 7];
-        k[0] = match &self.u {
-            Some(v) if v == u => self.k[6],
+        let k1 = match &self.u {
+            Some(v) if v == u => self.k[5],
             _ => self.eval(sys, t, &x, u),
         };
-        if !all_finite(&k[0]) {
+        if !all_finite(&k1) {
             return Err(IntegrationError::NonFinite { t: t.to_f64() });
         }
         if self.h == T::zero() {
-            self.h = self.initial_step(sys, u, &k[0], t_limit);
+            self.h = self.initial_step(sys, u, &k1, t_limit);
         }
         let min_step = T::lit(10.0) * T::epsilon() * t.abs();
         let mut h = self.h.min(o.max_step).max(min_step);
@@ -296,23 +218,25 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
                 return Err(if non_finite {
                     IntegrationError::NonFinite { t: t.to_f64() }
                 } else {
-                    IntegrationError::StepTooSmall {
-                        t: t.to_f64(),
-                        h: h.to_f64(),
-                    }
+                    IntegrationError::StepTooSmall { t: t.to_f64(), h: h.to_f64() }
                 });
             }
             let t_new = (t + h).min(t_limit);
             h = t_new - t;
-            TABLEAU.stages(sys, t, &x, u, h, &mut k);
-            let x_new = lincomb(&x, h, &k[..6], &B.map(T::lit));
-            k[6] = sys.derivative(t_new, &x_new, u);
+            let c = C.map(|c| t + T::lit(c) * h);
+            let f = |t, x: &[T; N]| sys.derivative(t, x, u);
+            let k2 = f(c[0], &lincomb(&x, h, [&k1], A2.map(T::lit)));
+            let k3 = f(c[1], &lincomb(&x, h, [&k1, &k2], A3.map(T::lit)));
+            let k4 = f(c[2], &lincomb(&x, h, [&k1, &k2, &k3], A4.map(T::lit)));
+            let k5 = f(c[3], &lincomb(&x, h, [&k1, &k2, &k3, &k4], A5.map(T::lit)));
+            let k6 = f(c[4], &lincomb(&x, h, [&k1, &k2, &k3, &k4, &k5], A6.map(T::lit)));
+            let x_new = lincomb(&x, h, [&k1, &k3, &k4, &k5, &k6], B.map(T::lit));
+            let k7 = f(t_new, &x_new);
             self.stats.evaluations += 6;
 
-            let e = lincomb(&[T::zero(); N], h, &k, &E.map(T::lit));
-            let err = rms(N, |i| {
-                e[i] / (o.atol + o.rtol * x[i].abs().max(x_new[i].abs()))
-            });
+            let k = [k1, k3, k4, k5, k6, k7];
+            let e = lincomb(&[T::zero(); N], h, k.each_ref(), E.map(T::lit));
+            let err = rms(N, |i| e[i] / (o.atol + o.rtol * x[i].abs().max(x_new[i].abs())));
             non_finite = !(all_finite(&x_new) && err.is_finite());
             let factor = o.safety * err.powf(T::lit(-0.2));
             if err < T::one() && !non_finite {
@@ -343,10 +267,9 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
         }
         let h = self.t - self.t_old;
         let th = (t - self.t_old) / h;
-        let w = P.map(|p| {
-            th * (T::lit(p[0]) + th * (T::lit(p[1]) + th * (T::lit(p[2]) + th * T::lit(p[3]))))
-        });
-        lincomb(&self.x_old, h, &self.k, &w)
+        let w =
+            P.map(|p| th * (T::lit(p[0]) + th * (T::lit(p[1]) + th * (T::lit(p[2]) + th * T::lit(p[3])))));
+        lincomb(&self.x_old, h, self.k.each_ref(), w)
     }
 
     /// Integrates to the last of `times` (s; non-decreasing, none before
@@ -384,10 +307,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
             }
             let steps = attempts(&self.stats) - start;
             if steps >= self.opts.max_steps {
-                return Err(IntegrationError::MaxSteps {
-                    t: self.t.to_f64(),
-                    steps,
-                });
+                return Err(IntegrationError::MaxSteps { t: self.t.to_f64(), steps });
             }
             self.step(sys, u, t_end)?;
         }
@@ -414,13 +334,8 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
         let d0 = rms(N, |i| x0[i] / scale[i]);
         let d1 = rms(N, |i| f0[i] / scale[i]);
         let small = T::lit(1e-5);
-        let h0 = if d0 < small || d1 < small {
-            T::lit(1e-6)
-        } else {
-            T::lit(0.01) * d0 / d1
-        }
-        .min(interval);
-        let x1 = lincomb(&x0, h0, core::slice::from_ref(f0), &[T::one()]);
+        let h0 = if d0 < small || d1 < small { T::lit(1e-6) } else { T::lit(0.01) * d0 / d1 }.min(interval);
+        let x1 = lincomb(&x0, h0, [f0], [T::one()]);
         let f1 = self.eval(sys, t0 + h0, &x1, u);
         let d2 = rms(N, |i| (f1[i] - f0[i]) / scale[i]) / h0;
         let tiny = T::lit(1e-15);

@@ -1,4 +1,4 @@
-//! Time integration of [`Dynamics`] with the input held
+//! Time integration of [`Dynamics`](crate::Dynamics) with the input held
 //! constant over each step (zero-order hold).
 //!
 //! * [`Rk4`] / [`rk4_step`]: classic fixed-step fourth-order Runge–Kutta, for
@@ -16,7 +16,7 @@ mod rk4;
 pub use dopri5::{Dopri5, Dopri5Options, Stats, StepInfo};
 pub use rk4::{rk4_step, Rk4};
 
-use crate::{Dynamics, Real};
+use crate::Real;
 use core::fmt;
 
 /// Why an integration stopped before reaching its end time.
@@ -54,10 +54,9 @@ impl fmt::Display for IntegrationError {
             Self::MaxSteps { t, steps } => {
                 write!(f, "step limit reached at t = {t} s after {steps} steps")
             }
-            Self::StepTooSmall { t, h } => write!(
-                f,
-                "step size {h:e} s became too small at t = {t} s (singular or very stiff system?)"
-            ),
+            Self::StepTooSmall { t, h } => {
+                write!(f, "step size {h:e} s became too small at t = {t} s (singular or very stiff system?)")
+            }
             Self::InvalidOptions(what) => write!(f, "invalid integrator option: {what}"),
         }
     }
@@ -71,47 +70,11 @@ fn all_finite<T: Real, const N: usize>(x: &[T; N]) -> bool {
     x.iter().fold(true, |ok, v| ok & v.is_finite())
 }
 
-/// `x + h * sum_j c[j] * k[j]`, skipping zero coefficients.
+/// `x + h * sum_j c[j] * k[j]`.
 #[inline(always)]
-fn lincomb<T: Real, const N: usize>(x: &[T; N], h: T, k: &[[T; N]], c: &[T]) -> [T; N] {
-    let mut dy = [T::zero(); N];
-    for (kj, &cj) in k.iter().zip(c) {
-        if cj != T::zero() {
-            for (d, &v) in dy.iter_mut().zip(kj) {
-                *d += cj * v;
-            }
-        }
-    }
-    core::array::from_fn(|i| x[i] + h * dy[i])
-}
-
-/// The explicit part of a Butcher tableau with `S` stages.
-struct Tableau<const S: usize> {
-    /// Stage coefficients, strictly lower triangular.
-    a: [[f64; S]; S],
-    /// Stage times as fractions of the step.
-    c: [f64; S],
-}
-
-impl<const S: usize> Tableau<S> {
-    /// Fills `k[1..S]` given `k[0] = f(t, x, u)`:
-    /// `k[s] = f(t + c[s] h, x + h sum_j a[s][j] k[j])`.
-    #[inline(always)]
-    fn stages<T, D, const N: usize, const M: usize>(
-        &self,
-        sys: &D,
-        t: T,
-        x: &[T; N],
-        u: &[T; M],
-        h: T,
-        k: &mut [[T; N]],
-    ) where
-        T: Real,
-        D: Dynamics<T, N, M> + ?Sized,
-    {
-        for s in 1..S {
-            let xs = lincomb(x, h, &k[..s], &self.a[s].map(T::lit)[..s]);
-            k[s] = sys.derivative(t + T::lit(self.c[s]) * h, &xs, u);
-        }
-    }
+fn lincomb<T: Real, const N: usize, const S: usize>(x: &[T; N], h: T, k: [&[T; N]; S], c: [T; S]) -> [T; N] {
+    core::array::from_fn(|i| {
+        let dy = (1..S).fold(c[0] * k[0][i], |dy, j| dy + c[j] * k[j][i]);
+        x[i] + h * dy
+    })
 }

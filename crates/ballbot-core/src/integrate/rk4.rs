@@ -1,37 +1,23 @@
 //! Classic fixed-step fourth-order Runge–Kutta.
 
-use super::{all_finite, lincomb, IntegrationError, Tableau};
+use super::{all_finite, lincomb, IntegrationError};
 use crate::{Dynamics, Real};
-
-const TABLEAU: Tableau<4> = Tableau {
-    a: [
-        [0.0; 4],
-        [0.5, 0.0, 0.0, 0.0],
-        [0.0, 0.5, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-    ],
-    c: [0.0, 0.5, 0.5, 1.0],
-};
-const B: [f64; 4] = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0];
 
 /// One RK4 step of `dt` (s) from state `x` at time `t` (s) with input `u`
 /// held constant; four derivative evaluations.
 #[inline]
-pub fn rk4_step<T, D, const N: usize, const M: usize>(
-    sys: &D,
-    t: T,
-    x: &[T; N],
-    u: &[T; M],
-    dt: T,
-) -> [T; N]
+pub fn rk4_step<T, D, const N: usize, const M: usize>(sys: &D, t: T, x: &[T; N], u: &[T; M], dt: T) -> [T; N]
 where
     T: Real,
     D: Dynamics<T, N, M> + ?Sized,
 {
-    let mut k = [[T::zero(); N]; 4];
-    k[0] = sys.derivative(t, x, u);
-    TABLEAU.stages(sys, t, x, u, dt, &mut k);
-    lincomb(x, dt, &k, &B.map(T::lit))
+    let half = T::lit(0.5) * dt;
+    let k1 = sys.derivative(t, x, u);
+    let k2 = sys.derivative(t + half, &lincomb(x, half, [&k1], [T::one()]), u);
+    let k3 = sys.derivative(t + half, &lincomb(x, half, [&k2], [T::one()]), u);
+    let k4 = sys.derivative(t + dt, &lincomb(x, dt, [&k3], [T::one()]), u);
+    let b = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0].map(T::lit);
+    lincomb(x, dt, [&k1, &k2, &k3, &k4], b)
 }
 
 /// Fixed-step RK4 over an interval.
@@ -98,15 +84,11 @@ impl<T: Real> Rk4<T> {
     fn step_count(&self, t0: T, t_end: T) -> Result<usize, IntegrationError> {
         let dt = self.dt.to_f64();
         if !(dt > 0.0 && dt.is_finite()) {
-            return Err(IntegrationError::InvalidOptions(
-                "dt must be positive and finite",
-            ));
+            return Err(IntegrationError::InvalidOptions("dt must be positive and finite"));
         }
         let (t0, t_end) = (t0.to_f64(), t_end.to_f64());
         if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-            return Err(IntegrationError::InvalidOptions(
-                "t0 and t_end must be finite with t_end >= t0",
-            ));
+            return Err(IntegrationError::InvalidOptions("t0 and t_end must be finite with t_end >= t0"));
         }
         let steps = libm::ceil((t_end - t0) / dt * (1.0 - 2.0 * T::epsilon().to_f64()));
         if steps > 9_007_199_254_740_992.0 {

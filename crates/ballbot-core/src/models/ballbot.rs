@@ -220,11 +220,9 @@ impl<T: Real> BallbotParams<T> {
             ));
         }
         let (ix, iy, iz) = (self.body_inertia_x, self.body_inertia_y, self.body_inertia_z);
-        for (name, v, a, b) in [
-            ("body_inertia_x", ix, iy, iz),
-            ("body_inertia_y", iy, iz, ix),
-            ("body_inertia_z", iz, ix, iy),
-        ] {
+        for (name, v, a, b) in
+            [("body_inertia_x", ix, iy, iz), ("body_inertia_y", iy, iz, ix), ("body_inertia_z", iz, ix, iy)]
+        {
             if v > (a + b) * slack {
                 return Err(ParamError::new(
                     name,
@@ -235,7 +233,11 @@ impl<T: Real> BallbotParams<T> {
         }
         let right_angle = T::lit(core::f64::consts::FRAC_PI_2);
         if self.contact_zenith <= zero || self.contact_zenith >= right_angle {
-            return Err(ParamError::new("contact_zenith", self.contact_zenith, "must lie in (0, 90) degrees (in radians)"));
+            return Err(ParamError::new(
+                "contact_zenith",
+                self.contact_zenith,
+                "must lie in (0, 90) degrees (in radians)",
+            ));
         }
         if self.gravity < zero {
             return Err(ParamError::new("gravity", self.gravity, "must not be negative"));
@@ -300,7 +302,12 @@ impl<T: Real> Ballbot<T> {
 
     /// Mass matrix `M(q)` and forcing `F(q, q_dot, tau)` of `M q_ddot = F`.
     #[inline]
-    pub fn mass_matrix_and_forcing(&self, q: &[T; 5], q_dot: &[T; 5], tau: &[T; INPUTS]) -> ([[T; 5]; 5], [T; 5]) {
+    pub fn mass_matrix_and_forcing(
+        &self,
+        q: &[T; 5],
+        q_dot: &[T; 5],
+        tau: &[T; INPUTS],
+    ) -> ([[T; 5]; 5], [T; 5]) {
         gen::mass_matrix_and_forcing(&self.cache, q, q_dot, tau)
     }
 
@@ -331,7 +338,11 @@ impl<T: Real> Ballbot<T> {
 
     /// Exact Jacobians `(A, B)` of the state derivative at `(x, tau)`:
     /// `x_dot ~ f(x, tau) + A dx + B dtau`.
-    pub fn jacobians(&self, x: &[T; STATES], tau: &[T; INPUTS]) -> ([[T; STATES]; STATES], [[T; INPUTS]; STATES]) {
+    pub fn jacobians(
+        &self,
+        x: &[T; STATES],
+        tau: &[T; INPUTS],
+    ) -> ([[T; STATES]; STATES], [[T; INPUTS]; STATES]) {
         let (q, q_dot) = split_state(x);
         let (m, f) = self.mass_matrix_and_forcing(&q, &q_dot, tau);
         let q_ddot = cholesky_solve(&m, &f);
