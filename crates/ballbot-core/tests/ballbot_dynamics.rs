@@ -284,3 +284,45 @@ fn parameter_cache_matches_the_generated_order() {
     assert_eq!(BallbotParams::from_array(&p.to_array()), p);
     assert_eq!(BallbotParams::<f64>::NAMES.len(), gen::PARAM_LEN);
 }
+
+#[test]
+fn invalid_parameters_are_rejected_with_the_field_named() {
+    let ok = BallbotParams::<f64>::default();
+    assert!(ok.validate().is_ok());
+    type Spoil = fn(&mut BallbotParams<f64>);
+    let cases: [(Spoil, &str); 11] = [
+        (|p| p.ball_mass = -1.0, "ball_mass"),
+        (|p| p.ball_radius = 0.0, "ball_radius"),
+        (|p| p.wheel_spin_inertia = 0.0, "wheel_spin_inertia"),
+        (|p| p.body_inertia_z = -0.1, "body_inertia_z"),
+        (|p| p.body_com_height = f64::NAN, "body_com_height"),
+        (|p| p.gravity = f64::INFINITY, "gravity"),
+        (|p| p.gravity = -9.81, "gravity"),
+        (|p| p.contact_zenith = 0.0, "contact_zenith"),
+        (|p| p.contact_zenith = core::f64::consts::FRAC_PI_2, "contact_zenith"),
+        (|p| p.ball_inertia_factor = 0.9, "ball_inertia_factor"),
+        (|p| p.body_inertia_z = 1.0, "body_inertia_z"),
+    ];
+    for (spoil, field) in cases {
+        let mut p = ok;
+        spoil(&mut p);
+        let err = Ballbot::new(p).unwrap_err();
+        assert_eq!(err.field, field, "{err}");
+        assert!(err.to_string().contains(field), "{err}");
+    }
+}
+
+#[test]
+fn a_diverging_integration_returns_an_error() {
+    use ballbot_core::integrate::{IntegrationError, Rk4};
+    let model = default_model();
+    let mut x0 = [0.0; 10];
+    x0[3] = 0.3;
+    // 0.5 s steps are far beyond RK4's stability limit for 6.8 rad/s: the state explodes.
+    let err = Rk4 { dt: 0.5 }.integrate(&model, 0.0, &x0, &[0.0; 4], 1000.0).unwrap_err();
+    assert!(matches!(err, IntegrationError::NonFinite { .. }), "{err}");
+    // Dopri5 with a small step budget stops with an error instead of running on.
+    let opts = Dopri5Options { max_steps: 50, ..Dopri5Options::default() };
+    let err = opts.integrate(&model, 0.0, &x0, &[50.0; 4], 1000.0).unwrap_err();
+    assert!(matches!(err, IntegrationError::MaxSteps { .. } | IntegrationError::NonFinite { .. }), "{err}");
+}

@@ -278,14 +278,48 @@ pub struct Ballbot<T> {
     cache: [T; gen::CACHE_LEN],
 }
 
-/// Splits a state `(q, q_dot)` into its halves.
+/// A ballbot state in named halves; [`Dynamics`] works on its flat form
+/// `[x, y, psi_x, psi_y, psi_z, x_dot, y_dot, psi_x_dot, psi_y_dot, psi_z_dot]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallbotState<T> {
+    /// `q = (x, y, psi_x, psi_y, psi_z)` (m, m, rad, rad, rad).
+    pub q: [T; 5],
+    /// `q_dot` (m/s, m/s, rad/s, rad/s, rad/s).
+    pub q_dot: [T; 5],
+}
+
+impl<T: Real> BallbotState<T> {
+    /// At rest, upright, at the origin, heading 0.
+    pub fn upright() -> Self {
+        Self { q: [T::zero(); 5], q_dot: [T::zero(); 5] }
+    }
+
+    /// At rest with the body tilted by `psi_x` and `psi_y` (rad).
+    pub fn tilted(psi_x: T, psi_y: T) -> Self {
+        let mut s = Self::upright();
+        s.q[2] = psi_x;
+        s.q[3] = psi_y;
+        s
+    }
+
+    /// From the flat state vector.
+    #[inline(always)]
+    pub fn from_array(x: &[T; STATES]) -> Self {
+        Self { q: core::array::from_fn(|i| x[i]), q_dot: core::array::from_fn(|i| x[5 + i]) }
+    }
+
+    /// The flat state vector.
+    #[inline(always)]
+    pub fn to_array(&self) -> [T; STATES] {
+        core::array::from_fn(|i| if i < 5 { self.q[i] } else { self.q_dot[i - 5] })
+    }
+}
+
+/// Splits a flat state into `(q, q_dot)`.
 #[inline(always)]
-pub fn split_state<T: Copy>(x: &[T; STATES]) -> ([T; 5], [T; 5]) {
-    let mut q = [x[0]; 5];
-    let mut q_dot = [x[5]; 5];
-    q.copy_from_slice(&x[..5]);
-    q_dot.copy_from_slice(&x[5..]);
-    (q, q_dot)
+pub fn split_state<T: Real>(x: &[T; STATES]) -> ([T; 5], [T; 5]) {
+    let s = BallbotState::from_array(x);
+    (s.q, s.q_dot)
 }
 
 impl<T: Real> Ballbot<T> {
