@@ -9,20 +9,18 @@ differs from a fresh run instead of writing it.
     .venv/bin/python tests/reference/arenstorf_scipy.py [--check]
 """
 
-import argparse
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
 import scipy
 from scipy.integrate import solve_ivp
 
+from fixture_io import main
+
 MU = 0.012277471
 X0 = [0.994, 0.0, 0.0, -2.00158510637908252240537862224]
 PERIOD = 17.0652165601579625588917206249
 TOLERANCES = [1e-7, 1e-10]
-FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "arenstorf_scipy.json"
 
 
 def arenstorf(_t, x):
@@ -60,22 +58,5 @@ def reference():
     }
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="compare instead of writing")
-    args = parser.parse_args()
-    fresh = reference()
-    text = json.dumps(fresh, indent=2) + "\n"
-    if args.check:
-        if not FIXTURE.exists() or json.loads(FIXTURE.read_text()) != fresh:
-            print(f"{FIXTURE} is stale; rerun {Path(__file__).name} without --check", file=sys.stderr)
-            return 1
-        print(f"{FIXTURE} is up to date")
-        return 0
-    FIXTURE.write_text(text)
-    print(f"wrote {FIXTURE}")
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(__doc__, "arenstorf_scipy.json", reference))

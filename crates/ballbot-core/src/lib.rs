@@ -26,12 +26,15 @@
 //! # Ok::<(), ballbot_core::ParamError>(())
 //! ```
 #![no_std]
+#![forbid(unsafe_code)]
 
+pub mod control;
 pub mod generated;
 pub mod integrate;
 pub mod linalg;
 pub mod models;
 pub mod real;
+pub mod sim;
 pub mod system;
 
 pub use models::ballbot::{Ballbot, BallbotParams, BallbotState, ParamError};

@@ -61,6 +61,135 @@ pub fn mat_vec<T: Real, const R: usize, const C: usize>(a: &[[T; C]; R], x: &[T;
     y
 }
 
+/// A row-major `R x C` matrix.
+pub type Mat<T, const R: usize, const C: usize> = [[T; C]; R];
+
+/// The `N x N` identity.
+#[inline]
+pub fn identity<T: Real, const N: usize>() -> Mat<T, N, N> {
+    core::array::from_fn(|i| core::array::from_fn(|j| if i == j { T::one() } else { T::zero() }))
+}
+
+/// `A B`.
+#[inline]
+pub fn mat_mul<T: Real, const R: usize, const K: usize, const C: usize>(
+    a: &Mat<T, R, K>,
+    b: &Mat<T, K, C>,
+) -> Mat<T, R, C> {
+    let mut out = [[T::zero(); C]; R];
+    for (out_row, a_row) in out.iter_mut().zip(a) {
+        for (aik, b_row) in a_row.iter().zip(b) {
+            for (o, bkj) in out_row.iter_mut().zip(b_row) {
+                *o += *aik * *bkj;
+            }
+        }
+    }
+    out
+}
+
+/// `A^T`.
+#[inline]
+pub fn transpose<T: Real, const R: usize, const C: usize>(a: &Mat<T, R, C>) -> Mat<T, C, R> {
+    core::array::from_fn(|i| core::array::from_fn(|j| a[j][i]))
+}
+
+/// `alpha A + beta B`, element-wise.
+#[inline]
+pub fn lin_comb<T: Real, const R: usize, const C: usize>(
+    alpha: T,
+    a: &Mat<T, R, C>,
+    beta: T,
+    b: &Mat<T, R, C>,
+) -> Mat<T, R, C> {
+    core::array::from_fn(|i| core::array::from_fn(|j| alpha * a[i][j] + beta * b[i][j]))
+}
+
+/// `alpha A`.
+#[inline]
+pub fn scale<T: Real, const R: usize, const C: usize>(alpha: T, a: &Mat<T, R, C>) -> Mat<T, R, C> {
+    a.map(|row| row.map(|v| alpha * v))
+}
+
+/// `(A + A^T) / 2`.
+#[inline]
+pub fn symmetrize<T: Real, const N: usize>(a: &Mat<T, N, N>) -> Mat<T, N, N> {
+    let half = T::lit(0.5);
+    core::array::from_fn(|i| core::array::from_fn(|j| half * (a[i][j] + a[j][i])))
+}
+
+/// The largest absolute row sum (the induced infinity norm).
+#[inline]
+pub fn norm_inf<T: Real, const R: usize, const C: usize>(a: &Mat<T, R, C>) -> T {
+    a.iter().map(|row| row.iter().fold(T::zero(), |s, v| s + v.abs())).fold(T::zero(), T::max)
+}
+
+/// The largest absolute entry.
+#[inline]
+pub fn max_abs<T: Real, const R: usize, const C: usize>(a: &Mat<T, R, C>) -> T {
+    a.iter().flatten().fold(T::zero(), |m, v| m.max(v.abs()))
+}
+
+/// Solves `A X = B` by LU factorisation with partial pivoting.
+///
+/// Returns `None` when `A` is singular to working precision (a zero or
+/// non-finite pivot, or a pivot below `N eps max|A|`).
+// Index loops mirror the textbook elimination; iterator forms obscure it.
+#[allow(clippy::needless_range_loop)]
+pub fn lu_solve<T: Real, const N: usize, const K: usize>(
+    a: &Mat<T, N, N>,
+    b: &Mat<T, N, K>,
+) -> Option<Mat<T, N, K>> {
+    let mut lu = *a;
+    let mut x = *b;
+    let tiny = T::lit(N as f64) * T::epsilon() * max_abs(a);
+    for col in 0..N {
+        let mut piv = col;
+        for row in (col + 1)..N {
+            if lu[row][col].abs() > lu[piv][col].abs() {
+                piv = row;
+            }
+        }
+        let p = lu[piv][col];
+        if p.abs() <= tiny || !p.is_finite() {
+            return None;
+        }
+        lu.swap(col, piv);
+        x.swap(col, piv);
+        let inv = T::one() / p;
+        for row in (col + 1)..N {
+            let f = lu[row][col] * inv;
+            if f == T::zero() {
+                continue;
+            }
+            for k in col..N {
+                let v = lu[col][k];
+                lu[row][k] -= f * v;
+            }
+            for k in 0..K {
+                let v = x[col][k];
+                x[row][k] -= f * v;
+            }
+        }
+    }
+    for col in (0..N).rev() {
+        let inv = T::one() / lu[col][col];
+        for k in 0..K {
+            let mut s = x[col][k];
+            for j in (col + 1)..N {
+                s -= lu[col][j] * x[j][k];
+            }
+            x[col][k] = s * inv;
+        }
+    }
+    Some(x)
+}
+
+/// `A^-1`, or `None` when `A` is singular (see [`lu_solve`]).
+#[inline]
+pub fn inverse<T: Real, const N: usize>(a: &Mat<T, N, N>) -> Option<Mat<T, N, N>> {
+    lu_solve(a, &identity())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -74,6 +203,17 @@ mod tests {
         for (xi, ti) in x.iter().zip(&x_true) {
             assert!((xi - ti).abs() < 1e-14, "{x:?}");
         }
+    }
+
+    #[test]
+    fn lu_solves_with_pivoting_and_detects_singularity() {
+        let a = [[0.0, 2.0, 1.0], [1.0, 1.0, 0.0], [3.0, 0.0, 1.0]];
+        let inv = inverse(&a).unwrap();
+        let prod = mat_mul(&a, &inv);
+        let eye: Mat<f64, 3, 3> = identity();
+        assert!(max_abs(&lin_comb(1.0, &prod, -1.0, &eye)) < 1e-15);
+        assert!(inverse(&[[1.0, 2.0], [2.0, 4.0]]).is_none());
+        assert!(inverse(&[[f64::NAN, 0.0], [0.0, 1.0]]).is_none());
     }
 
     #[test]

@@ -32,6 +32,8 @@ pub trait Real:
     fn sin(self) -> Self;
     /// Cosine (radians).
     fn cos(self) -> Self;
+    /// Arc cosine (radians); NaN outside [-1, 1].
+    fn acos(self) -> Self;
     /// Square root; NaN for negative input.
     fn sqrt(self) -> Self;
     /// Absolute value.
@@ -74,7 +76,7 @@ pub trait Real:
 }
 
 macro_rules! impl_real {
-    ($t:ty, $sin:path, $cos:path, $sqrt:path, $abs:path, $pow:path) => {
+    ($t:ty, $sin:path, $cos:path, $acos:path, $sqrt:path, $abs:path, $pow:path) => {
         impl Real for $t {
             #[inline(always)]
             fn lit(x: f64) -> Self {
@@ -91,6 +93,10 @@ macro_rules! impl_real {
             #[inline(always)]
             fn cos(self) -> Self {
                 $cos(self)
+            }
+            #[inline(always)]
+            fn acos(self) -> Self {
+                $acos(self)
             }
             #[inline(always)]
             fn sqrt(self) -> Self {
@@ -116,5 +122,5 @@ macro_rules! impl_real {
     };
 }
 
-impl_real!(f32, libm::sinf, libm::cosf, libm::sqrtf, libm::fabsf, libm::powf);
-impl_real!(f64, libm::sin, libm::cos, libm::sqrt, libm::fabs, libm::pow);
+impl_real!(f32, libm::sinf, libm::cosf, libm::acosf, libm::sqrtf, libm::fabsf, libm::powf);
+impl_real!(f64, libm::sin, libm::cos, libm::acos, libm::sqrt, libm::fabs, libm::pow);

@@ -2,6 +2,7 @@
 
 mod common;
 
+use ballbot_core::control::Linearize;
 use ballbot_core::generated::ballbot as gen;
 use ballbot_core::integrate::Dopri5Options;
 use ballbot_core::models::ballbot::split_state;

@@ -11,9 +11,11 @@
 
 use core::fmt;
 
+use crate::control::Linearize;
 use crate::generated::ballbot as gen;
 use crate::linalg::cholesky_solve;
 use crate::real::Real;
+use crate::sim::BodyTilt;
 use crate::system::Dynamics;
 
 /// Number of states: `(q, q_dot)`.
@@ -370,9 +372,25 @@ impl<T: Real> Ballbot<T> {
         gen::ball_angular_velocity(&self.cache, &q_dot)
     }
 
-    /// Exact Jacobians `(A, B)` of the state derivative at `(x, tau)`:
-    /// `x_dot ~ f(x, tau) + A dx + B dtau`.
-    pub fn jacobians(
+    /// The input matrix `B(q) = dF/dtau` (5 x 4): the generalised force of
+    /// unit wheel torques.
+    pub fn input_matrix(&self, q: &[T; 5]) -> [[T; INPUTS]; 5] {
+        gen::input_matrix(&self.cache, q)
+    }
+}
+
+impl<T: Real> BodyTilt<T, STATES> for Ballbot<T> {
+    /// `acos(cos psi_x cos psi_y)`: the angle between the body's z axis and
+    /// the vertical (rad).
+    #[inline]
+    fn tilt(&self, x: &[T; STATES]) -> T {
+        (x[2].cos() * x[3].cos()).acos()
+    }
+}
+
+impl<T: Real> Linearize<T, STATES, INPUTS> for Ballbot<T> {
+    /// Exact Jacobians from the generated `dM/dq`, `dF/dq`, `dF/dq_dot` and `B(q)`.
+    fn jacobians(
         &self,
         x: &[T; STATES],
         tau: &[T; INPUTS],

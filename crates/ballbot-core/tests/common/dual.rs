@@ -80,6 +80,9 @@ impl Real for Dual {
     fn cos(self) -> Self {
         Self::new(self.v.cos(), -self.d * self.v.sin())
     }
+    fn acos(self) -> Self {
+        Self::new(self.v.acos(), -self.d / (1.0 - self.v * self.v).sqrt())
+    }
     fn sqrt(self) -> Self {
         let s = self.v.sqrt();
         Self::new(s, self.d / (2.0 * s))

@@ -1,0 +1,29 @@
+//! Controllers and what designing them needs: linearisation, Riccati
+//! solvers, LQR gains, PID loops with the ballbot's wheel mixer.
+//!
+//! Everything here is `no_std` and allocation-free; a controller step does
+//! a fixed amount of arithmetic.
+
+pub mod linearize;
+pub mod lqr;
+pub mod mixer;
+pub mod pid;
+pub mod riccati;
+
+pub use linearize::{discretize_zoh, linearize, Linearization, Linearize};
+pub use lqr::{dlqr, expand_gain, lqr, select_inputs, select_states, StateFeedback};
+pub use mixer::WheelMixer;
+pub use pid::{BallbotPid, Pid, PidGains, PositionLoop};
+pub use riccati::{solve_care, solve_dare, RiccatiError, RiccatiSolution};
+
+use crate::real::Real;
+
+/// A discrete-time controller sampled at a fixed rate.
+pub trait Controller<T: Real, const N: usize, const M: usize> {
+    /// The command for the measured state `x` at time `t` (s); `dt` (s) is
+    /// the sample period, the time since the previous call.
+    fn update(&mut self, t: T, dt: T, x: &[T; N]) -> [T; M];
+
+    /// Forgets internal state (integrators, filters) before a new run.
+    fn reset(&mut self) {}
+}

@@ -1,0 +1,286 @@
+//! PID loops: one axis, and the ballbot's tilt/heading controller with an
+//! optional position loop.
+
+use super::linearize::linearize;
+use super::mixer::WheelMixer;
+use super::Controller;
+use crate::models::ballbot::{Ballbot, INPUTS, STATES};
+use crate::real::Real;
+
+/// Gains and limits of one PID axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PidGains<T> {
+    /// Proportional gain (output per unit error).
+    pub kp: T,
+    /// Integral gain (output per unit error and second).
+    pub ki: T,
+    /// Derivative gain (output per unit error rate, s).
+    pub kd: T,
+    /// Time constant of the first-order low-pass on the derivative (s); 0
+    /// for none.
+    pub derivative_filter: T,
+    /// Largest output magnitude; infinite for none. The integral stops
+    /// accumulating while the output is pinned at this limit (anti-windup).
+    pub output_limit: T,
+}
+
+impl<T: Real> PidGains<T> {
+    /// Gains with no filter and no limit.
+    pub fn new(kp: T, ki: T, kd: T) -> Self {
+        Self { kp, ki, kd, derivative_filter: T::zero(), output_limit: T::lit(f64::INFINITY) }
+    }
+}
+
+/// One PID axis: derivative on the measurement (a set-point step does not
+/// kick), optional low-pass on it, output limit with conditional
+/// integration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pid<T> {
+    /// Gains and limits.
+    pub gains: PidGains<T>,
+    integral: T,
+    filtered_rate: T,
+    previous: Option<T>,
+    terms: [T; 3],
+}
+
+impl<T: Real> Pid<T> {
+    /// A PID at rest.
+    pub fn new(gains: PidGains<T>) -> Self {
+        Self { gains, integral: T::zero(), filtered_rate: T::zero(), previous: None, terms: [T::zero(); 3] }
+    }
+
+    /// The output for `setpoint` and `measurement`, differencing the
+    /// measurement for the derivative (zero on the first call). `dt` (s).
+    pub fn update(&mut self, setpoint: T, measurement: T, dt: T) -> T {
+        let rate = match self.previous {
+            Some(prev) => (measurement - prev) / dt,
+            None => T::zero(),
+        };
+        self.update_with_rate(setpoint, measurement, rate, dt)
+    }
+
+    /// The output when the measurement's rate is measured too (a gyro, or
+    /// the simulated state).
+    pub fn update_with_rate(&mut self, setpoint: T, measurement: T, rate: T, dt: T) -> T {
+        let g = &self.gains;
+        let error = setpoint - measurement;
+        self.previous = Some(measurement);
+        let alpha = dt / (g.derivative_filter + dt);
+        self.filtered_rate += alpha * (rate - self.filtered_rate);
+        let p = g.kp * error;
+        let d = -g.kd * self.filtered_rate;
+        let integral = self.integral + error * dt;
+        let unclamped = p + g.ki * integral + d;
+        // Conditional integration: hold the integral while it would push
+        // the output further past its limit.
+        let winding = unclamped.abs() > g.output_limit && (error > T::zero()) == (unclamped > T::zero());
+        if !winding {
+            self.integral = integral;
+        }
+        let i = g.ki * self.integral;
+        self.terms = [p, i, d];
+        (p + i + d).max(-g.output_limit).min(g.output_limit)
+    }
+
+    /// The proportional, integral and derivative terms of the last output.
+    pub fn terms(&self) -> [T; 3] {
+        self.terms
+    }
+
+    /// Clears the integral, the filter and the previous measurement.
+    pub fn reset(&mut self) {
+        *self = Self::new(self.gains);
+    }
+}
+
+/// The outer loop of [`BallbotPid`]: ball position errors (m) to tilt
+/// set-points (rad).
+///
+/// The `x` loop sets `psi_y` and the `y` loop sets `psi_x`. With
+/// `R = Rx Ry Rz` a positive `psi_y` leans the body towards +x but a positive
+/// `psi_x` towards -y, so the `y` gains are negative
+/// ([`BallbotPid::position_hold`] gets the signs from the model). Limit
+/// the lean with the gains' `output_limit`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PositionLoop<T> {
+    /// Along world x.
+    pub x: Pid<T>,
+    /// Along world y.
+    pub y: Pid<T>,
+    /// Target ball position `(x, y)` (m).
+    pub target: [T; 2],
+}
+
+/// The per-axis linear plant seen by the PID loops at the upright.
+struct AxisPlant<T> {
+    /// `d psi_ddot / d psi` for psi_x, psi_y, psi_z (1/s^2).
+    stiffness: [T; 3],
+    /// `d psi_ddot / d u` per unit mixed axis torque (1/(kg m^2)).
+    gain: [T; 3],
+    /// Ball acceleration per radian of held lean: x per psi_y, y per psi_x (m/s^2).
+    lean_acceleration: [T; 2],
+}
+
+impl<T: Real> AxisPlant<T> {
+    fn of(model: &Ballbot<T>, mixer: &WheelMixer<T>) -> Self {
+        let lin = linearize(model, &[T::zero(); STATES], &[T::zero(); INPUTS]);
+        // Response of state derivative `row` to a unit torque on `axis`.
+        let per_axis = |row: usize, axis: usize| {
+            (0..INPUTS).fold(T::zero(), |s, w| s + lin.b[row][w] * mixer.matrix[w][axis])
+        };
+        let stiffness = [lin.a[7][2], lin.a[8][3], lin.a[9][4]];
+        let gain = [per_axis(7, 0), per_axis(8, 1), per_axis(9, 2)];
+        // Holding psi needs u = -a psi / b; the ball then accelerates by
+        // dx_ddot/dpsi + (dx_ddot/du) u.
+        let lean = |ball_row: usize, psi: usize, axis: usize| {
+            lin.a[ball_row][psi] - per_axis(ball_row, axis) * stiffness[axis] / gain[axis]
+        };
+        Self { stiffness, gain, lean_acceleration: [lean(5, 3, 1), lean(6, 2, 0)] }
+    }
+}
+
+/// The thesis's balance controller: a PID per body angle, its output mixed
+/// to the four wheels, optionally below a position loop.
+///
+/// The derivative terms use the measured angle rates from the state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallbotPid<T> {
+    /// On `psi_x` (axis output in N m).
+    pub tilt_x: Pid<T>,
+    /// On `psi_y` (axis output in N m).
+    pub tilt_y: Pid<T>,
+    /// On `psi_z` (axis output in N m).
+    pub heading: Pid<T>,
+    /// Heading set-point (rad).
+    pub heading_target: T,
+    /// Optional position loop giving the tilt set-points (else upright).
+    pub position: Option<PositionLoop<T>>,
+    /// Axis torques to wheel torques.
+    pub mixer: WheelMixer<T>,
+}
+
+impl<T: Real> BallbotPid<T> {
+    /// Tilt and heading loops with the given gains, no position loop.
+    pub fn new(tilt: PidGains<T>, heading: PidGains<T>, mixer: WheelMixer<T>) -> Self {
+        Self::axes(tilt, tilt, heading, mixer)
+    }
+
+    fn axes(tilt_x: PidGains<T>, tilt_y: PidGains<T>, heading: PidGains<T>, mixer: WheelMixer<T>) -> Self {
+        Self {
+            tilt_x: Pid::new(tilt_x),
+            tilt_y: Pid::new(tilt_y),
+            heading: Pid::new(heading),
+            heading_target: T::zero(),
+            position: None,
+            mixer,
+        }
+    }
+
+    /// Balancing gains by pole placement on the model linearised at the
+    /// upright.
+    ///
+    /// With the mixer, each angle obeys `psi_ddot = a psi + b u` about the
+    /// upright (`a` the gravity term, 0 for the heading; `b` the angular
+    /// acceleration per unit axis torque); PID feedback
+    /// `u = -(kp psi + ki int psi + kd psi_dot)` makes it
+    /// `s^3 + b kd s^2 + (b kp - a) s + b ki`, placed at a triple pole
+    /// `(s + w)^3`: `kd = 3w / b`, `kp = (3 w^2 + a) / b`, `ki = w^3 / b`.
+    /// `tilt_bandwidth` and `heading_bandwidth` are those `w` (rad/s); the
+    /// tilt one should exceed the unstable eigenvalue. No position loop: the
+    /// ball drifts. `None` if the mixer cannot be formed.
+    pub fn pole_placement(model: &Ballbot<T>, tilt_bandwidth: T, heading_bandwidth: T) -> Option<Self> {
+        let mixer = WheelMixer::for_model(model)?;
+        let plant = AxisPlant::of(model, &mixer);
+        let three = T::lit(3.0);
+        let pid = |axis: usize, w: T| {
+            let (a, b) = (plant.stiffness[axis], plant.gain[axis]);
+            PidGains::new((three * w * w + a) / b, w * w * w / b, three * w / b)
+        };
+        Some(Self::axes(pid(0, tilt_bandwidth), pid(1, tilt_bandwidth), pid(2, heading_bandwidth), mixer))
+    }
+
+    /// Position-holding gains by pole placement: PD tilt loops at a double
+    /// pole `w` = `tilt_bandwidth` (`kp = (w^2 + a) / b`, `kd = 2w / b`), the
+    /// heading PID of [`Self::pole_placement`], and a PD position loop
+    /// above them at a double pole `position_bandwidth` (rad/s), leaning at
+    /// most `max_lean` (rad).
+    ///
+    /// A PD tilt loop holds a lean set-point `r` at `psi = g r`,
+    /// `g = b kp / (b kp - a)`, and holding `psi` accelerates the ball by
+    /// `c psi` (from the linearisation, with the torque that holds the
+    /// lean); so the position loop `r = kp_p e - kd_p v` sees
+    /// `s^2 + c g kd_p s + c g kp_p`. The tilt loops carry no integral: its
+    /// slow zero would sit close to the position loop and make the cascade
+    /// oscillate. Keep `position_bandwidth` well below the tilt one (about a
+    /// tenth).
+    pub fn position_hold(
+        model: &Ballbot<T>,
+        tilt_bandwidth: T,
+        heading_bandwidth: T,
+        position_bandwidth: T,
+        max_lean: T,
+    ) -> Option<Self> {
+        let mut pid = Self::pole_placement(model, tilt_bandwidth, heading_bandwidth)?;
+        let plant = AxisPlant::of(model, &pid.mixer);
+        let (w, wp) = (tilt_bandwidth, position_bandwidth);
+        let pd = |axis: usize| {
+            let (a, b) = (plant.stiffness[axis], plant.gain[axis]);
+            PidGains::new((w * w + a) / b, T::zero(), (w + w) / b)
+        };
+        // Ball acceleration per unit lean set-point, through the PD tilt loop.
+        let outer = |axis: usize, c: T| {
+            let inner = pd(axis);
+            let b_kp = plant.gain[axis] * inner.kp;
+            let cg = c * b_kp / (b_kp - plant.stiffness[axis]);
+            PidGains {
+                kp: wp * wp / cg,
+                ki: T::zero(),
+                kd: (wp + wp) / cg,
+                derivative_filter: T::zero(),
+                output_limit: max_lean,
+            }
+        };
+        pid.tilt_x = Pid::new(pd(0));
+        pid.tilt_y = Pid::new(pd(1));
+        pid.position = Some(PositionLoop {
+            x: Pid::new(outer(1, plant.lean_acceleration[0])),
+            y: Pid::new(outer(0, plant.lean_acceleration[1])),
+            target: [T::zero(); 2],
+        });
+        Some(pid)
+    }
+
+    /// The axis torques `(psi_x, psi_y, psi_z)` of the last update (N m).
+    pub fn axis_terms(&self) -> [[T; 3]; 3] {
+        [self.tilt_x.terms(), self.tilt_y.terms(), self.heading.terms()]
+    }
+}
+
+impl<T: Real> Controller<T, STATES, INPUTS> for BallbotPid<T> {
+    fn update(&mut self, _t: T, dt: T, x: &[T; STATES]) -> [T; INPUTS] {
+        let (psi_y_target, psi_x_target) = match &mut self.position {
+            Some(pos) => (
+                pos.x.update_with_rate(pos.target[0], x[0], x[5], dt),
+                pos.y.update_with_rate(pos.target[1], x[1], x[6], dt),
+            ),
+            None => (T::zero(), T::zero()),
+        };
+        let axes = [
+            self.tilt_x.update_with_rate(psi_x_target, x[2], x[7], dt),
+            self.tilt_y.update_with_rate(psi_y_target, x[3], x[8], dt),
+            self.heading.update_with_rate(self.heading_target, x[4], x[9], dt),
+        ];
+        self.mixer.mix(&axes)
+    }
+
+    fn reset(&mut self) {
+        self.tilt_x.reset();
+        self.tilt_y.reset();
+        self.heading.reset();
+        if let Some(pos) = &mut self.position {
+            pos.x.reset();
+            pos.y.reset();
+        }
+    }
+}

@@ -1,0 +1,61 @@
+//! The hot path allocates nothing: a counting global allocator watches one
+//! derivative, one RK4 step and one step of each controller.
+
+// A global allocator cannot be written without `unsafe`; this test binary
+// is the only place in the workspace that needs it.
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use ballbot_core::control::{linearize, lqr, BallbotPid, Controller, StateFeedback};
+use ballbot_core::integrate::rk4_step;
+use ballbot_core::linalg::{identity, Mat};
+use ballbot_core::{Ballbot, BallbotParams, Dynamics};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// Forwarding only: every call goes straight to the system allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    f();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+#[test]
+fn hot_path_allocates_nothing() {
+    let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
+    let lin = linearize(&model, &[0.0; 10], &[0.0; 4]);
+    let eye10: Mat<f64, 10, 10> = identity();
+    let eye4: Mat<f64, 4, 4> = identity();
+    let mut lqr_ctrl = StateFeedback::new(lqr(&lin.a, &lin.b, &eye10, &eye4, None).unwrap().k);
+    let mut pid = BallbotPid::position_hold(&model, 8.0, 4.0, 0.7, 0.15).unwrap();
+    let x = [0.1, 0.0, 0.05, -0.02, 0.1, 0.0, 0.3, 0.1, 0.0, -0.2];
+    let tau = [0.1, 0.2, -0.1, 0.0];
+    let mut sink = 0.0;
+    let n = allocations_during(|| {
+        sink += model.derivative(0.0, &x, &tau)[5];
+        sink += rk4_step(&model, 0.0, &x, &tau, 1e-3)[5];
+        sink += lqr_ctrl.update(0.0, 1e-3, &x)[0];
+        sink += pid.update(0.0, 1e-3, &x)[0];
+    });
+    assert!(sink.is_finite());
+    assert_eq!(n, 0, "{n} allocations on the hot path");
+    // The counter works: a Vec is seen.
+    assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 16]))) > 0);
+}
