@@ -39,6 +39,7 @@ def functions(eq: model.Equations):
     energy = polys([eq.kinetic_energy, eq.potential_energy])
     speeds = polys(eq.wheel_speeds)
     w_ball = polys(eq.ball_angular_velocity)
+    com_jac = polys(eq.body_com_jacobian)
     dM = [p.diff(a) for a in model.Q[2:] for p in M]
     dF_dq = [F[i].diff(a) for i in range(5) for a in model.Q[2:]]
     dF_du = [F[i].diff(u) for i in range(5) for u in model.U]
@@ -89,6 +90,12 @@ def functions(eq: model.Equations):
             "wheel_speeds",
             "Wheel spin rates `theta_i_dot` relative to the body (rad/s).",
             [q, qd], [Output("theta_dot", (4,), ex(speeds))],
+        ),
+        Function(
+            "body_com_jacobian",
+            "`J(q)` with `v_com = J q_dot`: the world velocity of the body's centre of\n"
+            "mass. A force `f` (N) there has the generalised force `J^T f`.",
+            [q], [Output("J (3 x 5)", (3, 5), ex(com_jac))],
         ),
         Function(
             "ball_angular_velocity",

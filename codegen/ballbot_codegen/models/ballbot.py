@@ -106,7 +106,6 @@ def kinematics() -> Kinematics:
 
 
 def bodies(k: Kinematics) -> list[Body]:
-    x, y = Q[0], Q[1]
     xd, yd = U[0], U[1]
     v_c = sp.Matrix([xd, yd, 0])
     w_body_world = k.R * k.w_body
@@ -151,6 +150,7 @@ class Equations:
     potential_energy: sp.Expr
     wheel_speeds: sp.Matrix
     ball_angular_velocity: sp.Matrix
+    body_com_jacobian: sp.Matrix  # d v_com / d q_dot, 3 x 5 (W components)
 
 
 def kane(bs: list[Body], generalised_active: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
@@ -186,4 +186,5 @@ def derive() -> Equations:
         potential_energy=V,
         wheel_speeds=speeds,
         ball_angular_velocity=k.w_ball,
+        body_com_jacobian=bs[1].v.jacobian(U),
     )

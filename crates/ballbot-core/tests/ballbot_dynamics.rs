@@ -327,3 +327,55 @@ fn a_diverging_integration_returns_an_error() {
     let err = opts.integrate(&model, 0.0, &x0, &[50.0; 4], 1000.0).unwrap_err();
     assert!(matches!(err, IntegrationError::MaxSteps { .. } | IntegrationError::NonFinite { .. }), "{err}");
 }
+
+#[test]
+fn a_push_does_work_at_the_body_centre_of_mass() {
+    use ballbot_core::models::ballbot::Pushed;
+    let p = BallbotParams::default();
+    let model = Ballbot::new(p).unwrap();
+    let mut rng = Rng::new(23);
+    for _ in 0..50 {
+        let x = rng.state();
+        let tau = rng.torques();
+        let force = [rng.uniform(-20.0, 20.0), rng.uniform(-20.0, 20.0), rng.uniform(-20.0, 20.0)];
+        let pushed = Pushed { model: &model, force };
+        let x_dot = pushed.derivative(0.0, &x, &tau);
+        // Velocity of the centre of mass, exactly, from the kinetic energy's
+        // own kinematics: v = J q_dot, cross-checked by the push power below.
+        let (q, q_dot) = split_state(&x);
+        let q_f = model.generalised_force_at_com(&q, &force);
+        let push_power: f64 = q_f.iter().zip(&q_dot).map(|(a, b)| a * b).sum();
+        let motor_power: f64 = model.wheel_speeds(&x).iter().zip(&tau).map(|(w, t)| w * t).sum();
+        let rate = energy_rate(&p, &x, &x_dot);
+        assert!((rate - motor_power - push_power).abs() < 1e-9 * (1.0 + push_power.abs() + rate.abs()));
+        // A vertical push does the work of lifting: f_z times the CoM's vertical speed,
+        // which is the rate of change of the body's potential energy divided by m g.
+        let up = Pushed { model: &model, force: [0.0, 0.0, 1.0] };
+        let lift: f64 =
+            model.generalised_force_at_com(&q, &up.force).iter().zip(&q_dot).map(|(a, b)| a * b).sum();
+        let xd: [Dual; 10] = core::array::from_fn(|i| Dual::new(x[i], if i < 5 { q_dot[i] } else { 0.0 }));
+        let body_only = BallbotParams { wheel_mass: 1e-300, ..p };
+        let (_, v) = dual_model(&body_only).energy(&xd);
+        assert!(
+            (lift - v.d / (p.gravity * p.body_mass)).abs() < 1e-9,
+            "{lift} vs {}",
+            v.d / (p.gravity * p.body_mass)
+        );
+    }
+}
+
+#[test]
+fn an_impulse_is_the_limit_of_a_short_push() {
+    use ballbot_core::integrate::rk4_step;
+    use ballbot_core::models::ballbot::Pushed;
+    let model = default_model();
+    let x = [0.0, 0.0, 0.1, -0.05, 0.2, 0.1, 0.0, 0.3, -0.2, 0.1];
+    let impulse = [3.0, -2.0, 0.5];
+    let jump = model.velocity_jump_at_com(&x, &impulse);
+    let dt = 1e-7;
+    let push = Pushed { model: &model, force: impulse.map(|p| p / dt) };
+    let after = rk4_step(&push, 0.0, &x, &[0.0; 4], dt);
+    let jump_fd: Vec<f64> = (0..5).map(|i| after[5 + i] - x[5 + i]).collect();
+    // The short push also feels the ordinary dynamics for 1e-7 s: O(1e-7) error.
+    assert!(rel_err(&jump, &jump_fd, 1.0) < 1e-5, "{jump:?} vs {jump_fd:?}");
+}

@@ -14,7 +14,7 @@ use crate::real::Real;
 pub const PARAM_LEN: usize = 14;
 
 /// Length of the parameter cache.
-pub const CACHE_LEN: usize = 45;
+pub const CACHE_LEN: usize = 46;
 
 /// Parameter-only terms, computed once per parameter set (`BallbotParams::to_array` order).
 ///
@@ -115,7 +115,7 @@ pub fn cache<T: Real>(p: &[T; PARAM_LEN]) -> [T; CACHE_LEN] {
     let t76 = t2 * (t75 + t9);
     let t77 = t2 * (t14 + t75 - t14 * t3);
     let t78 = t2 * (t1 * t9 + t3 * t36 + t3 * t41 + t3 * t57 + t36 + t37 * t43 + t41 + t44 + t50 + t67 - T::lit(2.0) * J_wt * t37);
-    [t7, t10 * t8, t10, t12, t7 * t8, t13, t15, t18, t15 * t8, t19, T::lit(2.0) * t18, t0 * t2 * (r_w * t4 + t22 - t20 - t21), g * t18, t23 * t7, t2 * t24, T::lit(2.0) * t52, T::lit(2.0) * t53, r_b * t12, t53, T::lit(4.0) * t52, t15 * t23, T::lit(4.0) * t53, -(t2 * (t32 + t54 + t63 - t55)), r_b * t13, t0 * t64, t65, T::lit(2.0) * t65, t14 * t64, t2 * (t63 + t66 + t67), t2 * (t55 + t66 + t71), t19 * t8, T::lit(2.0) * t72, t73, t76, -t77, t72, t78, t73 / T::lit(2.0), t78 / T::lit(2.0), -(t77 / T::lit(2.0)), t76 / T::lit(2.0), t53 / T::lit(2.0), t72 / T::lit(2.0), J_ws * t6, T::one() / r_b]
+    [t7, t10 * t8, t10, t12, t7 * t8, t13, t15, t18, t15 * t8, t19, T::lit(2.0) * t18, t0 * t2 * (r_w * t4 + t22 - t20 - t21), g * t18, t23 * t7, t2 * t24, T::lit(2.0) * t52, T::lit(2.0) * t53, r_b * t12, t53, T::lit(4.0) * t52, t15 * t23, T::lit(4.0) * t53, -(t2 * (t32 + t54 + t63 - t55)), r_b * t13, t0 * t64, t65, T::lit(2.0) * t65, t14 * t64, t2 * (t63 + t66 + t67), t2 * (t55 + t66 + t71), t19 * t8, T::lit(2.0) * t72, t73, t76, -t77, t72, t78, t73 / T::lit(2.0), t78 / T::lit(2.0), -(t77 / T::lit(2.0)), t76 / T::lit(2.0), t53 / T::lit(2.0), t72 / T::lit(2.0), J_ws * t6, l, T::one() / r_b]
 }
 
 /// Mass matrix `M(q)` (SI units of each row's equation) and forcing
@@ -635,13 +635,33 @@ pub fn wheel_speeds<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> 
     [t1 + t12 - t13 - t4 - t7 - t8, t14 + t16 + t17 - t13 - t15 - t18, t4 + t7 + t8 - t1 - t12 - t13, t15 + t18 - t13 - t14 - t16 - t17]
 }
 
+/// `J(q)` with `v_com = J q_dot`: the world velocity of the body's centre of
+/// mass. A force `f` (N) there has the generalised force `J^T f`.
+///
+/// Operations: 9 (2 intermediate terms).
+#[inline]
+pub fn body_com_jacobian<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5]) -> [[T; 5]; 3] {
+    let k_44 = k[44];
+    let s_psi_x = q[2].sin();
+    let c_psi_x = q[2].cos();
+    let s_psi_y = q[3].sin();
+    let c_psi_y = q[3].cos();
+    let t0 = c_psi_y * k_44;
+    let t1 = k_44 * s_psi_y;
+    [
+        [T::lit(1.0), T::lit(0.0), T::lit(0.0), t0, T::lit(0.0)],
+        [T::lit(0.0), T::lit(1.0), -(c_psi_x * t0), s_psi_x * t1, T::lit(0.0)],
+        [T::lit(0.0), T::lit(0.0), -(s_psi_x * t0), -(c_psi_x * t1), T::lit(0.0)],
+    ]
+}
+
 /// Angular velocity of the ball in the world frame (rad/s).
 ///
 /// Operations: 3 (0 intermediate terms).
 #[inline]
 pub fn ball_angular_velocity<T: Real>(k: &[T; CACHE_LEN], q_dot: &[T; 5]) -> [T; 3] {
-    let k_44 = k[44];
+    let k_45 = k[45];
     let x_dot = q_dot[0];
     let y_dot = q_dot[1];
-    [-(k_44 * y_dot), k_44 * x_dot, T::lit(0.0)]
+    [-(k_45 * y_dot), k_45 * x_dot, T::lit(0.0)]
 }

@@ -354,6 +354,39 @@ impl<T: Real> Ballbot<T> {
         cholesky_solve(&m, &f)
     }
 
+    /// `q_ddot` with an extra generalised force `q_ext` (for example
+    /// [`Self::generalised_force_at_com`] of a push).
+    #[inline]
+    pub fn accelerations_with_force(
+        &self,
+        q: &[T; 5],
+        q_dot: &[T; 5],
+        tau: &[T; INPUTS],
+        q_ext: &[T; 5],
+    ) -> [T; 5] {
+        let (m, mut f) = self.mass_matrix_and_forcing(q, q_dot, tau);
+        for (fi, ei) in f.iter_mut().zip(q_ext) {
+            *fi += *ei;
+        }
+        cholesky_solve(&m, &f)
+    }
+
+    /// The generalised force of a world-frame force `force` (N) applied at
+    /// the body's centre of mass: `J(q)^T f` (also turns an impulse in N s
+    /// into a generalised impulse).
+    pub fn generalised_force_at_com(&self, q: &[T; 5], force: &[T; 3]) -> [T; 5] {
+        let j = gen::body_com_jacobian(&self.cache, q);
+        core::array::from_fn(|k| (0..3).fold(T::zero(), |s, i| s + j[i][k] * force[i]))
+    }
+
+    /// The jump in `q_dot` caused by an impulse `impulse` (N s, world frame)
+    /// at the body's centre of mass: `M^-1 J^T p`.
+    pub fn velocity_jump_at_com(&self, x: &[T; STATES], impulse: &[T; 3]) -> [T; 5] {
+        let (q, q_dot) = split_state(x);
+        let (m, _) = self.mass_matrix_and_forcing(&q, &q_dot, &[T::zero(); INPUTS]);
+        cholesky_solve(&m, &self.generalised_force_at_com(&q, impulse))
+    }
+
     /// Kinetic and potential energy `(T, V)` (J) of a state.
     pub fn energy(&self, x: &[T; STATES]) -> (T, T) {
         let (q, q_dot) = split_state(x);
@@ -435,6 +468,33 @@ impl<T: Real> Linearize<T, STATES, INPUTS> for Ballbot<T> {
     }
 }
 
+/// The ballbot with a constant world-frame force (N) on the body's centre
+/// of mass: a push.
+#[derive(Clone, Copy, Debug)]
+pub struct Pushed<'a, T> {
+    /// The robot.
+    pub model: &'a Ballbot<T>,
+    /// The force (N, world frame).
+    pub force: [T; 3],
+}
+
+impl<T: Real> Dynamics<T, STATES, INPUTS> for Pushed<'_, T> {
+    #[inline]
+    fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; INPUTS]) -> [T; STATES] {
+        let (q, q_dot) = split_state(x);
+        let q_ext = self.model.generalised_force_at_com(&q, &self.force);
+        let q_ddot = self.model.accelerations_with_force(&q, &q_dot, tau, &q_ext);
+        BallbotState { q: q_dot, q_dot: q_ddot }.to_array()
+    }
+}
+
+impl<T: Real> BodyTilt<T, STATES> for Pushed<'_, T> {
+    #[inline]
+    fn tilt(&self, x: &[T; STATES]) -> T {
+        self.model.tilt(x)
+    }
+}
+
 impl<T: Real> Dynamics<T, STATES, INPUTS> for Ballbot<T> {
     /// `(q_dot, q_ddot)`; non-finite if the mass matrix stops being positive
     /// definite (it cannot for valid parameters) or the state is not finite.
@@ -442,9 +502,6 @@ impl<T: Real> Dynamics<T, STATES, INPUTS> for Ballbot<T> {
     fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; INPUTS]) -> [T; STATES] {
         let (q, q_dot) = split_state(x);
         let q_ddot = self.accelerations(&q, &q_dot, tau);
-        let mut dx = [T::zero(); STATES];
-        dx[..5].copy_from_slice(&q_dot);
-        dx[5..].copy_from_slice(&q_ddot);
-        dx
+        BallbotState { q: q_dot, q_dot: q_ddot }.to_array()
     }
 }
