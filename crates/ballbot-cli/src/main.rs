@@ -1,0 +1,356 @@
+//! `ballbot`: run scenario files, write MCAP logs for Foxglove, plot them.
+
+mod plot;
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use ballbot_core::{Ballbot, BallbotParams};
+use ballbot_scenario::{design_lqr, run, LqrStates, RunOptions, RunOutcome, RunSummary, Scenario, Weights};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+const EXIT_CODES: &str = "\
+Exit codes:
+  0    the run completed its duration (other commands: success)
+  1    the robot fell (tilt beyond the scenario's max_tilt_deg)
+  2    bad command line or scenario file (nothing was written)
+  3    the simulation diverged (non-finite state or integrator failure)
+  4    a file could not be read or written (log, plot)
+  130  interrupted by Ctrl-C (the log is complete up to that point)";
+
+/// Simulate a four-omniwheel ballbot from scenario files.
+///
+/// With no command, runs the default scenario (scenarios/lqr.toml).
+#[derive(Parser)]
+#[command(name = "ballbot", version, after_help = EXIT_CODES)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario, print a summary and write its MCAP log.
+    #[command(after_help = EXIT_CODES)]
+    Run(RunArgs),
+    /// List the shipped scenarios with their descriptions.
+    List {
+        /// Folder of scenario files (default: the shipped scenarios/).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+    },
+    /// Validate scenario files without running them.
+    Check {
+        /// Scenario files (TOML).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Print the ballbot's LQR gain for weights Q and R.
+    Lqr(LqrArgs),
+    /// Plot a log's coordinates and wheel torques over time (SVG or PNG).
+    Plot {
+        /// An MCAP log written by `ballbot run`.
+        log: PathBuf,
+        /// Output image; the extension picks the format (.svg or .png).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Scenario file (default: scenarios/lqr.toml).
+    scenario: Option<PathBuf>,
+    /// Log file (default: the scenario's output.path, else runs/NAME.mcap).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Do not write a log.
+    #[arg(long, conflicts_with = "output")]
+    no_log: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum StatesArg {
+    /// All 10 states (holds position and heading).
+    Full,
+    /// The thesis's 6 tilt/heading states.
+    TiltHeading,
+}
+
+#[derive(Args)]
+struct LqrArgs {
+    /// Which states the regulator weighs.
+    #[arg(long, value_enum, default_value = "tilt-heading")]
+    states: StatesArg,
+    /// Diagonal of Q, comma-separated (default: all ones).
+    #[arg(long, value_delimiter = ',')]
+    q: Option<Vec<f64>>,
+    /// Diagonal of R, comma-separated (default: all ones).
+    #[arg(long, value_delimiter = ',')]
+    r: Option<Vec<f64>>,
+    /// Design a discrete-time regulator for this control rate (Hz).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Parameter override NAME=VALUE (SI units), repeatable.
+    #[arg(long = "param", value_parser = parse_param)]
+    params: Vec<(String, f64)>,
+    /// Print the gain as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_param(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s.split_once('=').ok_or("expected NAME=VALUE")?;
+    let v: f64 = value.trim().parse().map_err(|e| format!("{value}: {e}"))?;
+    Ok((name.trim().to_owned(), v))
+}
+
+mod exit {
+    pub const FELL: u8 = 1;
+    pub const USAGE: u8 = 2;
+    pub const DIVERGED: u8 = 3;
+    pub const IO: u8 = 4;
+    pub const INTERRUPTED: u8 = 130;
+}
+
+/// The shipped scenarios: `./scenarios` if present, else the repository's.
+fn scenario_dir() -> PathBuf {
+    let local = PathBuf::from("scenarios");
+    if local.is_dir() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
+    }
+}
+
+fn fail(code: u8, message: impl std::fmt::Display) -> ExitCode {
+    eprintln!("error: {message}");
+    ExitCode::from(code)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        None => run_command(RunArgs { scenario: None, output: None, no_log: false, json: false }),
+        Some(Command::Run(args)) => run_command(args),
+        Some(Command::List { dir }) => list(&dir.unwrap_or_else(scenario_dir)),
+        Some(Command::Check { files }) => check(&files),
+        Some(Command::Lqr(args)) => lqr_command(&args),
+        Some(Command::Plot { log, output }) => match plot::plot(&log, &output) {
+            Ok(()) => {
+                println!("wrote {}", output.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(exit::IO, e),
+        },
+    }
+}
+
+fn run_command(args: RunArgs) -> ExitCode {
+    let path = args.scenario.unwrap_or_else(|| scenario_dir().join("lqr.toml"));
+    let scenario = match Scenario::from_path(&path) {
+        Ok(s) => s,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let log = if args.no_log {
+        None
+    } else {
+        match args.output.or_else(|| scenario.output.path.clone()) {
+            Some(p) => Some(p),
+            None => {
+                let dir = PathBuf::from("runs");
+                if let Err(e) = std::fs::create_dir_all(&dir) {
+                    return fail(exit::IO, format!("cannot create {}: {e}", dir.display()));
+                }
+                Some(dir.join(format!("{}.mcap", scenario.name)))
+            }
+        }
+    };
+    let cancel = Arc::new(AtomicBool::new(false));
+    {
+        let cancel = Arc::clone(&cancel);
+        // A second Ctrl-C while the log is being closed is ignored on purpose:
+        // the file is seconds from complete.
+        let _ = ctrlc::set_handler(move || cancel.store(true, Ordering::Relaxed));
+    }
+    let started = Instant::now();
+    let bar = ProgressBar::with_draw_target(
+        Some((scenario.duration * 1000.0) as u64),
+        ProgressDrawTarget::hidden(),
+    );
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} ms simulated ({elapsed}, eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let terminal = std::io::stderr().is_terminal();
+    let mut progress = |t: f64| {
+        // Only runs that last over a second get a bar, and only on a terminal.
+        if terminal && bar.is_hidden() && started.elapsed() > Duration::from_secs(1) {
+            bar.set_draw_target(ProgressDrawTarget::stderr());
+        }
+        bar.set_position((t * 1000.0) as u64);
+    };
+    let options = RunOptions { log: log.as_deref(), cancel: Some(&cancel), progress: Some(&mut progress) };
+    let result = run(&scenario, options);
+    bar.finish_and_clear();
+    let summary = match result {
+        Ok(s) => s,
+        Err(e) => return fail(exit::IO, e),
+    };
+    if args.json {
+        println!("{}", summary_json(&scenario, &summary));
+    } else {
+        print_summary(&scenario, &summary, started.elapsed());
+    }
+    match summary.outcome {
+        RunOutcome::Completed => ExitCode::SUCCESS,
+        RunOutcome::Fell { .. } => ExitCode::from(exit::FELL),
+        RunOutcome::Diverged { .. } => ExitCode::from(exit::DIVERGED),
+        RunOutcome::Interrupted { .. } => ExitCode::from(exit::INTERRUPTED),
+    }
+}
+
+fn summary_json(scenario: &Scenario, s: &RunSummary) -> serde_json::Value {
+    serde_json::json!({
+        "scenario": scenario.name,
+        "outcome": s.outcome.name(),
+        "detail": s.detail,
+        "t_end": s.t_end,
+        "settling_time": s.settling_time,
+        "peak_tilt_deg": s.peak_tilt_deg,
+        "peak_torque": s.peak_torque,
+        "final_position": s.final_position,
+        "final_state": s.final_state,
+        "samples": s.samples,
+        "log": s.log.as_ref().map(|(p, _)| p.display().to_string()),
+        "log_bytes": s.log.as_ref().map(|(_, n)| n),
+    })
+}
+
+fn print_summary(scenario: &Scenario, s: &RunSummary, wall: Duration) {
+    println!("scenario      {}: {}", scenario.name, scenario.description);
+    println!("outcome       {} ({:.3} s simulated in {:.2} s)", s.detail, s.t_end, wall.as_secs_f64());
+    match s.settling_time {
+        Some(t) => println!("settling time {t:.3} s (body angles within 1e-3 rad of their targets after it)"),
+        None => println!("settling time not settled (body angles not held within 1e-3 rad of their targets)"),
+    }
+    println!("peak tilt     {:.2} deg", s.peak_tilt_deg);
+    println!("peak torque   {:.3} N m", s.peak_torque);
+    println!("final position x = {:.4} m, y = {:.4} m", s.final_position[0], s.final_position[1]);
+    if let Some((path, bytes)) = &s.log {
+        println!("log           {} ({:.1} kB; open it in Foxglove)", path.display(), *bytes as f64 / 1e3);
+    }
+}
+
+fn list(dir: &Path) -> ExitCode {
+    let mut entries: Vec<PathBuf> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .collect(),
+        Err(e) => return fail(exit::IO, format!("cannot read {}: {e}", dir.display())),
+    };
+    entries.sort();
+    let mut code = ExitCode::SUCCESS;
+    for path in entries {
+        match Scenario::from_path(&path) {
+            Ok(s) => println!("{:<28} {}", s.name, s.description),
+            Err(e) => {
+                eprintln!("error: {e}");
+                code = ExitCode::from(exit::USAGE);
+            }
+        }
+    }
+    code
+}
+
+fn check(files: &[PathBuf]) -> ExitCode {
+    let mut code = ExitCode::SUCCESS;
+    for f in files {
+        match Scenario::from_path(f) {
+            Ok(s) => println!("{}: ok ({})", f.display(), s.description),
+            Err(e) => {
+                eprintln!("error: {e}");
+                code = ExitCode::from(exit::USAGE);
+            }
+        }
+    }
+    code
+}
+
+fn lqr_command(args: &LqrArgs) -> ExitCode {
+    let mut values = BallbotParams::<f64>::default().to_array();
+    for (name, v) in &args.params {
+        match BallbotParams::<f64>::NAMES.iter().position(|n| n == name) {
+            Some(i) => values[i] = *v,
+            None => {
+                return fail(
+                    exit::USAGE,
+                    format!(
+                        "unknown parameter `{name}`: expected one of {}",
+                        BallbotParams::<f64>::NAMES.join(", ")
+                    ),
+                )
+            }
+        }
+    }
+    let model = match Ballbot::new(BallbotParams::from_array(&values)) {
+        Ok(m) => m,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let (states, n) = match args.states {
+        StatesArg::Full => (LqrStates::Full, 10),
+        StatesArg::TiltHeading => (LqrStates::TiltHeading, 6),
+    };
+    let q = Weights::Diagonal(args.q.clone().unwrap_or_else(|| vec![1.0; n]));
+    let r = Weights::Diagonal(args.r.clone().unwrap_or_else(|| vec![1.0; 4]));
+    let period = match args.rate {
+        Some(hz) if hz.is_finite() && hz > 0.0 => Some(1.0 / hz),
+        Some(hz) => return fail(exit::USAGE, format!("--rate {hz}: expected a positive rate in Hz")),
+        None => None,
+    };
+    let gain = match design_lqr(&model, states, &q, &r, &[0.0; 10], period) {
+        Ok(k) => k,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let names =
+        ["x", "y", "psi_x", "psi_y", "psi_z", "x_dot", "y_dot", "psi_x_dot", "psi_y_dot", "psi_z_dot"];
+    if args.json {
+        let doc = serde_json::json!({
+            "states": names,
+            "inputs": ["tau_1", "tau_2", "tau_3", "tau_4"],
+            "gain": gain,
+            "law": "u = -K x",
+            "discrete_rate_hz": args.rate,
+        });
+        println!("{doc}");
+    } else {
+        let kind = match args.rate {
+            Some(hz) => format!("discrete-time at {hz} Hz"),
+            None => "continuous-time".to_owned(),
+        };
+        println!("LQR gain K ({kind}), u = -K x, torques in N m:");
+        print!("{:>7}", "");
+        for n in names {
+            print!(" {n:>10}");
+        }
+        println!();
+        for (i, row) in gain.iter().enumerate() {
+            print!("tau_{:<3}", i + 1);
+            for v in row {
+                print!(" {v:>10.4}");
+            }
+            println!();
+        }
+    }
+    ExitCode::SUCCESS
+}

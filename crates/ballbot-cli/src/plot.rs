@@ -1,0 +1,129 @@
+//! `ballbot plot`: a log's ball position, body angles and wheel torques over
+//! time, in three stacked panels (like the thesis's figures 12 to 19).
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde_json::Value;
+
+/// One plotted series: a label and `(t, value)` points.
+struct Series {
+    label: String,
+    points: Vec<(f64, f64)>,
+}
+
+/// The series of one panel.
+struct Panel {
+    title: &'static str,
+    unit: &'static str,
+    series: Vec<Series>,
+}
+
+/// Reads the state and control channels of an MCAP log.
+fn read(log: &Path) -> Result<[Panel; 3], String> {
+    let bytes = std::fs::read(log).map_err(|e| format!("cannot read {}: {e}", log.display()))?;
+    let series =
+        |names: &[&str]| names.iter().map(|n| Series { label: (*n).to_owned(), points: vec![] }).collect();
+    let mut position = Panel { title: "ball position", unit: "m", series: series(&["x", "y"]) };
+    let mut angles =
+        Panel { title: "body angles", unit: "rad", series: series(&["psi_x", "psi_y", "psi_z"]) };
+    let mut torques =
+        Panel { title: "wheel torques", unit: "N m", series: series(&["tau_1", "tau_2", "tau_3", "tau_4"]) };
+    let stream =
+        mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: not an MCAP file: {e}", log.display()))?;
+    for message in stream {
+        let message = message.map_err(|e| format!("{}: {e}", log.display()))?;
+        let topic = message.channel.topic.as_str();
+        if topic != "/ballbot/state" && topic != "/ballbot/control" {
+            continue;
+        }
+        let v: Value = serde_json::from_slice(&message.data)
+            .map_err(|e| format!("{}: bad message: {e}", log.display()))?;
+        let t = message.log_time as f64 * 1e-9;
+        let num =
+            |v: &Value| v.as_f64().ok_or_else(|| format!("{}: non-numeric field in {topic}", log.display()));
+        if topic == "/ballbot/state" {
+            for s in &mut position.series {
+                s.points.push((t, num(&v["q"][&s.label])?));
+            }
+            for s in &mut angles.series {
+                s.points.push((t, num(&v["q"][&s.label])?));
+            }
+        } else {
+            for (i, s) in torques.series.iter_mut().enumerate() {
+                s.points.push((t, num(&v["applied"][i])?));
+            }
+        }
+    }
+    if angles.series[0].points.is_empty() {
+        return Err(format!("{}: no /ballbot/state messages to plot", log.display()));
+    }
+    Ok([position, angles, torques])
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let pad = ((hi - lo) * 0.05).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    panels: &[Panel; 3],
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let colors =
+        [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+    for (area, panel) in root.split_evenly((3, 1)).iter().zip(panels) {
+        let all = || panel.series.iter().flat_map(|s| s.points.iter());
+        let (t0, t1) = range(all().map(|p| p.0));
+        let (y0, y1) = range(all().map(|p| p.1));
+        let mut chart = ChartBuilder::on(area)
+            .caption(panel.title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(64)
+            .build_cartesian_2d(t0.max(0.0)..t1, y0..y1)
+            .map_err(err)?;
+        chart.configure_mesh().x_desc("t (s)").y_desc(panel.unit).draw().map_err(err)?;
+        for (s, color) in panel.series.iter().zip(colors.iter().cycle()) {
+            let color = *color;
+            chart
+                .draw_series(LineSeries::new(s.points.iter().copied(), color.stroke_width(2)))
+                .map_err(err)?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
+
+/// Plots `log` to `output` (.svg or .png).
+pub fn plot(log: &Path, output: &Path) -> Result<(), String> {
+    // One bundled font, so text renders the same everywhere without system fonts.
+    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+        .map_err(|_| "the bundled font failed to load".to_owned())?;
+    let panels = read(log)?;
+    let title = format!("{}", log.file_stem().map_or_else(|| "log".into(), |s| s.to_string_lossy()));
+    let size = (1200, 1200);
+    match output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("svg") => draw(SVGBackend::new(output, size).into_drawing_area(), &panels, &title),
+        Some("png") => draw(BitMapBackend::new(output, size).into_drawing_area(), &panels, &title),
+        _ => Err(format!("{}: the output must end in .svg or .png", output.display())),
+    }
+    .map_err(|e| format!("cannot draw {}: {e}", output.display()))
+}

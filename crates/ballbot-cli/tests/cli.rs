@@ -1,0 +1,248 @@
+//! End-to-end tests of the `ballbot` binary: shipped scenarios, logs,
+//! bad input, interruption, determinism.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ballbot"))
+}
+
+fn scenarios() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("ballbot-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn summary(out: &Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{e}: {text} / {}", String::from_utf8_lossy(&out.stderr)))
+}
+
+fn run_json(scenario: &str) -> (Output, serde_json::Value) {
+    let out = bin().args(["run", "--no-log", "--json"]).arg(scenarios().join(scenario)).output().unwrap();
+    let s = summary(&out);
+    (out, s)
+}
+
+fn q(s: &serde_json::Value) -> Vec<f64> {
+    s["final_state"].as_array().unwrap()[..5].iter().map(|v| v.as_f64().unwrap()).collect()
+}
+
+#[test]
+fn balancing_scenarios_settle() {
+    for name in ["lqr.toml", "lqr-fast.toml", "lqr-gentle.toml", "pid.toml", "push-recovery.toml"] {
+        let (out, s) = run_json(name);
+        assert!(out.status.success(), "{name}: {s}");
+        assert_eq!(s["outcome"], "completed", "{name}");
+        assert!(s["settling_time"].is_number(), "{name} did not settle: {s}");
+        assert!(s["peak_torque"].as_f64().unwrap() <= 10.0, "{name}: torque limit");
+    }
+    // The full-state regulator also brings the ball back home after the push.
+    let (_, s) = run_json("push-recovery.toml");
+    let x = q(&s);
+    assert!(x[0].abs() < 0.01 && x[1].abs() < 0.01, "{x:?}");
+}
+
+#[test]
+fn position_hold_reaches_its_target() {
+    let (out, s) = run_json("position-hold-pid.toml");
+    assert!(out.status.success());
+    let x = q(&s);
+    assert!((x[0] - 1.0).abs() < 1e-2 && (x[1] + 0.5).abs() < 1e-2 && (x[4] - 0.3).abs() < 1e-2, "{x:?}");
+}
+
+#[test]
+fn thesis_pid_gains_let_the_physical_robot_fall() {
+    let (out, s) = run_json("pid-thesis-gains.toml");
+    assert_eq!(out.status.code(), Some(1), "{s}");
+    assert_eq!(s["outcome"], "fell");
+}
+
+#[test]
+fn torque_tests_move_the_coordinates_of_the_spec() {
+    let moved = |x: &[f64]| x.iter().map(|v| v.abs() > 1e-9).collect::<Vec<_>>();
+    let (_, s) = run_json("torque-wheels-1-3-opposite.toml");
+    assert_eq!(moved(&q(&s)), [true, false, false, true, false]);
+    let (_, s) = run_json("torque-wheels-1-3-same.toml");
+    assert_eq!(moved(&q(&s)), [false, false, false, false, true]);
+    let (_, s) = run_json("torque-wheels-1-2.toml");
+    let x = q(&s);
+    // x decreases, y increases, psi_x increases, psi_y increases, psi_z decreases.
+    assert!(x[0] < 0.0 && x[1] > 0.0 && x[2] > 0.0 && x[3] > 0.0 && x[4] < 0.0, "{x:?}");
+}
+
+#[test]
+fn list_and_check_cover_every_shipped_scenario() {
+    let out = bin().arg("list").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let files: Vec<PathBuf> = std::fs::read_dir(scenarios())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    assert!(files.len() >= 9);
+    for f in &files {
+        let stem = f.file_stem().unwrap().to_string_lossy();
+        assert!(text.lines().any(|l| l.starts_with(&*stem)), "{stem} not listed");
+    }
+    let out = bin().arg("check").args(&files).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn read_log(path: &Path) -> Vec<(String, u64, serde_json::Value)> {
+    let bytes = std::fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            (m.channel.topic.clone(), m.log_time, serde_json::from_slice(&m.data).unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn logs_read_back_with_every_channel_and_simulation_time() {
+    let log = tmp("push.mcap");
+    let out =
+        bin().args(["run", "-o"]).arg(&log).arg(scenarios().join("push-recovery.toml")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!log.with_extension("mcap.partial").exists());
+    let msgs = read_log(&log);
+    for topic in ["/ballbot/state", "/ballbot/control", "/ballbot/events", "/tf", "/scene"] {
+        assert!(msgs.iter().any(|(t, _, _)| t == topic), "no {topic}");
+    }
+    // Log time is simulation time in ns: the state message carries t in s.
+    for (topic, ns, v) in &msgs {
+        if topic == "/ballbot/state" {
+            assert_eq!(*ns, (v["t"].as_f64().unwrap() * 1e9).round() as u64);
+        }
+    }
+    let states = msgs.iter().filter(|(t, _, _)| t == "/ballbot/state").count();
+    assert!((1200..=1202).contains(&states), "12 s at 100 Hz: {states}");
+    let kinds: Vec<&str> = msgs
+        .iter()
+        .filter(|(t, _, _)| t == "/ballbot/events")
+        .map(|(_, _, v)| v["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds, ["start", "push_start", "push_end", "impulse", "end"]);
+    // Metadata: the scenario and parameters are recorded.
+    let bytes = std::fs::read(&log).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.metadata_indexes.len(), 1);
+    let plot = tmp("push.svg");
+    assert!(bin().arg("plot").arg(&log).arg("-o").arg(&plot).status().unwrap().success());
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("psi_x") && svg.contains("tau_4"));
+    let png = tmp("push.png");
+    assert!(bin().arg("plot").arg(&log).arg("-o").arg(&png).status().unwrap().success());
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+}
+
+#[test]
+fn the_same_scenario_gives_byte_identical_logs() {
+    let (a, b) = (tmp("det-a.mcap"), tmp("det-b.mcap"));
+    for log in [&a, &b] {
+        let status =
+            bin().args(["run", "-o"]).arg(log).arg(scenarios().join("pid.toml")).output().unwrap().status;
+        assert!(status.success());
+    }
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
+
+/// A bad scenario: its TOML, the words the error must contain.
+const BAD: &[(&str, &str, &str)] = &[
+    ("unknown key", "durration = 3.0", "unknown field `durration`"),
+    ("wrong type", "duration = \"ten\"", "invalid type: string \"ten\", expected f64"),
+    ("negative duration", "duration = -1.0", "duration = -1: expected a positive time"),
+    ("zero dt", "integrator = { kind = \"rk4\", dt = 0.0 }", "dt (s) = 0: expected a positive number"),
+    ("dt not dividing the period", "integrator = { kind = \"rk4\", dt = 0.0003 }", "must divide the control period"),
+    ("unknown integrator", "integrator = { kind = \"euler\" }", "unknown variant `euler`"),
+    ("unknown controller", "[controller]\nkind = \"mpc\"", "unknown variant `mpc`"),
+    ("Q of the wrong size", "[controller]\nkind = \"lqr\"\nq = [1.0, 1.0]\nr = [1.0, 1.0, 1.0, 1.0]", "q has the wrong size: expected 10"),
+    ("R not positive definite", "[controller]\nkind = \"lqr\"\nq = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\nr = [1.0, -1.0, 1.0, 1.0]", "R must be positive definite"),
+    ("unknown parameter", "[model.params]\nbody_mas = 3.0", "unknown parameter `body_mas`"),
+    ("impossible parameter", "[model.params]\nball_mass = -1.5", "invalid parameter `ball_mass` = -1.5: must be positive"),
+    ("initial state of the wrong length", "[initial]\nq = [0.0, 0.0, 0.1, 0.0]", "invalid length 4, expected an array of length 5"),
+    ("NaN in the initial state", "[initial]\nq = [0.0, 0.0, nan, 0.0, 0.0]", "initial state contains NaN"),
+    ("unused controller field", "[controller]\nkind = \"pid\"\ntuning = { tilt_bandwidth = 8.0, heading_bandwidth = 4.0 }\nq = [1.0]", "`q` is not used by controller kind `pid`"),
+    ("malformed TOML", "duration = = 3", "extra `=`, expected nothing"),
+];
+
+/// A valid scenario with `edit` spliced in: keys of [simulation] replace
+/// their line, tables are appended.
+fn scenario_with(edit: &str) -> String {
+    let base = "description = \"test\"\n\n[model]\nkind = \"ballbot\"\n\n[simulation]\nduration = 1.0\nintegrator = { kind = \"rk4\", dt = 0.001 }\n";
+    if edit.starts_with('[') {
+        format!("{base}\n{edit}\n")
+    } else {
+        let key = edit.split([' ', '=']).next().unwrap();
+        let replaced: Vec<String> = base.lines().filter(|l| !l.starts_with(key)).map(str::to_owned).collect();
+        let mut text = replaced.join("\n");
+        text = text.replace("[simulation]", &format!("[simulation]\n{edit}"));
+        text + "\n"
+    }
+}
+
+#[test]
+fn bad_scenarios_are_rejected_with_their_own_message_and_nothing_written() {
+    let mut seen = std::collections::HashSet::new();
+    for (kind, edit, want) in BAD {
+        let file = tmp(&format!("bad-{}.toml", kind.replace(' ', "-")));
+        std::fs::write(&file, scenario_with(edit)).unwrap();
+        let log = tmp(&format!("bad-{}.mcap", kind.replace(' ', "-")));
+        let out = bin().arg("run").arg(&file).arg("-o").arg(&log).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{kind}: {err}");
+        assert!(err.contains(want), "{kind}: expected `{want}` in: {err}");
+        // file:line:column: message
+        let prefix = format!("error: {}:", file.display());
+        assert!(
+            err.starts_with(&prefix)
+                && err[prefix.len()..].split(':').take(2).all(|n| n.parse::<usize>().is_ok()),
+            "{kind}: no location in {err}"
+        );
+        assert!(!log.exists() && !log.with_extension("mcap.partial").exists(), "{kind}: wrote a log");
+        assert!(seen.insert(err.to_string()), "{kind}: same message as another case");
+    }
+    // A missing file and an unwritable output.
+    let out = bin().arg("run").arg(tmp("missing.toml")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the scenario"));
+    let out = bin()
+        .arg("run")
+        .arg(scenarios().join("lqr.toml"))
+        .args(["-o", "/nonexistent-dir/x.mcap"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write log /nonexistent-dir/x.mcap"));
+}
+
+#[test]
+fn interrupting_a_run_leaves_a_valid_log() {
+    let file = tmp("long.toml");
+    let long = std::fs::read_to_string(scenarios().join("lqr.toml"))
+        .unwrap()
+        .replace("duration = 10.0", "duration = 100000.0");
+    std::fs::write(&file, long).unwrap();
+    let log = tmp("long.mcap");
+    let child =
+        bin().arg("run").arg(&file).arg("-o").arg(&log).stdout(std::process::Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", String::from_utf8_lossy(&out.stdout));
+    let msgs = read_log(&log);
+    let last = msgs.iter().rev().find(|(t, _, _)| t == "/ballbot/events").unwrap();
+    assert_eq!(last.2["kind"], "end");
+    assert!(last.2["detail"].as_str().unwrap().starts_with("interrupted"));
+    assert!(msgs.iter().filter(|(t, _, _)| t == "/ballbot/state").count() > 10);
+}

@@ -1,0 +1,88 @@
+//! Errors of scenario files and of runs, with where they happened.
+
+use std::fmt;
+use std::ops::Range;
+use std::path::PathBuf;
+
+/// A position in a scenario file (1-based line and column).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// Line, from 1.
+    pub line: usize,
+    /// Column in characters, from 1.
+    pub column: usize,
+}
+
+impl Location {
+    /// The location of byte offset `offset` in `text`.
+    pub fn of(text: &str, offset: usize) -> Self {
+        let before = &text[..offset.min(text.len())];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        Self { line, column }
+    }
+}
+
+/// A scenario file that cannot be run: unreadable, malformed, or asking for
+/// something impossible.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScenarioError {
+    /// The file (or the name given to text parsed from memory).
+    pub file: String,
+    /// Where in the file, when the problem has a place.
+    pub location: Option<Location>,
+    /// What is wrong and what was expected.
+    pub message: String,
+}
+
+impl ScenarioError {
+    pub(crate) fn at(src: &Source<'_>, span: Option<Range<usize>>, message: impl Into<String>) -> Self {
+        Self {
+            file: src.name.to_owned(),
+            location: span.map(|s| Location::of(src.text, s.start)),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.location {
+            Some(Location { line, column }) => write!(f, "{}:{line}:{column}: {}", self.file, self.message),
+            None => write!(f, "{}: {}", self.file, self.message),
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+/// The text of a scenario and the name it is reported under.
+#[derive(Clone, Copy, Debug)]
+pub struct Source<'a> {
+    /// File name for messages.
+    pub name: &'a str,
+    /// The TOML text.
+    pub text: &'a str,
+}
+
+/// Why a run could not produce its log.
+#[derive(Debug)]
+pub enum RunError {
+    /// The log file could not be created or written.
+    Log {
+        /// The log's path.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Log { path, message } => write!(f, "cannot write log {}: {message}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for RunError {}

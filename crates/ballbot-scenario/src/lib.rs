@@ -1,0 +1,24 @@
+//! Scenario files, closed-loop runs and MCAP logs for ballbot.
+//!
+//! The one place that turns a scenario file into a run and a log: the CLI
+//! (`ballbot run`) and the Python package (`ballbot.run_scenario`) both call
+//! [`Scenario::from_path`] and [`run`], so the same file gives the same log
+//! from either.
+//!
+//! ```no_run
+//! use ballbot_scenario::{run, RunOptions, Scenario};
+//! let scenario = Scenario::from_path("scenarios/lqr.toml".as_ref())?;
+//! let summary = run(&scenario, RunOptions { log: Some("lqr.mcap".as_ref()), ..Default::default() })?;
+//! println!("{}: peak tilt {:.1} deg", summary.outcome.name(), summary.peak_tilt_deg);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod error;
+pub mod log;
+pub mod run;
+pub mod scene;
+pub mod spec;
+
+pub use error::{Location, RunError, ScenarioError};
+pub use run::{run, RunOptions, RunOutcome, RunSummary};
+pub use spec::{design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, Scenario, Weights};

@@ -1,0 +1,295 @@
+//! The robot in 3-D for Foxglove: frame transforms and scene primitives.
+//!
+//! Frames: `world` (floor, z up) -> `ball` (ball centre, turning with the
+//! ball) and `world` -> `body` (ball centre, body orientation) ->
+//! `wheel_1..4` (wheel centre, z along the axle, turning with the wheel).
+//! The ball's orientation and the wheel angles do not enter the dynamics;
+//! [`Display`] integrates them from the angular velocities.
+
+use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::{Ballbot, BallbotParams};
+use serde_json::{json, Value};
+
+/// A unit quaternion `(x, y, z, w)`.
+pub type Quat = [f64; 4];
+
+const IDENTITY: Quat = [0.0, 0.0, 0.0, 1.0];
+
+/// `a * b` (apply `b`, then `a`).
+pub fn quat_mul(a: &Quat, b: &Quat) -> Quat {
+    let [ax, ay, az, aw] = *a;
+    let [bx, by, bz, bw] = *b;
+    [
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ]
+}
+
+/// The rotation by `angle` (rad) about the unit `axis`.
+pub fn axis_angle(axis: [f64; 3], angle: f64) -> Quat {
+    let (s, c) = (angle / 2.0).sin_cos();
+    [axis[0] * s, axis[1] * s, axis[2] * s, c]
+}
+
+/// The body orientation `R = Rx(psi_x) Ry(psi_y) Rz(psi_z)`.
+pub fn body_orientation(x: &[f64; STATES]) -> Quat {
+    let qx = axis_angle([1.0, 0.0, 0.0], x[2]);
+    let qy = axis_angle([0.0, 1.0, 0.0], x[3]);
+    let qz = axis_angle([0.0, 0.0, 1.0], x[4]);
+    quat_mul(&quat_mul(&qx, &qy), &qz)
+}
+
+/// Wheel azimuths in the body frame (rad): wheel 1 on +y, 2 on +x, 3 on -y, 4 on -x.
+const AZIMUTHS: [f64; INPUTS] =
+    [core::f64::consts::FRAC_PI_2, 0.0, 3.0 * core::f64::consts::FRAC_PI_2, core::f64::consts::PI];
+
+/// Wheel centre `c_i` and axle `a_i` in the body frame.
+fn wheel_geometry(p: &BallbotParams<f64>, i: usize) -> ([f64; 3], [f64; 3]) {
+    let (s, c) = p.contact_zenith.sin_cos();
+    let (sb, cb) = AZIMUTHS[i].sin_cos();
+    let d = p.ball_radius + p.wheel_radius;
+    ([d * s * cb, d * s * sb, d * c], [c * cb, c * sb, -s])
+}
+
+/// The rotation taking `e_z` to the unit vector `a`.
+fn z_to(a: [f64; 3]) -> Quat {
+    // e_z x a = (-a_y, a_x, 0); the angle between them is acos(a_z).
+    let n = (a[0] * a[0] + a[1] * a[1]).sqrt();
+    if n < 1e-12 {
+        return if a[2] > 0.0 { IDENTITY } else { axis_angle([1.0, 0.0, 0.0], core::f64::consts::PI) };
+    }
+    axis_angle([-a[1] / n, a[0] / n, 0.0], a[2].clamp(-1.0, 1.0).acos())
+}
+
+/// Rotation by the world angular velocity `w` (rad/s) over `dt` (s).
+fn turn(w: [f64; 3], dt: f64) -> Quat {
+    let rate = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    if rate == 0.0 {
+        return IDENTITY;
+    }
+    axis_angle([w[0] / rate, w[1] / rate, w[2] / rate], rate * dt)
+}
+
+/// Shapes of the robot, from its parameters: the body as the solid
+/// cylinder whose inertia it has, the wheels as discs.
+#[derive(Clone, Copy, Debug)]
+struct Shapes {
+    body_radius: f64,
+    body_length: f64,
+    wheel_width: f64,
+}
+
+impl Shapes {
+    fn of(p: &BallbotParams<f64>) -> Self {
+        // I_z = m r^2 / 2, I_x = m (3 r^2 + L^2) / 12 for a solid cylinder;
+        // J_wt = m (3 r^2 + w^2) / 12 for a disc of width w.
+        let r2 = 2.0 * p.body_inertia_z / p.body_mass;
+        let l2 = 12.0 * p.body_inertia_x / p.body_mass - 3.0 * r2;
+        let w2 = 12.0 * p.wheel_transverse_inertia / p.wheel_mass - 3.0 * p.wheel_radius * p.wheel_radius;
+        Self {
+            body_radius: r2.sqrt(),
+            body_length: l2.max((0.2 * p.body_com_height).powi(2)).sqrt(),
+            wheel_width: w2.max((0.2 * p.wheel_radius).powi(2)).sqrt(),
+        }
+    }
+}
+
+/// The display-only state: ball orientation and wheel angles, integrated
+/// alongside the simulation.
+#[derive(Clone, Debug)]
+pub struct Display {
+    params: BallbotParams<f64>,
+    shapes: Shapes,
+    ball: Quat,
+    wheel_angles: [f64; INPUTS],
+}
+
+/// Foxglove `time` / `duration` from seconds.
+pub fn stamp(t: f64) -> Value {
+    let ns = (t * 1e9).round() as u64;
+    json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
+}
+
+fn pose(position: [f64; 3], q: Quat) -> Value {
+    json!({
+        "position": { "x": position[0], "y": position[1], "z": position[2] },
+        "orientation": { "x": q[0], "y": q[1], "z": q[2], "w": q[3] },
+    })
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
+    json!({ "r": r, "g": g, "b": b, "a": a })
+}
+
+fn transform(t: f64, parent: &str, child: &str, translation: [f64; 3], q: Quat) -> Value {
+    json!({
+        "timestamp": stamp(t),
+        "parent_frame_id": parent,
+        "child_frame_id": child,
+        "translation": { "x": translation[0], "y": translation[1], "z": translation[2] },
+        "rotation": { "x": q[0], "y": q[1], "z": q[2], "w": q[3] },
+    })
+}
+
+fn entity(
+    t: f64,
+    frame: &str,
+    id: &str,
+    spheres: Vec<Value>,
+    cylinders: Vec<Value>,
+    cubes: Vec<Value>,
+) -> Value {
+    json!({
+        "timestamp": stamp(t),
+        "frame_id": frame,
+        "id": id,
+        "lifetime": { "sec": 0, "nsec": 0 },
+        "frame_locked": true,
+        "metadata": [],
+        "arrows": [], "cubes": cubes, "spheres": spheres, "cylinders": cylinders,
+        "lines": [], "triangles": [], "texts": [], "models": [],
+    })
+}
+
+impl Display {
+    /// At rest: ball and wheels unturned.
+    pub fn new(model: &Ballbot<f64>) -> Self {
+        let params = *model.params();
+        Self { params, shapes: Shapes::of(&params), ball: IDENTITY, wheel_angles: [0.0; INPUTS] }
+    }
+
+    /// Advances the ball and wheel rotations over one sample period `dt`
+    /// (s) from state `x0` to `x1`, with the mean of their rates.
+    pub fn advance(&mut self, model: &Ballbot<f64>, x0: &[f64; STATES], x1: &[f64; STATES], dt: f64) {
+        let (w0, w1) = (model.ball_angular_velocity(x0), model.ball_angular_velocity(x1));
+        let w = core::array::from_fn(|i| 0.5 * (w0[i] + w1[i]));
+        self.ball = quat_mul(&turn(w, dt), &self.ball);
+        let (s0, s1) = (model.wheel_speeds(x0), model.wheel_speeds(x1));
+        for (a, (v0, v1)) in self.wheel_angles.iter_mut().zip(s0.iter().zip(&s1)) {
+            *a = (*a + 0.5 * (v0 + v1) * dt) % core::f64::consts::TAU;
+        }
+    }
+
+    /// The frame transforms (`foxglove.FrameTransform`) at state `x`.
+    pub fn transforms(&self, t: f64, x: &[f64; STATES]) -> Vec<Value> {
+        let centre = [x[0], x[1], self.params.ball_radius];
+        let mut out = vec![
+            transform(t, "world", "ball", centre, self.ball),
+            transform(t, "world", "body", centre, body_orientation(x)),
+        ];
+        for i in 0..INPUTS {
+            let (c, a) = wheel_geometry(&self.params, i);
+            let spin = axis_angle([0.0, 0.0, 1.0], self.wheel_angles[i]);
+            out.push(transform(t, "body", &format!("wheel_{}", i + 1), c, quat_mul(&z_to(a), &spin)));
+        }
+        out
+    }
+
+    /// The scene (`foxglove.SceneUpdate`): floor, ball with a marker, body
+    /// cylinder, wheels with a spoke, each locked to its frame.
+    pub fn scene(&self, t: f64) -> Value {
+        let p = &self.params;
+        let s = &self.shapes;
+        let d_ball = 2.0 * p.ball_radius;
+        let d_wheel = 2.0 * p.wheel_radius;
+        let mut entities = vec![
+            entity(
+                t,
+                "world",
+                "floor",
+                vec![],
+                vec![],
+                vec![
+                    json!({ "pose": pose([0.0, 0.0, -0.005], IDENTITY), "size": { "x": 10.0, "y": 10.0, "z": 0.01 }, "color": color(0.55, 0.6, 0.55, 1.0) }),
+                ],
+            ),
+            entity(
+                t,
+                "ball",
+                "ball",
+                vec![
+                    json!({ "pose": pose([0.0; 3], IDENTITY), "size": { "x": d_ball, "y": d_ball, "z": d_ball }, "color": color(0.85, 0.35, 0.2, 1.0) }),
+                    json!({ "pose": pose([0.0, 0.0, p.ball_radius], IDENTITY), "size": { "x": 0.2 * d_ball, "y": 0.2 * d_ball, "z": 0.2 * d_ball }, "color": color(1.0, 1.0, 1.0, 1.0) }),
+                ],
+                vec![],
+                vec![],
+            ),
+            entity(
+                t,
+                "body",
+                "body",
+                vec![],
+                vec![json!({
+                    "pose": pose([0.0, 0.0, p.body_com_height], IDENTITY),
+                    "size": { "x": 2.0 * s.body_radius, "y": 2.0 * s.body_radius, "z": s.body_length },
+                    "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.3, 0.45, 0.8, 0.8),
+                })],
+                vec![],
+            ),
+        ];
+        for i in 0..INPUTS {
+            let frame = format!("wheel_{}", i + 1);
+            entities.push(entity(
+                t,
+                &frame,
+                &frame,
+                vec![],
+                vec![json!({
+                    "pose": pose([0.0; 3], IDENTITY),
+                    "size": { "x": d_wheel, "y": d_wheel, "z": s.wheel_width },
+                    "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.2, 0.2, 1.0),
+                })],
+                vec![json!({
+                    "pose": pose([0.25 * d_wheel, 0.0, 0.0], IDENTITY),
+                    "size": { "x": 0.5 * d_wheel, "y": 0.1 * d_wheel, "z": 1.05 * s.wheel_width },
+                    "color": color(0.9, 0.8, 0.1, 1.0),
+                })],
+            ));
+        }
+        json!({ "deletions": [], "entities": entities })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rotate(q: &Quat, v: [f64; 3]) -> [f64; 3] {
+        let p = quat_mul(&quat_mul(q, &[v[0], v[1], v[2], 0.0]), &[-q[0], -q[1], -q[2], q[3]]);
+        [p[0], p[1], p[2]]
+    }
+
+    #[test]
+    fn body_orientation_is_rx_ry_rz() {
+        let mut x = [0.0; STATES];
+        (x[2], x[3], x[4]) = (0.3, -0.2, 0.7);
+        let q = body_orientation(&x);
+        // R e_z = Rx Ry e_z = (sin psi_y, -sin psi_x cos psi_y, cos psi_x cos psi_y).
+        let z = rotate(&q, [0.0, 0.0, 1.0]);
+        let want = [x[3].sin(), -x[2].sin() * x[3].cos(), x[2].cos() * x[3].cos()];
+        for (a, b) in z.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn wheel_frames_put_z_on_the_axle() {
+        let p = BallbotParams::default();
+        for i in 0..INPUTS {
+            let (_, a) = wheel_geometry(&p, i);
+            let z = rotate(&z_to(a), [0.0, 0.0, 1.0]);
+            for (u, v) in z.iter().zip(&a) {
+                assert!((u - v).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn shapes_recover_the_thesis_cylinder_and_disc() {
+        let s = Shapes::of(&BallbotParams::default());
+        assert!((s.body_radius - 0.15).abs() < 1e-6 && (s.body_length - 0.5).abs() < 1e-6);
+        assert!((s.wheel_width - 0.03).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,835 @@
+//! The scenario file format (TOML) and its validation.
+//!
+//! A file is parsed into raw serde types that keep the byte span of every
+//! value, then checked and resolved into a [`Scenario`]: unknown keys,
+//! wrong types and impossible values are reported with the file, line and
+//! column and what was expected. See `scenarios/README.md` for the format.
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use ballbot_core::control::{
+    discretize_zoh, dlqr, expand_gain, linearize, lqr, select_inputs, select_states, BallbotPid, Pid,
+    PidGains, PositionLoop, RiccatiError, WheelMixer,
+};
+use ballbot_core::integrate::Dopri5Options;
+use ballbot_core::linalg::Mat;
+use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::sim::PlantIntegrator;
+use ballbot_core::{Ballbot, BallbotParams};
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::error::{ScenarioError, Source};
+
+/// The thesis's tilt/heading states `(psi, psi_dot)` of the 10-state model.
+pub const TILT_HEADING: [usize; 6] = [2, 3, 4, 7, 8, 9];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScenario {
+    description: String,
+    model: RawModel,
+    #[serde(default)]
+    initial: Option<Spanned<RawInitial>>,
+    simulation: RawSimulation,
+    #[serde(default)]
+    controller: Option<Spanned<RawController>>,
+    #[serde(default, rename = "disturbance")]
+    disturbances: Vec<Spanned<RawDisturbance>>,
+    #[serde(default)]
+    output: RawOutput,
+}
+
+/// The models a scenario can simulate.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// The physical four-omniwheel ballbot (`shared/spec/ballbot-model.md`).
+    Ballbot,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModel {
+    kind: ModelKind,
+    #[serde(default)]
+    params: BTreeMap<Spanned<String>, Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawInitial {
+    #[serde(default)]
+    q: [f64; 5],
+    #[serde(default)]
+    q_dot: [f64; 5],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSimulation {
+    duration: Spanned<f64>,
+    integrator: Spanned<RawIntegrator>,
+    max_tilt_deg: Option<Spanned<f64>>,
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum IntegratorKind {
+    Rk4,
+    Dopri5,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawIntegrator {
+    kind: IntegratorKind,
+    dt: Option<Spanned<f64>>,
+    rtol: Option<Spanned<f64>>,
+    atol: Option<Spanned<f64>>,
+}
+
+/// The controllers a scenario can use.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// Zero torque.
+    None,
+    /// Piecewise-constant open-loop torques.
+    TorqueSchedule,
+    /// PID per body angle, mixed to the wheels, optionally with a position loop.
+    Pid,
+    /// Linear-quadratic regulator (or an explicit state-feedback gain).
+    Lqr,
+}
+
+/// The states an LQR regulates.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LqrStates {
+    /// All 10 states: holds position and heading.
+    Full,
+    /// The thesis's 6 tilt/heading states: the ball drifts.
+    TiltHeading,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawController {
+    kind: Spanned<ControllerKind>,
+    rate: Option<Spanned<f64>>,
+    torque_limit: Option<Spanned<f64>>,
+    schedule: Option<Spanned<Vec<Spanned<RawStep>>>>,
+    tuning: Option<Spanned<RawTuning>>,
+    tilt: Option<Spanned<RawGains>>,
+    heading: Option<Spanned<RawGains>>,
+    position: Option<Spanned<RawGains>>,
+    target: Option<Spanned<RawTarget>>,
+    states: Option<Spanned<LqrStates>>,
+    q: Option<Spanned<Weights>>,
+    r: Option<Spanned<Weights>>,
+    gain: Option<Spanned<Vec<Vec<f64>>>>,
+    discrete: Option<Spanned<bool>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStep {
+    t: f64,
+    tau: [f64; 4],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTuning {
+    tilt_bandwidth: Spanned<f64>,
+    heading_bandwidth: Spanned<f64>,
+    position_bandwidth: Option<Spanned<f64>>,
+    max_lean_deg: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGains {
+    kp: f64,
+    #[serde(default)]
+    ki: f64,
+    #[serde(default)]
+    kd: f64,
+    #[serde(default)]
+    filter: f64,
+    limit: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawTarget {
+    #[serde(default)]
+    x: f64,
+    #[serde(default)]
+    y: f64,
+    #[serde(default)]
+    heading: f64,
+}
+
+/// A weight matrix: its diagonal, or all of it row by row.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum Weights {
+    /// The diagonal entries.
+    Diagonal(Vec<f64>),
+    /// Every entry, row by row.
+    Full(Vec<Vec<f64>>),
+}
+
+/// Why an LQR design failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DesignError {
+    /// `Q` is malformed (the message says how).
+    Q(String),
+    /// `R` is malformed (the message says how).
+    R(String),
+    /// The Riccati equation has no usable solution.
+    Riccati(RiccatiError),
+}
+
+impl std::fmt::Display for DesignError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Q(m) | Self::R(m) => f.write_str(m),
+            Self::Riccati(e) => write!(f, "LQR design failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for DesignError {}
+
+fn weights<const N: usize>(w: &Weights, what: &str) -> Result<Mat<f64, N, N>, String> {
+    let mut out = [[0.0; N]; N];
+    match w {
+        Weights::Diagonal(d) if d.len() == N => {
+            for (i, v) in d.iter().enumerate() {
+                out[i][i] = *v;
+            }
+        }
+        Weights::Full(rows) if rows.len() == N && rows.iter().all(|r| r.len() == N) => {
+            for (o, r) in out.iter_mut().zip(rows) {
+                o.copy_from_slice(r);
+            }
+        }
+        _ => {
+            return Err(format!(
+                "{what} has the wrong size: expected {N} diagonal entries or a {N} x {N} matrix"
+            ))
+        }
+    }
+    if let Some(v) = out.iter().flatten().find(|v| !v.is_finite()) {
+        return Err(format!("{what} contains {v}: expected finite numbers"));
+    }
+    Ok(out)
+}
+
+/// The LQR gain `K` (on all 10 states) of `model` linearised at `target`,
+/// for weights on `states`; discrete-time for the sample period
+/// `discrete_period` (s) if given, else continuous-time.
+pub fn design_lqr(
+    model: &Ballbot<f64>,
+    states: LqrStates,
+    q: &Weights,
+    r: &Weights,
+    target: &[f64; STATES],
+    discrete_period: Option<f64>,
+) -> Result<Mat<f64, INPUTS, STATES>, DesignError> {
+    let rm = weights::<INPUTS>(r, "r").map_err(DesignError::R)?;
+    let lin = linearize(model, target, &[0.0; INPUTS]);
+    let (a, b) = match discrete_period {
+        Some(dt) => discretize_zoh(&lin.a, &lin.b, dt),
+        None => (lin.a, lin.b),
+    };
+    let solve = |a: &Mat<f64, 6, 6>, b: &Mat<f64, 6, INPUTS>, q: &Mat<f64, 6, 6>| match discrete_period {
+        Some(_) => dlqr(a, b, q, &rm, None),
+        None => lqr(a, b, q, &rm, None),
+    };
+    match states {
+        LqrStates::Full => {
+            let qm = weights::<STATES>(q, "q").map_err(DesignError::Q)?;
+            match discrete_period {
+                Some(_) => dlqr(&a, &b, &qm, &rm, None),
+                None => lqr(&a, &b, &qm, &rm, None),
+            }
+            .map(|s| s.k)
+            .map_err(DesignError::Riccati)
+        }
+        LqrStates::TiltHeading => {
+            let q6 = weights::<6>(q, "q").map_err(DesignError::Q)?;
+            let (a6, b6) = (select_states(&a, &TILT_HEADING), select_inputs(&b, &TILT_HEADING));
+            let k6 = solve(&a6, &b6, &q6).map_err(DesignError::Riccati)?.k;
+            Ok(expand_gain(&k6, &TILT_HEADING))
+        }
+    }
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum DisturbanceKind {
+    Impulse,
+    Push,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDisturbance {
+    kind: DisturbanceKind,
+    t: f64,
+    impulse: Option<[f64; 3]>,
+    force: Option<[f64; 3]>,
+    duration: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawOutput {
+    path: Option<String>,
+    state_rate: Option<Spanned<f64>>,
+    scene_rate: Option<Spanned<f64>>,
+}
+
+/// The controller of a scenario, designed and ready to run.
+#[derive(Clone, Debug)]
+pub enum ControllerSpec {
+    /// Zero torque.
+    None,
+    /// `(t, tau)` steps, sorted by time: `tau` from `t` (s) on (N m).
+    TorqueSchedule(Vec<(f64, [f64; INPUTS])>),
+    /// The PID loops.
+    Pid(Box<BallbotPid<f64>>),
+    /// `u = -K (x - x_ref)`.
+    Lqr {
+        /// The gain `K` on all 10 states.
+        gain: Box<Mat<f64, INPUTS, STATES>>,
+        /// The reference state (position and heading).
+        target: [f64; STATES],
+    },
+}
+
+impl ControllerSpec {
+    /// The heading the controller holds (rad); 0 for open-loop control.
+    pub fn heading_target(&self) -> f64 {
+        match self {
+            Self::Pid(p) => p.heading_target,
+            Self::Lqr { target, .. } => target[4],
+            Self::None | Self::TorqueSchedule(_) => 0.0,
+        }
+    }
+}
+
+/// A disturbance acting on the body's centre of mass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Disturbance {
+    /// An instantaneous impulse (N s, world frame) at time `t` (s).
+    Impulse {
+        /// Time (s).
+        t: f64,
+        /// Impulse (N s).
+        impulse: [f64; 3],
+    },
+    /// A constant force (N, world frame) from `t` for `duration` (s).
+    Push {
+        /// Start (s).
+        t: f64,
+        /// Length (s).
+        duration: f64,
+        /// Force (N).
+        force: [f64; 3],
+    },
+}
+
+/// Where and how often to log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputSpec {
+    /// The log file named in the scenario, if any.
+    pub path: Option<PathBuf>,
+    /// Period of the state and control messages (s).
+    pub state_period: f64,
+    /// Period of the transforms and 3D scene (s).
+    pub scene_period: f64,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Short name (the file stem).
+    pub name: String,
+    /// One-line description.
+    pub description: String,
+    /// The scenario file's text, recorded in the log.
+    pub text: String,
+    /// The model kind.
+    pub model_kind: ModelKind,
+    /// The robot's parameters, with the file's overrides applied.
+    pub params: BallbotParams<f64>,
+    /// Initial state `(q, q_dot)`.
+    pub x0: [f64; STATES],
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Controller sample period (s).
+    pub control_period: f64,
+    /// Plant integration between samples.
+    pub integrator: PlantIntegrator<f64>,
+    /// Fall threshold (rad).
+    pub max_tilt: f64,
+    /// Per-wheel torque limit (N m; infinite for none).
+    pub torque_limit: f64,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// Disturbances, in file order.
+    pub disturbances: Vec<Disturbance>,
+    /// Logging.
+    pub output: OutputSpec,
+}
+
+struct Checker<'a> {
+    src: Source<'a>,
+}
+
+impl Checker<'_> {
+    fn error(&self, span: Range<usize>, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::at(&self.src, Some(span), message)
+    }
+
+    /// A value that must be finite and satisfy `ok`, else `expected`.
+    fn number(
+        &self,
+        v: &Spanned<f64>,
+        what: &str,
+        ok: impl Fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<f64, ScenarioError> {
+        let x = *v.get_ref();
+        if x.is_finite() && ok(x) {
+            Ok(x)
+        } else {
+            Err(self.error(v.span(), format!("{what} = {x}: expected {expected}")))
+        }
+    }
+
+    fn positive(&self, v: &Spanned<f64>, what: &str) -> Result<f64, ScenarioError> {
+        self.number(v, what, |x| x > 0.0, "a positive number")
+    }
+
+    fn finite_all(&self, values: &[f64], span: Range<usize>, what: &str) -> Result<(), ScenarioError> {
+        match values.iter().find(|v| !v.is_finite()) {
+            Some(v) => Err(self.error(span, format!("{what} contains {v}: expected finite numbers"))),
+            None => Ok(()),
+        }
+    }
+
+    /// Rejects a key that the chosen kind does not use.
+    fn unused<T>(&self, field: &Option<Spanned<T>>, name: &str, kind: &str) -> Result<(), ScenarioError> {
+        match field {
+            Some(v) => Err(self.error(v.span(), format!("`{name}` is not used by controller kind `{kind}`"))),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Scenario {
+    /// Reads and validates the scenario file at `path`.
+    pub fn from_path(path: &Path) -> Result<Self, ScenarioError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: name.clone(),
+            location: None,
+            message: format!("cannot read the scenario: {e}"),
+        })?;
+        let stem =
+            path.file_stem().map_or_else(|| "scenario".to_owned(), |s| s.to_string_lossy().into_owned());
+        Self::parse(&name, &stem, &text)
+    }
+
+    /// Validates scenario text; `file` names it in messages, `name` is its short name.
+    pub fn parse(file: &str, name: &str, text: &str) -> Result<Self, ScenarioError> {
+        let src = Source { name: file, text };
+        let raw: RawScenario = toml::from_str(text).map_err(|e| {
+            // The TOML error's own text repeats the location with a snippet;
+            // keep its message and report the location ours.
+            ScenarioError::at(&src, e.span(), e.message().trim_end().to_owned())
+        })?;
+        let c = Checker { src };
+        let params = model_params(&c, &raw.model)?;
+        let model =
+            Ballbot::new(params).map_err(|e| ScenarioError::at(&c.src, None, format!("model: {e}")))?;
+        let x0 = match &raw.initial {
+            Some(init) => {
+                let i = init.get_ref();
+                let x0: [f64; STATES] = core::array::from_fn(|k| if k < 5 { i.q[k] } else { i.q_dot[k - 5] });
+                c.finite_all(&x0, init.span(), "initial state")?;
+                x0
+            }
+            None => [0.0; STATES],
+        };
+        let sim = &raw.simulation;
+        let duration = c.number(&sim.duration, "duration", |x| x > 0.0, "a positive time in seconds")?;
+        let max_tilt = match &sim.max_tilt_deg {
+            Some(v) => {
+                c.number(v, "max_tilt_deg", |x| x > 0.0 && x <= 180.0, "an angle in (0, 180] degrees")?
+            }
+            None => 60.0,
+        }
+        .to_radians();
+        let raw_ctrl = raw.controller.as_ref();
+        let rate = match raw_ctrl.and_then(|r| r.get_ref().rate.as_ref()) {
+            Some(v) => c.positive(v, "controller rate (Hz)")?,
+            None => 1000.0,
+        };
+        let control_period = 1.0 / rate;
+        if control_period > duration {
+            let span =
+                raw_ctrl.and_then(|r| r.get_ref().rate.as_ref()).map_or(sim.duration.span(), |v| v.span());
+            return Err(c.error(
+                span,
+                format!("control period {control_period} s is longer than the duration {duration} s"),
+            ));
+        }
+        let integrator = plant_integrator(&c, &sim.integrator, control_period)?;
+        let torque_limit = match raw_ctrl.and_then(|r| r.get_ref().torque_limit.as_ref()) {
+            Some(v) => c.positive(v, "torque_limit (N m)")?,
+            None => f64::INFINITY,
+        };
+        let controller = match raw_ctrl {
+            Some(rc) => controller(&c, rc, &model, control_period, duration)?,
+            None => ControllerSpec::None,
+        };
+        let disturbances =
+            raw.disturbances.iter().map(|d| disturbance(&c, d, duration)).collect::<Result<Vec<_>, _>>()?;
+        let period = |v: &Option<Spanned<f64>>, what: &str, default_hz: f64| -> Result<f64, ScenarioError> {
+            let hz = match v {
+                Some(v) => c.positive(v, what)?,
+                None => default_hz,
+            };
+            Ok((1.0 / hz).max(control_period))
+        };
+        let output = OutputSpec {
+            path: raw.output.path.as_ref().map(PathBuf::from),
+            state_period: period(&raw.output.state_rate, "state_rate (Hz)", 100.0)?,
+            scene_period: period(&raw.output.scene_rate, "scene_rate (Hz)", 30.0)?,
+        };
+        Ok(Self {
+            name: name.to_owned(),
+            description: raw.description,
+            text: text.to_owned(),
+            model_kind: raw.model.kind,
+            params,
+            x0,
+            duration,
+            control_period,
+            integrator,
+            max_tilt,
+            torque_limit,
+            controller,
+            disturbances,
+            output,
+        })
+    }
+}
+
+fn model_params(c: &Checker<'_>, m: &RawModel) -> Result<BallbotParams<f64>, ScenarioError> {
+    let mut values = BallbotParams::<f64>::default().to_array();
+    for (key, value) in &m.params {
+        let Some(i) = BallbotParams::<f64>::NAMES.iter().position(|n| n == key.get_ref()) else {
+            return Err(c.error(
+                key.span(),
+                format!(
+                    "unknown parameter `{}`: expected one of {}",
+                    key.get_ref(),
+                    BallbotParams::<f64>::NAMES.join(", ")
+                ),
+            ));
+        };
+        values[i] = *value.get_ref();
+    }
+    let params = BallbotParams::from_array(&values);
+    params.validate().map_err(|e| {
+        let span = m.params.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span());
+        ScenarioError::at(&c.src, span, format!("model: {e}"))
+    })?;
+    Ok(params)
+}
+
+fn plant_integrator(
+    c: &Checker<'_>,
+    raw: &Spanned<RawIntegrator>,
+    control_period: f64,
+) -> Result<PlantIntegrator<f64>, ScenarioError> {
+    let i = raw.get_ref();
+    let reject = |f: &Option<Spanned<f64>>, name: &str, kind: &str| match f {
+        Some(v) => Err(c.error(v.span(), format!("`{name}` is not used by integrator `{kind}`"))),
+        None => Ok(()),
+    };
+    match i.kind {
+        IntegratorKind::Rk4 => {
+            reject(&i.rtol, "rtol", "rk4")?;
+            reject(&i.atol, "atol", "rk4")?;
+            let dt = match &i.dt {
+                Some(v) => c.positive(v, "dt (s)")?,
+                None => control_period,
+            };
+            let substeps = (control_period / dt).round();
+            if substeps < 1.0 || (substeps * dt - control_period).abs() > 1e-9 * control_period {
+                let span = i.dt.as_ref().map_or(raw.span(), |v| v.span());
+                return Err(c.error(
+                    span,
+                    format!("dt = {dt} s must divide the control period {control_period} s into whole steps"),
+                ));
+            }
+            Ok(PlantIntegrator::Rk4 { substeps: substeps as usize })
+        }
+        IntegratorKind::Dopri5 => {
+            reject(&i.dt, "dt", "dopri5")?;
+            let tol = |v: &Option<Spanned<f64>>, name: &str, default: f64| match v {
+                Some(v) => c.positive(v, name),
+                None => Ok(default),
+            };
+            Ok(PlantIntegrator::Dopri5(Dopri5Options {
+                rtol: tol(&i.rtol, "rtol", 1e-8)?,
+                atol: tol(&i.atol, "atol", 1e-10)?,
+                ..Dopri5Options::default()
+            }))
+        }
+    }
+}
+
+fn gains(c: &Checker<'_>, g: &Spanned<RawGains>, what: &str) -> Result<PidGains<f64>, ScenarioError> {
+    let r = g.get_ref();
+    let limit = r.limit.unwrap_or(f64::INFINITY);
+    c.finite_all(&[r.kp, r.ki, r.kd, r.filter], g.span(), what)?;
+    if r.filter < 0.0 || limit.is_nan() || limit <= 0.0 {
+        return Err(c.error(g.span(), format!("{what}: filter must be >= 0 s and limit > 0")));
+    }
+    Ok(PidGains { kp: r.kp, ki: r.ki, kd: r.kd, derivative_filter: r.filter, output_limit: limit })
+}
+
+fn target_state(t: Option<&Spanned<RawTarget>>) -> [f64; STATES] {
+    let t = t.map(|t| t.get_ref());
+    let mut x = [0.0; STATES];
+    if let Some(t) = t {
+        x[0] = t.x;
+        x[1] = t.y;
+        x[4] = t.heading;
+    }
+    x
+}
+
+fn controller(
+    c: &Checker<'_>,
+    raw: &Spanned<RawController>,
+    model: &Ballbot<f64>,
+    period: f64,
+    duration: f64,
+) -> Result<ControllerSpec, ScenarioError> {
+    let r = raw.get_ref();
+    let kind = *r.kind.get_ref();
+    let name = match kind {
+        ControllerKind::None => "none",
+        ControllerKind::TorqueSchedule => "torque_schedule",
+        ControllerKind::Pid => "pid",
+        ControllerKind::Lqr => "lqr",
+    };
+    if kind != ControllerKind::TorqueSchedule {
+        c.unused(&r.schedule, "schedule", name)?;
+    }
+    if kind != ControllerKind::Pid {
+        c.unused(&r.tuning, "tuning", name)?;
+        c.unused(&r.tilt, "tilt", name)?;
+        c.unused(&r.heading, "heading", name)?;
+        c.unused(&r.position, "position", name)?;
+    }
+    if kind != ControllerKind::Lqr {
+        c.unused(&r.states, "states", name)?;
+        c.unused(&r.q, "q", name)?;
+        c.unused(&r.r, "r", name)?;
+        c.unused(&r.gain, "gain", name)?;
+        c.unused(&r.discrete, "discrete", name)?;
+    }
+    if matches!(kind, ControllerKind::None | ControllerKind::TorqueSchedule) {
+        c.unused(&r.target, "target", name)?;
+    }
+    match kind {
+        ControllerKind::None => Ok(ControllerSpec::None),
+        ControllerKind::TorqueSchedule => {
+            let Some(schedule) = &r.schedule else {
+                return Err(c.error(r.kind.span(), "torque_schedule needs a `schedule` of {t, tau} steps"));
+            };
+            let mut steps = Vec::new();
+            let mut last = f64::NEG_INFINITY;
+            for step in schedule.get_ref() {
+                let s = step.get_ref();
+                c.finite_all(&s.tau, step.span(), "tau")?;
+                if !(s.t.is_finite() && s.t >= 0.0 && s.t <= duration && s.t > last) {
+                    return Err(c.error(
+                        step.span(),
+                        format!("step time {} s: expected increasing times within [0, {duration}] s", s.t),
+                    ));
+                }
+                last = s.t;
+                steps.push((s.t, s.tau));
+            }
+            if steps.is_empty() {
+                return Err(c.error(schedule.span(), "the schedule is empty"));
+            }
+            Ok(ControllerSpec::TorqueSchedule(steps))
+        }
+        ControllerKind::Pid => pid(c, raw, model),
+        ControllerKind::Lqr => lqr_controller(c, raw, model, period),
+    }
+}
+
+fn pid(
+    c: &Checker<'_>,
+    raw: &Spanned<RawController>,
+    model: &Ballbot<f64>,
+) -> Result<ControllerSpec, ScenarioError> {
+    let r = raw.get_ref();
+    let mut pid = match (&r.tuning, &r.tilt, &r.heading) {
+        (Some(t), None, None) => {
+            let tu = t.get_ref();
+            let tilt = c.positive(&tu.tilt_bandwidth, "tilt_bandwidth (rad/s)")?;
+            let heading = c.positive(&tu.heading_bandwidth, "heading_bandwidth (rad/s)")?;
+            let built = match &tu.position_bandwidth {
+                Some(p) => {
+                    let pos = c.positive(p, "position_bandwidth (rad/s)")?;
+                    let lean = match &tu.max_lean_deg {
+                        Some(v) => c.number(
+                            v,
+                            "max_lean_deg",
+                            |x| x > 0.0 && x < 90.0,
+                            "an angle in (0, 90) degrees",
+                        )?,
+                        None => 10.0,
+                    };
+                    BallbotPid::position_hold(model, tilt, heading, pos, lean.to_radians())
+                }
+                None => {
+                    if let Some(v) = &tu.max_lean_deg {
+                        return Err(c.error(v.span(), "max_lean_deg needs position_bandwidth"));
+                    }
+                    BallbotPid::pole_placement(model, tilt, heading)
+                }
+            };
+            built.ok_or_else(|| c.error(t.span(), "the wheels cannot produce torque about all three axes"))?
+        }
+        (None, Some(tilt), Some(heading)) => {
+            let mixer = WheelMixer::for_model(model).ok_or_else(|| {
+                c.error(raw.span(), "the wheels cannot produce torque about all three axes")
+            })?;
+            let mut p = BallbotPid::new(gains(c, tilt, "tilt")?, gains(c, heading, "heading")?, mixer);
+            if let Some(pos) = &r.position {
+                let g = gains(c, pos, "position")?;
+                // Positive gains mean "lean towards the target": psi_y leans
+                // towards +x, psi_x towards -y (see PositionLoop).
+                let y = PidGains { kp: -g.kp, ki: -g.ki, kd: -g.kd, ..g };
+                p.position = Some(PositionLoop { x: Pid::new(g), y: Pid::new(y), target: [0.0; 2] });
+            }
+            p
+        }
+        _ => {
+            return Err(c.error(
+                r.kind.span(),
+                "pid needs either `tuning` (bandwidths) or both `tilt` and `heading` gains, not both",
+            ))
+        }
+    };
+    if r.tuning.is_some() {
+        c.unused(&r.position, "position (use tuning.position_bandwidth)", "pid with tuning")?;
+    }
+    let target = target_state(r.target.as_ref());
+    pid.heading_target = target[4];
+    match (&mut pid.position, &r.target) {
+        (Some(pos), _) => pos.target = [target[0], target[1]],
+        (None, Some(t)) if target[0] != 0.0 || target[1] != 0.0 => {
+            return Err(c.error(t.span(), "a position target needs a position loop"));
+        }
+        _ => {}
+    }
+    Ok(ControllerSpec::Pid(Box::new(pid)))
+}
+
+fn lqr_controller(
+    c: &Checker<'_>,
+    raw: &Spanned<RawController>,
+    model: &Ballbot<f64>,
+    period: f64,
+) -> Result<ControllerSpec, ScenarioError> {
+    let r = raw.get_ref();
+    let target = target_state(r.target.as_ref());
+    let states = r.states.as_ref().map_or(LqrStates::Full, |s| *s.get_ref());
+    if let Some(k) = &r.gain {
+        for (what, f) in [("q", r.q.is_some()), ("r", r.r.is_some()), ("discrete", r.discrete.is_some())] {
+            if f {
+                return Err(c.error(k.span(), format!("an explicit `gain` excludes `{what}`")));
+            }
+        }
+        let cols = if states == LqrStates::Full { STATES } else { TILT_HEADING.len() };
+        let rows = k.get_ref();
+        if rows.len() != INPUTS || rows.iter().any(|row| row.len() != cols) {
+            return Err(
+                c.error(k.span(), format!("gain has the wrong size: expected {INPUTS} rows of {cols}"))
+            );
+        }
+        c.finite_all(&rows.iter().flatten().copied().collect::<Vec<_>>(), k.span(), "gain")?;
+        let mut gain = [[0.0; STATES]; INPUTS];
+        for (g, row) in gain.iter_mut().zip(rows) {
+            for (j, v) in row.iter().enumerate() {
+                g[if states == LqrStates::Full { j } else { TILT_HEADING[j] }] = *v;
+            }
+        }
+        return Ok(ControllerSpec::Lqr { gain: Box::new(gain), target });
+    }
+    let (Some(q), Some(rw)) = (&r.q, &r.r) else {
+        return Err(c.error(r.kind.span(), "lqr needs weights `q` and `r`, or an explicit `gain`"));
+    };
+    let discrete = r.discrete.as_ref().is_some_and(|d| *d.get_ref());
+    let gain = design_lqr(model, states, q.get_ref(), rw.get_ref(), &target, discrete.then_some(period))
+        .map_err(|e| match &e {
+            DesignError::R(_) => c.error(rw.span(), e.to_string()),
+            DesignError::Q(_) | DesignError::Riccati(_) => c.error(q.span(), e.to_string()),
+        })?;
+    Ok(ControllerSpec::Lqr { gain: Box::new(gain), target })
+}
+
+fn disturbance(
+    c: &Checker<'_>,
+    d: &Spanned<RawDisturbance>,
+    duration: f64,
+) -> Result<Disturbance, ScenarioError> {
+    let r = d.get_ref();
+    if !(r.t.is_finite() && (0.0..=duration).contains(&r.t)) {
+        return Err(c.error(
+            d.span(),
+            format!("disturbance time {} s: expected a time within [0, {duration}] s", r.t),
+        ));
+    }
+    match r.kind {
+        DisturbanceKind::Impulse => {
+            let (Some(impulse), None, None) = (r.impulse, r.force, r.duration) else {
+                return Err(c.error(d.span(), "an impulse takes `t` and `impulse` = [x, y, z] (N s) only"));
+            };
+            c.finite_all(&impulse, d.span(), "impulse")?;
+            Ok(Disturbance::Impulse { t: r.t, impulse })
+        }
+        DisturbanceKind::Push => {
+            let (Some(force), Some(length), None) = (r.force, r.duration, r.impulse) else {
+                return Err(
+                    c.error(d.span(), "a push takes `t`, `duration` (s) and `force` = [x, y, z] (N) only")
+                );
+            };
+            c.finite_all(&force, d.span(), "force")?;
+            if !(length.is_finite() && length > 0.0) {
+                return Err(c.error(d.span(), format!("push duration {length} s: expected a positive time")));
+            }
+            Ok(Disturbance::Push { t: r.t, duration: length, force })
+        }
+    }
+}
