@@ -58,10 +58,24 @@ fn position_hold_reaches_its_target() {
 }
 
 #[test]
-fn thesis_pid_gains_let_the_physical_robot_fall() {
+fn thesis_pid_gains_balance_the_physical_robot_slowly() {
     let (out, s) = run_json("pid-thesis-gains.toml");
-    assert_eq!(out.status.code(), Some(1), "{s}");
+    assert!(out.status.success(), "{s}");
+    let settled = s["settling_time"].as_f64().unwrap();
+    assert!(settled > 10.0 && settled < 30.0, "{s}");
+}
+
+#[test]
+fn a_robot_without_control_falls_with_exit_code_1() {
+    let file = tmp("fall.toml");
+    let text = std::fs::read_to_string(scenarios().join("lqr.toml")).unwrap();
+    let cut = text.find("[controller]").unwrap();
+    std::fs::write(&file, &text[..cut]).unwrap();
+    let out = bin().args(["run", "--no-log", "--json"]).arg(&file).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let s = summary(&out);
     assert_eq!(s["outcome"], "fell");
+    assert!(s["detail"].as_str().unwrap().starts_with("fell at t = 0."), "{s}");
 }
 
 #[test]

@@ -327,15 +327,18 @@ fn tuned_pid_balances_from_the_thesis_initial_state() {
 
 #[test]
 fn thesis_pid_gains_on_the_physical_model() {
-    // K_p = K_i = K_d = 5 were tuned on the thesis's model without gravity.
+    // K_p = K_i = K_d = 5 on every axis with the thesis's unit wheel
+    // mixing, tuned on its own model without a gravity slope.
     let g = PidGains::new(5.0, 5.0, 5.0);
     let mut pid = BallbotPid::new(g, g, WheelMixer::for_model(&model()).unwrap());
-    let (outcome, _, peak, _) = run(&mut pid, pi_0(), 10.0, 1e-3);
-    eprintln!("thesis PID gains on the physical model: {outcome}, peak torque {peak:.2} N m");
-    // Report-only in print, but the physics is asserted: a 5 N m/rad tilt
-    // gain is far below the gravity stiffness (m g l ~ 80 N m/rad), so the
-    // robot falls.
-    assert!(matches!(outcome, Outcome::Fell { .. }), "{outcome}");
+    let (outcome, _, peak, last_out) = run(&mut pid, pi_0(), 60.0, 1e-3);
+    eprintln!("thesis PID gains on the physical model: {outcome}, peak torque {peak:.2} N m, settled at {last_out} s");
+    // They still balance the physical robot: the tilt loop's gain, 5 N m of
+    // wheel torque per radian, times the angular acceleration per unit
+    // command (23 rad/s^2 per N m) exceeds the gravity term (46.8 1/s^2);
+    // but slowly (the thesis reports about 30 s on its own model).
+    assert!(outcome.is_completed(), "{outcome}");
+    assert!(last_out > 10.0 && last_out < 30.0, "settled at {last_out} s");
 }
 
 #[test]

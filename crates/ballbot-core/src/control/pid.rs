@@ -1,10 +1,10 @@
 //! PID loops: one axis, and the ballbot's tilt/heading controller with an
 //! optional position loop.
 
-use super::linearize::linearize;
+use super::linearize::{linearize, Linearize};
 use super::mixer::WheelMixer;
 use super::Controller;
-use crate::models::ballbot::{Ballbot, INPUTS, STATES};
+use crate::models::ballbot::{INPUTS, STATES};
 use crate::real::Real;
 
 /// Gains and limits of one PID axis.
@@ -116,14 +116,14 @@ pub struct PositionLoop<T> {
 struct AxisPlant<T> {
     /// `d psi_ddot / d psi` for psi_x, psi_y, psi_z (1/s^2).
     stiffness: [T; 3],
-    /// `d psi_ddot / d u` per unit mixed axis torque (1/(kg m^2)).
+    /// `d psi_ddot / d u` per unit mixed axis command (rad/s^2 per N m).
     gain: [T; 3],
     /// Ball acceleration per radian of held lean: x per psi_y, y per psi_x (m/s^2).
     lean_acceleration: [T; 2],
 }
 
 impl<T: Real> AxisPlant<T> {
-    fn of(model: &Ballbot<T>, mixer: &WheelMixer<T>) -> Self {
+    fn of<S: Linearize<T, STATES, INPUTS> + ?Sized>(model: &S, mixer: &WheelMixer<T>) -> Self {
         let lin = linearize(model, &[T::zero(); STATES], &[T::zero(); INPUTS]);
         // Response of state derivative `row` to a unit torque on `axis`.
         let per_axis = |row: usize, axis: usize| {
@@ -146,11 +146,11 @@ impl<T: Real> AxisPlant<T> {
 /// The derivative terms use the measured angle rates from the state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BallbotPid<T> {
-    /// On `psi_x` (axis output in N m).
+    /// On `psi_x` (output: the torque of the wheels it drives, N m).
     pub tilt_x: Pid<T>,
-    /// On `psi_y` (axis output in N m).
+    /// On `psi_y` (output: the torque of the wheels it drives, N m).
     pub tilt_y: Pid<T>,
-    /// On `psi_z` (axis output in N m).
+    /// On `psi_z` (output: the torque of the wheels it drives, N m).
     pub heading: Pid<T>,
     /// Heading set-point (rad).
     pub heading_target: T,
@@ -189,7 +189,11 @@ impl<T: Real> BallbotPid<T> {
     /// `tilt_bandwidth` and `heading_bandwidth` are those `w` (rad/s); the
     /// tilt one should exceed the unstable eigenvalue. No position loop: the
     /// ball drifts. `None` if the mixer cannot be formed.
-    pub fn pole_placement(model: &Ballbot<T>, tilt_bandwidth: T, heading_bandwidth: T) -> Option<Self> {
+    pub fn pole_placement<S: Linearize<T, STATES, INPUTS> + ?Sized>(
+        model: &S,
+        tilt_bandwidth: T,
+        heading_bandwidth: T,
+    ) -> Option<Self> {
         let mixer = WheelMixer::for_model(model)?;
         let plant = AxisPlant::of(model, &mixer);
         let three = T::lit(3.0);
@@ -214,8 +218,8 @@ impl<T: Real> BallbotPid<T> {
     /// slow zero would sit close to the position loop and make the cascade
     /// oscillate. Keep `position_bandwidth` well below the tilt one (about a
     /// tenth).
-    pub fn position_hold(
-        model: &Ballbot<T>,
+    pub fn position_hold<S: Linearize<T, STATES, INPUTS> + ?Sized>(
+        model: &S,
         tilt_bandwidth: T,
         heading_bandwidth: T,
         position_bandwidth: T,
@@ -251,7 +255,8 @@ impl<T: Real> BallbotPid<T> {
         Some(pid)
     }
 
-    /// The axis torques `(psi_x, psi_y, psi_z)` of the last update (N m).
+    /// The P, I and D terms of the `(psi_x, psi_y, psi_z)` loops at the last
+    /// update (N m).
     pub fn axis_terms(&self) -> [[T; 3]; 3] {
         [self.tilt_x.terms(), self.tilt_y.terms(), self.heading.terms()]
     }
