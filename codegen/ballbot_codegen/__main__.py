@@ -11,7 +11,7 @@ import difflib
 import sys
 from pathlib import Path
 
-from . import emit_ballbot, fixture
+from . import cart_fixture, emit_ballbot, emit_cart, fixture
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -21,6 +21,8 @@ def outputs() -> dict[Path, str]:
     return {
         Path("crates/ballbot-core/src/generated/ballbot.rs"): emit_ballbot.render(),
         Path("tests/fixtures/ballbot_dynamics.json"): fixture.ballbot_fixture(),
+        Path("crates/ballbot-core/src/generated/cart.rs"): emit_cart.render(),
+        Path("tests/fixtures/cart_dynamics.json"): cart_fixture.cart_fixture(),
     }
 
 

@@ -38,5 +38,6 @@ pub mod sim;
 pub mod system;
 
 pub use models::ballbot::{Ballbot, BallbotParams, BallbotState, ParamError};
+pub use models::cart::{Cart, CartParams, CartState, ContactModel};
 pub use real::Real;
 pub use system::Dynamics;

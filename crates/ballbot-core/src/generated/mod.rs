@@ -7,3 +7,7 @@
 #[rustfmt::skip]
 #[allow(non_snake_case, clippy::all, clippy::pedantic)]
 pub mod ballbot;
+
+#[rustfmt::skip]
+#[allow(non_snake_case, clippy::all, clippy::pedantic)]
+pub mod cart;

@@ -2,3 +2,4 @@
 //! around the generated equations.
 
 pub mod ballbot;
+pub mod cart;
