@@ -11,7 +11,7 @@ import difflib
 import sys
 from pathlib import Path
 
-from . import cart_fixture, emit_ballbot, emit_cart, fixture
+from . import cart_fixture, emit_ballbot, emit_cart, emit_thesis, fixture, thesis_fixture
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -23,6 +23,8 @@ def outputs() -> dict[Path, str]:
         Path("tests/fixtures/ballbot_dynamics.json"): fixture.ballbot_fixture(),
         Path("crates/ballbot-core/src/generated/cart.rs"): emit_cart.render(),
         Path("tests/fixtures/cart_dynamics.json"): cart_fixture.cart_fixture(),
+        Path("crates/ballbot-core/src/generated/thesis.rs"): emit_thesis.render(),
+        Path("tests/fixtures/thesis_dynamics.json"): thesis_fixture.thesis_fixture(),
     }
 
 

@@ -39,5 +39,6 @@ pub mod system;
 
 pub use models::ballbot::{Ballbot, BallbotParams, BallbotState, ParamError};
 pub use models::cart::{Cart, CartParams, CartState, ContactModel};
+pub use models::thesis::{ThesisBallbot, ThesisParams};
 pub use real::Real;
 pub use system::Dynamics;

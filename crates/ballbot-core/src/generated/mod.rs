@@ -11,3 +11,7 @@ pub mod ballbot;
 #[rustfmt::skip]
 #[allow(non_snake_case, clippy::all, clippy::pedantic)]
 pub mod cart;
+
+#[rustfmt::skip]
+#[allow(non_snake_case, clippy::all, clippy::pedantic)]
+pub mod thesis;

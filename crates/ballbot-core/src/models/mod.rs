@@ -3,3 +3,4 @@
 
 pub mod ballbot;
 pub mod cart;
+pub mod thesis;
