@@ -24,6 +24,31 @@ def log(tmp_path_factory):
     return path
 
 
+@pytest.fixture(scope="module")
+def cart_log(tmp_path_factory):
+    path = tmp_path_factory.mktemp("logs") / "cart.mcap"
+    out = subprocess.run([BIN, "run", ROOT / "scenarios" / "cart-arc.toml", "-o", path],
+                         capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stderr
+    return path
+
+
+def validate_all(messages):
+    """Validates every message against its channel's schema; counts by topic."""
+    validators = {}
+    counts = {}
+    for topic, schema, message in messages:
+        assert schema.encoding == "jsonschema"
+        if schema.id not in validators:
+            doc = json.loads(schema.data)
+            validator = jsonschema.validators.validator_for(doc)
+            validator.check_schema(doc)
+            validators[schema.id] = validator(doc)
+        validators[schema.id].validate(json.loads(message.data))
+        counts[topic] = counts.get(topic, 0) + 1
+    return counts
+
+
 def read(path):
     with open(path, "rb") as f:
         reader = make_reader(f)
@@ -37,17 +62,7 @@ def test_every_message_validates_against_its_schema(log):
     summary, messages, _ = read(log)
     assert {c.topic for c in summary.channels.values()} == {
         "/ballbot/state", "/ballbot/control", "/ballbot/events", "/tf", "/scene"}
-    validators = {}
-    counts = {}
-    for topic, schema, message in messages:
-        assert schema.encoding == "jsonschema"
-        if schema.id not in validators:
-            doc = json.loads(schema.data)
-            validator = jsonschema.validators.validator_for(doc)
-            validator.check_schema(doc)
-            validators[schema.id] = validator(doc)
-        validators[schema.id].validate(json.loads(message.data))
-        counts[topic] = counts.get(topic, 0) + 1
+    counts = validate_all(messages)
     assert counts["/ballbot/state"] >= 1200 and counts["/scene"] >= 360 and counts["/tf"] == 6 * counts["/scene"]
 
 
@@ -81,3 +96,14 @@ def test_the_scene_follows_the_robot(log):
     for t in body:
         q = t["rotation"]
         assert abs(q["x"] ** 2 + q["y"] ** 2 + q["z"] ** 2 + q["w"] ** 2 - 1) < 1e-12
+
+
+def test_cart_logs_validate_and_animate_the_cart(cart_log):
+    summary, messages, metadata = read(cart_log)
+    assert {c.topic for c in summary.channels.values()} == {
+        "/cart/state", "/ballbot/control", "/ballbot/events", "/tf", "/scene"}
+    counts = validate_all(messages)
+    assert counts["/cart/state"] >= 400 and counts["/tf"] == 3 * counts["/scene"]
+    states = [json.loads(m.data) for topic, _, m in messages if topic == "/cart/state"]
+    assert max(abs(s["lateral_speed"]) for s in states) < 1e-9
+    assert metadata["scenario"]["model"] == "cart"

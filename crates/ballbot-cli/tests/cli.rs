@@ -92,6 +92,26 @@ fn torque_tests_move_the_coordinates_of_the_spec() {
 }
 
 #[test]
+fn cart_scenarios_drive_as_the_spec_says() {
+    let (out, s) = run_json("cart-straight.toml");
+    assert!(out.status.success());
+    let x = q(&s);
+    // Straight along the heading: no yaw, no sideways motion (c_y = 0).
+    assert!(x[0].abs() < 1e-12 && x[2].abs() < 1e-12 && x[1] > 1.0, "{x:?}");
+    let (_, s) = run_json("cart-turn-in-place.toml");
+    let x: Vec<f64> = s["final_state"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    // About the axle centre: it stays put while the heading turns.
+    assert!(x[1].abs() < 1e-12 && x[2].abs() < 1e-12 && x[0] < -1.0, "{x:?}");
+    let (_, s) = run_json("cart-arc.toml");
+    let x: Vec<f64> = s["final_state"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    // Without slip the axle centre moves along the heading only.
+    let lateral = -x[4] * x[0].sin() + x[5] * x[0].cos();
+    assert!(lateral.abs() < 1e-9 && x[0] < -0.5, "{x:?}");
+    let (out, s) = run_json("cart-torque-profile.toml");
+    assert!(out.status.success() && s["settling_time"].is_null());
+}
+
+#[test]
 fn list_and_check_cover_every_shipped_scenario() {
     let out = bin().arg("list").output().unwrap();
     assert!(out.status.success());
@@ -183,17 +203,51 @@ const BAD: &[(&str, &str, &str)] = &[
     ("R not positive definite", "[controller]\nkind = \"lqr\"\nq = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\nr = [1.0, -1.0, 1.0, 1.0]", "R must be positive definite"),
     ("unknown parameter", "[model.params]\nbody_mas = 3.0", "unknown parameter `body_mas`"),
     ("impossible parameter", "[model.params]\nball_mass = -1.5", "invalid parameter `ball_mass` = -1.5: must be positive"),
-    ("initial state of the wrong length", "[initial]\nq = [0.0, 0.0, 0.1, 0.0]", "invalid length 4, expected an array of length 5"),
+    ("initial state of the wrong length", "[initial]\nq = [0.0, 0.0, 0.1, 0.0]", "q has 4 entries: expected 5 (x, y, psi_x, psi_y, psi_z)"),
     ("NaN in the initial state", "[initial]\nq = [0.0, 0.0, nan, 0.0, 0.0]", "initial state contains NaN"),
     ("unused controller field", "[controller]\nkind = \"pid\"\ntuning = { tilt_bandwidth = 8.0, heading_bandwidth = 4.0 }\nq = [1.0]", "`q` is not used by controller kind `pid`"),
     ("malformed TOML", "duration = = 3", "extra `=`, expected nothing"),
+    ("cart contact on the ballbot", "[model]\ncontact = \"free\"", "`contact` is a cart setting"),
 ];
 
-/// A valid scenario with `edit` spliced in: keys of [simulation] replace
-/// their line, tables are appended.
-fn scenario_with(edit: &str) -> String {
-    let base = "description = \"test\"\n\n[model]\nkind = \"ballbot\"\n\n[simulation]\nduration = 1.0\nintegrator = { kind = \"rk4\", dt = 0.001 }\n";
-    if edit.starts_with('[') {
+/// Bad cart scenarios: edits of a valid no-slip cart scenario.
+const BAD_CART: &[(&str, &str, &str)] = &[
+    (
+        "a balance controller on the cart",
+        "[controller]\nkind = \"pid\"\ntuning = { tilt_bandwidth = 8.0, heading_bandwidth = 4.0 }",
+        "controller kind `pid` balances the ballbot",
+    ),
+    (
+        "a push on the cart",
+        "[[disturbance]]\nkind = \"push\"\nt = 0.5\nduration = 0.1\nforce = [1.0, 0.0, 0.0]",
+        "the cart takes none",
+    ),
+    (
+        "a sliding start without slip",
+        "[initial]\nq = [0.0, 0.0, 0.0]\nq_dot = [0.0, 0.0, 0.3]",
+        "a no-slip cart cannot start sliding sideways",
+    ),
+    (
+        "three cart torques",
+        "[controller]\nkind = \"torque_schedule\"\nschedule = [{ t = 0.0, tau = [0.1, 0.1, 0.1] }]",
+        "tau has 3 entries: expected 2",
+    ),
+    (
+        "unknown cart parameter",
+        "[model.params]\nbody_mass = 1.0",
+        "unknown parameter `body_mass`: expected one of mass, inertia",
+    ),
+    ("unknown contact model", "[model]\ncontact = \"sticky\"", "unknown variant `sticky`"),
+];
+
+/// A valid scenario of `model` with `edit` spliced in: keys of [model] and
+/// of [simulation] go into their table (replacing a line of the same key),
+/// other tables are appended.
+fn edited(model: &str, edit: &str) -> String {
+    let base = format!("description = \"test\"\n\n[model]\nkind = \"{model}\"\n\n[simulation]\nduration = 1.0\nintegrator = {{ kind = \"rk4\", dt = 0.001 }}\n");
+    if let Some(rest) = edit.strip_prefix("[model]\n") {
+        base.replace("[model]\n", &format!("[model]\n{rest}\n"))
+    } else if edit.starts_with('[') {
         format!("{base}\n{edit}\n")
     } else {
         let key = edit.split([' ', '=']).next().unwrap();
@@ -207,9 +261,10 @@ fn scenario_with(edit: &str) -> String {
 #[test]
 fn bad_scenarios_are_rejected_with_their_own_message_and_nothing_written() {
     let mut seen = std::collections::HashSet::new();
-    for (kind, edit, want) in BAD {
+    let cases = BAD.iter().map(|c| ("ballbot", c)).chain(BAD_CART.iter().map(|c| ("cart", c)));
+    for (model, (kind, edit, want)) in cases {
         let file = tmp(&format!("bad-{}.toml", kind.replace(' ', "-")));
-        std::fs::write(&file, scenario_with(edit)).unwrap();
+        std::fs::write(&file, edited(model, edit)).unwrap();
         let log = tmp(&format!("bad-{}.mcap", kind.replace(' ', "-")));
         let out = bin().arg("run").arg(&file).arg("-o").arg(&log).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);

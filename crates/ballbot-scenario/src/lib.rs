@@ -15,10 +15,11 @@
 
 pub mod error;
 pub mod log;
+pub mod model;
 pub mod run;
 pub mod scene;
 pub mod spec;
 
 pub use error::{Location, RunError, ScenarioError};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};
-pub use spec::{design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, Scenario, Weights};
+pub use spec::{design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, Scenario, Weights};

@@ -20,7 +20,8 @@ use crate::error::RunError;
 /// The log's channels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Topic {
-    /// `/ballbot/state` (`ballbot.State`).
+    /// The model's state: `/ballbot/state` (`ballbot.State`) or
+    /// `/cart/state` (`cart.State`).
     State,
     /// `/ballbot/control` (`ballbot.Control`).
     Control,
@@ -37,30 +38,28 @@ impl Topic {
     pub const ALL: [Topic; 5] =
         [Topic::State, Topic::Control, Topic::Events, Topic::Transforms, Topic::Scene];
 
-    /// The channel's topic name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Topic::State => "/ballbot/state",
-            Topic::Control => "/ballbot/control",
-            Topic::Events => "/ballbot/events",
-            Topic::Transforms => "/tf",
-            Topic::Scene => "/scene",
-        }
-    }
-
-    /// The schema's name and JSON Schema text.
-    pub fn schema(self) -> (&'static str, &'static str) {
-        match self {
-            Topic::State => ("ballbot.State", include_str!("../schemas/ballbot.State.json")),
-            Topic::Control => ("ballbot.Control", include_str!("../schemas/ballbot.Control.json")),
-            Topic::Events => ("ballbot.Event", include_str!("../schemas/ballbot.Event.json")),
-            Topic::Transforms => {
-                ("foxglove.FrameTransform", include_str!("../schemas/foxglove/foxglove.FrameTransform.json"))
+    /// Topic name, schema name and JSON Schema text of the channels that
+    /// are the same for every model; `None` for the model's own state.
+    fn common(self) -> Option<(&'static str, &'static str, &'static str)> {
+        Some(match self {
+            Topic::State => return None,
+            Topic::Control => {
+                ("/ballbot/control", "ballbot.Control", include_str!("../schemas/ballbot.Control.json"))
             }
-            Topic::Scene => {
-                ("foxglove.SceneUpdate", include_str!("../schemas/foxglove/foxglove.SceneUpdate.json"))
+            Topic::Events => {
+                ("/ballbot/events", "ballbot.Event", include_str!("../schemas/ballbot.Event.json"))
             }
-        }
+            Topic::Transforms => (
+                "/tf",
+                "foxglove.FrameTransform",
+                include_str!("../schemas/foxglove/foxglove.FrameTransform.json"),
+            ),
+            Topic::Scene => (
+                "/scene",
+                "foxglove.SceneUpdate",
+                include_str!("../schemas/foxglove/foxglove.SceneUpdate.json"),
+            ),
+        })
     }
 }
 
@@ -80,8 +79,13 @@ fn log_error(path: &Path, e: impl std::fmt::Display) -> RunError {
 
 impl Log {
     /// Starts a log at `path` (written as `path.partial` until finished),
-    /// with a metadata record `scenario` holding `metadata`.
-    pub fn create(path: &Path, metadata: BTreeMap<String, String>) -> Result<Self, RunError> {
+    /// with the model's state channel `(topic, schema name, JSON Schema)`
+    /// and a metadata record `scenario` holding `metadata`.
+    pub fn create(
+        path: &Path,
+        state: (&str, &str, &str),
+        metadata: BTreeMap<String, String>,
+    ) -> Result<Self, RunError> {
         let mut partial = path.as_os_str().to_owned();
         partial.push(".partial");
         let partial = PathBuf::from(partial);
@@ -96,9 +100,9 @@ impl Log {
             let mut writer = options.create(BufWriter::new(file))?;
             let mut channels = [0u16; Topic::ALL.len()];
             for (id, topic) in channels.iter_mut().zip(Topic::ALL) {
-                let (name, schema) = topic.schema();
+                let (topic, name, schema) = topic.common().unwrap_or(state);
                 let schema_id = writer.add_schema(name, "jsonschema", schema.as_bytes())?;
-                *id = writer.add_channel(schema_id, topic.name(), "json", &BTreeMap::new())?;
+                *id = writer.add_channel(schema_id, topic, "json", &BTreeMap::new())?;
             }
             writer.write_metadata(&Metadata { name: "scenario".to_owned(), metadata })?;
             Ok::<_, mcap::McapError>((writer, channels))

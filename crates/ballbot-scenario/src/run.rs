@@ -2,28 +2,23 @@
 //! summary.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use ballbot_core::control::{BallbotPid, Controller, StateFeedback};
-use ballbot_core::models::ballbot::{Pushed, INPUTS, STATES};
-use ballbot_core::sim::{BodyTilt, ClosedLoop, Outcome, Sample, Simulation};
+use ballbot_core::control::{Controller, StateFeedback};
+use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::cart::{self, Cart};
+use ballbot_core::sim::{ClosedLoop, Outcome, Sample, Simulation};
 use ballbot_core::Ballbot;
 use serde_json::{json, Value};
 
 use crate::error::RunError;
 use crate::log::{Log, Topic};
-use crate::scene::Display;
-use crate::spec::{ControllerSpec, Disturbance, Scenario};
+use crate::model::LoggedModel;
+use crate::scene::Scene;
+use crate::spec::{ControllerSpec, Disturbance, ModelSpec, Scenario};
 
-/// Angle error (rad) below which the robot counts as settled: both tilts
-/// and the heading's distance from the controller's heading target.
-pub const SETTLED: f64 = 1e-3;
-
-/// Whether every body angle is within [`SETTLED`] of its target.
-fn settled(x: &[f64; STATES], heading: f64) -> bool {
-    x[2].abs() < SETTLED && x[3].abs() < SETTLED && (x[4] - heading).abs() < SETTLED
-}
+pub use crate::model::SETTLED;
 
 /// How a run ended.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,25 +59,25 @@ impl RunOutcome {
 pub struct RunSummary {
     /// How it ended.
     pub outcome: RunOutcome,
-    /// The simulator's own description of the end.
+    /// A sentence on how it ended.
     pub detail: String,
     /// Simulated time reached (s).
     pub t_end: f64,
     /// Time after which the body angles stayed within [`SETTLED`] of their
-    /// targets (s); `None` if the run ended outside.
+    /// targets (s); `None` if the run ended outside, or for the cart.
     pub settling_time: Option<f64>,
-    /// Largest tilt (deg).
+    /// Largest tilt (deg; 0 for the cart).
     pub peak_tilt_deg: f64,
     /// Largest applied wheel torque magnitude (N m).
     pub peak_torque: f64,
-    /// Final ball position `(x, y)` (m).
+    /// Final position on the floor `(x, y)` (m).
     pub final_position: [f64; 2],
     /// Final state.
-    pub final_state: [f64; STATES],
+    pub final_state: Vec<f64>,
     /// Control samples taken.
     pub samples: usize,
     /// The log written, and its size in bytes.
-    pub log: Option<(std::path::PathBuf, u64)>,
+    pub log: Option<(PathBuf, u64)>,
 }
 
 /// Options of one run.
@@ -104,76 +99,63 @@ enum Phase {
     Done,
 }
 
-/// The controllers a scenario can run.
-enum Active {
-    Off,
-    Schedule(Vec<(f64, [f64; INPUTS])>),
-    Pid(Box<BallbotPid<f64>>),
-    Lqr(Box<StateFeedback<f64, STATES, INPUTS>>),
-}
-
-impl Active {
-    fn new(spec: &ControllerSpec) -> Self {
-        match spec {
-            ControllerSpec::None => Self::Off,
-            ControllerSpec::TorqueSchedule(s) => Self::Schedule(s.clone()),
-            ControllerSpec::Pid(p) => Self::Pid(p.clone()),
-            ControllerSpec::Lqr { gain, target } => {
-                Self::Lqr(Box::new(StateFeedback::new(**gain).with_reference(*target)))
-            }
-        }
-    }
-
+/// A controller of the scenario, with what it logs about itself.
+trait Logged<const N: usize, const M: usize>: Controller<f64, N, M> {
     /// Controller internals for the log.
-    fn terms(&self, x: &[f64; STATES]) -> Value {
-        match self {
-            Self::Off | Self::Schedule(_) => json!({}),
-            Self::Pid(p) => {
-                let [tx, ty, h] = p.axis_terms();
-                json!({ "psi_x_pid": tx, "psi_y_pid": ty, "psi_z_pid": h })
-            }
-            Self::Lqr(k) => {
-                let e: Vec<f64> = x.iter().zip(&k.x_ref).map(|(a, b)| a - b).collect();
-                json!({ "state_error": e })
-            }
-        }
+    fn terms(&self, x: &[f64; N]) -> Value;
+}
+
+/// Open-loop torques, each held from its time on (none before the first).
+struct Schedule<const M: usize>(Vec<(f64, [f64; M])>);
+
+impl<const N: usize, const M: usize> Controller<f64, N, M> for Schedule<M> {
+    fn update(&mut self, t: f64, _dt: f64, _x: &[f64; N]) -> [f64; M] {
+        // The last step that has started; the tolerance absorbs the
+        // rounding of sample times.
+        self.0.iter().rev().find(|(t0, _)| *t0 <= t + 1e-9).map_or([0.0; M], |(_, tau)| *tau)
     }
 }
 
-impl Controller<f64, STATES, INPUTS> for Active {
-    fn update(&mut self, t: f64, dt: f64, x: &[f64; STATES]) -> [f64; INPUTS] {
-        match self {
-            Self::Off => [0.0; INPUTS],
-            Self::Schedule(steps) => {
-                // The last step that has started (a small tolerance absorbs
-                // the rounding of sample times).
-                steps.iter().rev().find(|(t0, _)| *t0 <= t + 1e-9).map_or([0.0; INPUTS], |(_, tau)| *tau)
-            }
-            Self::Pid(p) => p.update(t, dt, x),
-            Self::Lqr(k) => k.update(t, dt, x),
-        }
+impl<const N: usize, const M: usize> Logged<N, M> for Schedule<M> {
+    fn terms(&self, _x: &[f64; N]) -> Value {
+        json!({})
     }
 }
 
-fn state_message(model: &Ballbot<f64>, t: f64, x: &[f64; STATES]) -> Value {
-    let (kinetic, potential) = model.energy(x);
-    let names = ["x", "y", "psi_x", "psi_y", "psi_z"];
-    let half = |off: usize| -> Value {
-        names
-            .iter()
-            .enumerate()
-            .map(|(i, n)| ((*n).to_owned(), json!(x[off + i])))
-            .collect::<serde_json::Map<_, _>>()
-            .into()
+impl Logged<STATES, INPUTS> for ballbot_core::control::BallbotPid<f64> {
+    fn terms(&self, _x: &[f64; STATES]) -> Value {
+        let [tx, ty, h] = self.axis_terms();
+        json!({ "psi_x_pid": tx, "psi_y_pid": ty, "psi_z_pid": h })
+    }
+}
+
+impl<const N: usize, const M: usize> Logged<N, M> for StateFeedback<f64, N, M> {
+    fn terms(&self, x: &[f64; N]) -> Value {
+        let e: Vec<f64> = x.iter().zip(&self.x_ref).map(|(a, b)| a - b).collect();
+        json!({ "state_error": e })
+    }
+}
+
+/// The scenario's controller for a model with `M` inputs.
+fn open_loop<const N: usize, const M: usize>(spec: &ControllerSpec) -> Option<Box<dyn Logged<N, M>>> {
+    let steps = match spec {
+        ControllerSpec::None => vec![],
+        ControllerSpec::TorqueSchedule(s) => {
+            s.iter().map(|(t, tau)| (*t, core::array::from_fn(|i| tau[i]))).collect()
+        }
+        ControllerSpec::Pid(_) | ControllerSpec::Lqr { .. } => return None,
     };
-    json!({
-        "t": t,
-        "q": half(0),
-        "q_dot": half(5),
-        "tilt_deg": model.tilt(x).to_degrees(),
-        "wheel_speeds": model.wheel_speeds(x),
-        "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
-    })
+    Some(Box::new(Schedule(steps)))
+}
+
+fn ballbot_controller(spec: &ControllerSpec) -> Box<dyn Logged<STATES, INPUTS>> {
+    match spec {
+        ControllerSpec::Pid(p) => p.clone(),
+        ControllerSpec::Lqr { gain, target } => Box::new(StateFeedback::new(**gain).with_reference(*target)),
+        ControllerSpec::None | ControllerSpec::TorqueSchedule(_) => {
+            open_loop(spec).expect("open-loop controllers build for every model")
+        }
+    }
 }
 
 fn event(t: f64, kind: &str, detail: String) -> Value {
@@ -185,16 +167,15 @@ fn stride(period: f64, dt: f64) -> usize {
     ((period / dt).round() as usize).max(1)
 }
 
-struct Recorder<'a> {
+struct Recorder<'a, const N: usize> {
     log: Option<Log>,
-    model: &'a Ballbot<f64>,
-    display: Display,
+    scene: Box<dyn Scene<N> + 'a>,
     state_every: usize,
     scene_every: usize,
-    saturated: [bool; INPUTS],
+    saturated: Vec<bool>,
 }
 
-impl Recorder<'_> {
+impl<const N: usize> Recorder<'_, N> {
     fn write(&mut self, topic: Topic, t: f64, msg: &Value) -> Result<(), RunError> {
         match &mut self.log {
             Some(log) => log.write(topic, t, msg),
@@ -206,87 +187,105 @@ impl Recorder<'_> {
         self.write(Topic::Events, t, &event(t, kind, detail))
     }
 
-    fn scene(&mut self, t: f64, x: &[f64; STATES]) -> Result<(), RunError> {
+    fn scene(&mut self, t: f64, x: &[f64; N]) -> Result<(), RunError> {
         if self.log.is_none() {
             return Ok(());
         }
-        for tf in self.display.transforms(t, x) {
+        for tf in self.scene.transforms(t, x) {
             self.write(Topic::Transforms, t, &tf)?;
         }
-        let scene = self.display.scene(t);
-        self.write(Topic::Scene, t, &scene)
+        let update = self.scene.update(t);
+        self.write(Topic::Scene, t, &update)
     }
 
-    fn sample(&mut self, k: usize, s: &Sample<f64, STATES, INPUTS>, ctrl: &Active) -> Result<(), RunError> {
+    fn sample<const M: usize>(
+        &mut self,
+        k: usize,
+        s: &Sample<f64, N, M>,
+        state: Value,
+        terms: Value,
+    ) -> Result<(), RunError> {
         if k % self.state_every == 0 {
-            self.write(Topic::State, s.t, &state_message(self.model, s.t, &s.x))?;
-            let control = json!({
-                "t": s.t, "command": s.command, "applied": s.applied, "saturated": s.saturated, "terms": ctrl.terms(&s.x),
-            });
+            self.write(Topic::State, s.t, &state)?;
+            let control = json!({ "t": s.t, "command": &s.command[..], "applied": &s.applied[..], "saturated": &s.saturated[..], "terms": terms });
             self.write(Topic::Control, s.t, &control)?;
         }
         if k % self.scene_every == 0 {
             self.scene(s.t, &s.x)?;
         }
-        let before = self.saturated;
-        for (w, (&was, &now)) in before.iter().zip(&s.saturated).enumerate() {
-            if was != now {
-                let kind = if now { "saturation_start" } else { "saturation_end" };
+        for w in 0..M {
+            if self.saturated[w] != s.saturated[w] {
+                let kind = if s.saturated[w] { "saturation_start" } else { "saturation_end" };
                 self.event(s.t, kind, format!("wheel {} torque {:.3} N m", w + 1, s.command[w]))?;
             }
         }
-        self.saturated = s.saturated;
+        self.saturated = s.saturated.to_vec();
         Ok(())
     }
 }
 
 /// The metadata record of a log: the scenario text and resolved settings.
 fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
-    let mut m = BTreeMap::new();
-    m.insert("scenario".to_owned(), sc.text.clone());
-    m.insert("name".to_owned(), sc.name.clone());
-    m.insert("description".to_owned(), sc.description.clone());
-    let p = sc.params.to_array();
-    let params: serde_json::Map<String, Value> = ballbot_core::BallbotParams::<f64>::NAMES
-        .iter()
-        .zip(p)
-        .map(|(n, v)| ((*n).to_owned(), json!(v)))
-        .collect();
-    m.insert("parameters".to_owned(), Value::Object(params).to_string());
-    m.insert("ballbot_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
-    m.insert(
-        "time".to_owned(),
-        "log time = simulation time in nanoseconds since the start of the run".to_owned(),
-    );
-    m
+    let params: serde_json::Map<String, Value> =
+        sc.model.parameters().into_iter().map(|(n, v)| (n.to_owned(), json!(v))).collect();
+    BTreeMap::from([
+        ("scenario".to_owned(), sc.text.clone()),
+        ("name".to_owned(), sc.name.clone()),
+        ("description".to_owned(), sc.description.clone()),
+        ("model".to_owned(), format!("{:?}", sc.model.kind()).to_lowercase()),
+        ("parameters".to_owned(), Value::Object(params).to_string()),
+        ("ballbot_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
+        (
+            "time".to_owned(),
+            "log time = simulation time in nanoseconds since the start of the run".to_owned(),
+        ),
+    ])
 }
 
 /// Runs `scenario`. Errors only when the log cannot be written; how the
 /// simulation ended is in the summary.
-pub fn run(scenario: &Scenario, mut options: RunOptions<'_>) -> Result<RunSummary, RunError> {
-    let model = Ballbot::new(scenario.params).expect("validated with the scenario");
+pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunSummary, RunError> {
+    match scenario.model {
+        ModelSpec::Ballbot(p) => {
+            let model = Ballbot::new(p).expect("validated with the scenario");
+            run_model(&model, ballbot_controller(&scenario.controller), scenario, options)
+        }
+        ModelSpec::Cart(p, contact) => {
+            let model = Cart::new(p, contact).expect("validated with the scenario");
+            let ctrl = open_loop::<{ cart::STATES }, { cart::INPUTS }>(&scenario.controller)
+                .expect("validation admits open-loop control only for the cart");
+            run_model(&model, ctrl, scenario, options)
+        }
+    }
+}
+
+fn run_model<P: LoggedModel<N, M>, const N: usize, const M: usize>(
+    model: &P,
+    mut ctrl: Box<dyn Logged<N, M>>,
+    scenario: &Scenario,
+    mut options: RunOptions<'_>,
+) -> Result<RunSummary, RunError> {
     let log = match options.log {
-        Some(path) => Some(Log::create(path, metadata(scenario))?),
+        Some(path) => Some(Log::create(path, model.state_channel(), metadata(scenario))?),
         None => None,
     };
     let dt = scenario.control_period;
     let mut rec = Recorder {
         log,
-        model: &model,
-        display: Display::new(&model),
+        scene: model.scene(),
         state_every: stride(scenario.output.state_period, dt),
         scene_every: stride(scenario.output.scene_period, dt),
-        saturated: [false; INPUTS],
+        saturated: vec![false; M],
     };
     let settings = ClosedLoop {
         control_period: dt,
         integrator: scenario.integrator,
-        input_limit: [scenario.torque_limit; INPUTS],
+        input_limit: [scenario.torque_limit; M],
         max_tilt: scenario.max_tilt,
         duration: scenario.duration,
     };
-    let mut sim = Simulation::new(settings, scenario.x0).expect("validated with the scenario");
-    let mut ctrl = Active::new(&scenario.controller);
+    let x0: [f64; N] = core::array::from_fn(|i| scenario.x0[i]);
+    let mut sim = Simulation::new(settings, x0).expect("validated with the scenario");
     let heading = scenario.controller.heading_target();
     let mut phases = vec![Phase::Pending; scenario.disturbances.len()];
     let (mut peak_tilt, mut peak_torque, mut last_unsettled) = (0.0f64, 0.0f64, 0.0f64);
@@ -305,11 +304,9 @@ pub fn run(scenario: &Scenario, mut options: RunOptions<'_>) -> Result<RunSummar
             match (*d, *phase) {
                 (Disturbance::Impulse { t: t0, impulse }, Phase::Pending) if due(t0) => {
                     *phase = Phase::Done;
-                    let jump = model.velocity_jump_at_com(sim.state(), &impulse);
-                    for (v, j) in sim.state_mut()[5..].iter_mut().zip(jump) {
-                        *v += j;
+                    if model.apply_impulse(sim.state_mut(), &impulse) {
+                        rec.event(t, "impulse", format!("{impulse:?} N s at the body's centre of mass"))?;
                     }
-                    rec.event(t, "impulse", format!("{impulse:?} N s at the body's centre of mass"))?;
                 }
                 (Disturbance::Push { t: t0, duration, force: f }, Phase::Pending) if due(t0) => {
                     *phase = Phase::Active;
@@ -327,19 +324,20 @@ pub fn run(scenario: &Scenario, mut options: RunOptions<'_>) -> Result<RunSummar
         }
         let x_before = *sim.state();
         let step = if force == [0.0; 3] {
-            sim.step(&model, &mut ctrl)
+            sim.step(model, &mut *ctrl)
         } else {
-            sim.step(&Pushed { model: &model, force }, &mut ctrl)
+            model.step_pushed(&mut sim, &mut *ctrl, force)
         };
         match step {
             Ok(sample) => {
-                rec.display.advance(&model, &x_before, sim.state(), dt);
+                rec.scene.advance(&x_before, sim.state(), dt);
                 peak_tilt = peak_tilt.max(model.tilt(&sample.x));
                 peak_torque = sample.applied.iter().fold(peak_torque, |m, u| m.max(u.abs()));
-                if !settled(&sample.x, heading) {
+                if model.settled(&sample.x, heading) == Some(false) {
                     last_unsettled = sample.t;
                 }
-                rec.sample(k, &sample, &ctrl)?;
+                let state = model.state_message(sample.t, &sample.x);
+                rec.sample(k, &sample, state, ctrl.terms(&sample.x))?;
                 k += 1;
                 if k % progress_every == 0 {
                     if let Some(p) = options.progress.as_mut() {
@@ -357,9 +355,16 @@ pub fn run(scenario: &Scenario, mut options: RunOptions<'_>) -> Result<RunSummar
     };
     let x_end = *sim.state();
     let t_end = sim.t();
-    let detail = describe(&outcome, &model, &x_end);
+    let detail = match outcome {
+        RunOutcome::Completed => "completed".to_owned(),
+        RunOutcome::Fell { t } => {
+            format!("fell at t = {t:.3} s (tilt {:.1} deg)", model.tilt(&x_end).to_degrees())
+        }
+        RunOutcome::Diverged { t } => format!("the simulation diverged at t = {t:.3} s"),
+        RunOutcome::Interrupted { t } => format!("interrupted at t = {t:.3} s"),
+    };
     if x_end.iter().all(|v| v.is_finite()) {
-        rec.write(Topic::State, t_end, &state_message(&model, t_end, &x_end))?;
+        rec.write(Topic::State, t_end, &model.state_message(t_end, &x_end))?;
         rec.scene(t_end, &x_end)?;
     }
     let kind = if matches!(outcome, RunOutcome::Fell { .. }) { "fall" } else { "end" };
@@ -368,7 +373,7 @@ pub fn run(scenario: &Scenario, mut options: RunOptions<'_>) -> Result<RunSummar
         Some(log) => Some(log.finish()?),
         None => None,
     };
-    let settled = settled(&x_end, heading) && outcome == RunOutcome::Completed;
+    let settled = model.settled(&x_end, heading) == Some(true) && outcome == RunOutcome::Completed;
     Ok(RunSummary {
         outcome,
         detail,
@@ -376,20 +381,9 @@ pub fn run(scenario: &Scenario, mut options: RunOptions<'_>) -> Result<RunSummar
         settling_time: settled.then_some(last_unsettled),
         peak_tilt_deg: peak_tilt.to_degrees(),
         peak_torque,
-        final_position: [x_end[0], x_end[1]],
-        final_state: x_end,
+        final_position: model.position(&x_end),
+        final_state: x_end.to_vec(),
         samples: k,
         log,
     })
-}
-
-fn describe(outcome: &RunOutcome, model: &Ballbot<f64>, x: &[f64; STATES]) -> String {
-    match outcome {
-        RunOutcome::Completed => "completed".to_owned(),
-        RunOutcome::Fell { t } => {
-            format!("fell at t = {t:.3} s (tilt {:.1} deg)", model.tilt(x).to_degrees())
-        }
-        RunOutcome::Diverged { t } => format!("the simulation diverged at t = {t:.3} s"),
-        RunOutcome::Interrupted { t } => format!("interrupted at t = {t:.3} s"),
-    }
 }

@@ -1,14 +1,27 @@
-//! The robot in 3-D for Foxglove: frame transforms and scene primitives.
+//! The robots in 3-D for Foxglove: frame transforms and scene primitives.
 //!
-//! Frames: `world` (floor, z up) -> `ball` (ball centre, turning with the
-//! ball) and `world` -> `body` (ball centre, body orientation) ->
+//! Ballbot frames: `world` (floor, z up) -> `ball` (ball centre, turning
+//! with the ball) and `world` -> `body` (ball centre, body orientation) ->
 //! `wheel_1..4` (wheel centre, z along the axle, turning with the wheel).
-//! The ball's orientation and the wheel angles do not enter the dynamics;
-//! [`Display`] integrates them from the angular velocities.
+//! Cart frames: `world` -> `cart` (axle centre, heading) -> `wheel_1`
+//! (right), `wheel_2` (left). The ball's orientation and the wheel angles do
+//! not enter the dynamics; the scenes integrate them from their rates.
 
 use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::cart::{self, Cart, CartParams};
 use ballbot_core::{Ballbot, BallbotParams};
 use serde_json::{json, Value};
+
+/// The 3-D view of a model with `N` states.
+pub trait Scene<const N: usize> {
+    /// Advances the display-only angles over one period `dt` (s) from
+    /// state `x0` to `x1`, with the mean of their rates.
+    fn advance(&mut self, x0: &[f64; N], x1: &[f64; N], dt: f64);
+    /// The frame transforms (`foxglove.FrameTransform`) at state `x`.
+    fn transforms(&self, t: f64, x: &[f64; N]) -> Vec<Value>;
+    /// The scene (`foxglove.SceneUpdate`), its entities locked to the frames.
+    fn update(&self, t: f64) -> Value;
+}
 
 /// A unit quaternion `(x, y, z, w)`.
 pub type Quat = [f64; 4];
@@ -96,10 +109,10 @@ impl Shapes {
     }
 }
 
-/// The display-only state: ball orientation and wheel angles, integrated
-/// alongside the simulation.
+/// The ballbot's display state: ball orientation and wheel angles.
 #[derive(Clone, Debug)]
-pub struct Display {
+pub struct BallbotScene<'a> {
+    model: &'a Ballbot<f64>,
     params: BallbotParams<f64>,
     shapes: Shapes,
     ball: Quat,
@@ -153,27 +166,35 @@ fn entity(
     })
 }
 
-impl Display {
-    /// At rest: ball and wheels unturned.
-    pub fn new(model: &Ballbot<f64>) -> Self {
-        let params = *model.params();
-        Self { params, shapes: Shapes::of(&params), ball: IDENTITY, wheel_angles: [0.0; INPUTS] }
+/// Adds the mean of two rates times `dt` to each angle, modulo a turn.
+fn integrate_angles<const K: usize>(angles: &mut [f64; K], r0: &[f64; K], r1: &[f64; K], dt: f64) {
+    for (a, (v0, v1)) in angles.iter_mut().zip(r0.iter().zip(r1)) {
+        *a = (*a + 0.5 * (v0 + v1) * dt) % core::f64::consts::TAU;
     }
+}
 
-    /// Advances the ball and wheel rotations over one sample period `dt`
-    /// (s) from state `x0` to `x1`, with the mean of their rates.
-    pub fn advance(&mut self, model: &Ballbot<f64>, x0: &[f64; STATES], x1: &[f64; STATES], dt: f64) {
-        let (w0, w1) = (model.ball_angular_velocity(x0), model.ball_angular_velocity(x1));
+impl<'a> BallbotScene<'a> {
+    /// At rest: ball and wheels unturned.
+    pub fn new(model: &'a Ballbot<f64>) -> Self {
+        let params = *model.params();
+        Self { model, params, shapes: Shapes::of(&params), ball: IDENTITY, wheel_angles: [0.0; INPUTS] }
+    }
+}
+
+impl Scene<STATES> for BallbotScene<'_> {
+    fn advance(&mut self, x0: &[f64; STATES], x1: &[f64; STATES], dt: f64) {
+        let (w0, w1) = (self.model.ball_angular_velocity(x0), self.model.ball_angular_velocity(x1));
         let w = core::array::from_fn(|i| 0.5 * (w0[i] + w1[i]));
         self.ball = quat_mul(&turn(w, dt), &self.ball);
-        let (s0, s1) = (model.wheel_speeds(x0), model.wheel_speeds(x1));
-        for (a, (v0, v1)) in self.wheel_angles.iter_mut().zip(s0.iter().zip(&s1)) {
-            *a = (*a + 0.5 * (v0 + v1) * dt) % core::f64::consts::TAU;
-        }
+        integrate_angles(
+            &mut self.wheel_angles,
+            &self.model.wheel_speeds(x0),
+            &self.model.wheel_speeds(x1),
+            dt,
+        );
     }
 
-    /// The frame transforms (`foxglove.FrameTransform`) at state `x`.
-    pub fn transforms(&self, t: f64, x: &[f64; STATES]) -> Vec<Value> {
+    fn transforms(&self, t: f64, x: &[f64; STATES]) -> Vec<Value> {
         let centre = [x[0], x[1], self.params.ball_radius];
         let mut out = vec![
             transform(t, "world", "ball", centre, self.ball),
@@ -187,24 +208,14 @@ impl Display {
         out
     }
 
-    /// The scene (`foxglove.SceneUpdate`): floor, ball with a marker, body
-    /// cylinder, wheels with a spoke, each locked to its frame.
-    pub fn scene(&self, t: f64) -> Value {
+    /// Floor, ball with a marker, body cylinder, wheels with a spoke.
+    fn update(&self, t: f64) -> Value {
         let p = &self.params;
         let s = &self.shapes;
         let d_ball = 2.0 * p.ball_radius;
         let d_wheel = 2.0 * p.wheel_radius;
         let mut entities = vec![
-            entity(
-                t,
-                "world",
-                "floor",
-                vec![],
-                vec![],
-                vec![
-                    json!({ "pose": pose([0.0, 0.0, -0.005], IDENTITY), "size": { "x": 10.0, "y": 10.0, "z": 0.01 }, "color": color(0.55, 0.6, 0.55, 1.0) }),
-                ],
-            ),
+            floor(t),
             entity(
                 t,
                 "ball",
@@ -246,6 +257,100 @@ impl Display {
                     "size": { "x": 0.5 * d_wheel, "y": 0.1 * d_wheel, "z": 1.05 * s.wheel_width },
                     "color": color(0.9, 0.8, 0.1, 1.0),
                 })],
+            ));
+        }
+        json!({ "deletions": [], "entities": entities })
+    }
+}
+
+fn floor(t: f64) -> Value {
+    entity(
+        t,
+        "world",
+        "floor",
+        vec![],
+        vec![],
+        vec![
+            json!({ "pose": pose([0.0, 0.0, -0.005], IDENTITY), "size": { "x": 10.0, "y": 10.0, "z": 0.01 }, "color": color(0.55, 0.6, 0.55, 1.0) }),
+        ],
+    )
+}
+
+/// The cart's display state: its wheel angles.
+#[derive(Clone, Debug)]
+pub struct CartScene<'a> {
+    model: &'a Cart<f64>,
+    params: CartParams<f64>,
+    wheel_angles: [f64; cart::INPUTS],
+}
+
+impl<'a> CartScene<'a> {
+    /// At rest, wheels unturned.
+    pub fn new(model: &'a Cart<f64>) -> Self {
+        Self { model, params: *model.params(), wheel_angles: [0.0; cart::INPUTS] }
+    }
+}
+
+impl Scene<{ cart::STATES }> for CartScene<'_> {
+    fn advance(&mut self, x0: &[f64; cart::STATES], x1: &[f64; cart::STATES], dt: f64) {
+        integrate_angles(
+            &mut self.wheel_angles,
+            &self.model.wheel_speeds(x0),
+            &self.model.wheel_speeds(x1),
+            dt,
+        );
+    }
+
+    fn transforms(&self, t: f64, x: &[f64; cart::STATES]) -> Vec<Value> {
+        let p = &self.params;
+        let heading = axis_angle([0.0, 0.0, 1.0], x[0]);
+        let mut out = vec![transform(t, "world", "cart", [x[1], x[2], p.wheel_radius], heading)];
+        // Wheel frames: z along the axle (+y of the cart), spinning forward.
+        let axle = axis_angle([1.0, 0.0, 0.0], -core::f64::consts::FRAC_PI_2);
+        for (i, side) in [-1.0, 1.0].into_iter().enumerate() {
+            let spin = axis_angle([0.0, 0.0, 1.0], self.wheel_angles[i]);
+            out.push(transform(
+                t,
+                "cart",
+                &format!("wheel_{}", i + 1),
+                [0.0, side * p.half_track, 0.0],
+                quat_mul(&axle, &spin),
+            ));
+        }
+        out
+    }
+
+    /// Floor, the cart as a box with its centre of mass marked, two wheels.
+    fn update(&self, t: f64) -> Value {
+        let p = &self.params;
+        let (r, l) = (p.wheel_radius, p.half_track);
+        let mut entities = vec![
+            floor(t),
+            entity(
+                t,
+                "cart",
+                "cart",
+                vec![
+                    json!({ "pose": pose([p.com_x, p.com_y, 0.6 * r], IDENTITY), "size": { "x": 0.4 * r, "y": 0.4 * r, "z": 0.4 * r }, "color": color(1.0, 1.0, 1.0, 1.0) }),
+                ],
+                vec![],
+                vec![
+                    json!({ "pose": pose([0.0, 0.0, 0.2 * r], IDENTITY), "size": { "x": 4.0 * r, "y": 1.6 * l, "z": 0.6 * r }, "color": color(0.3, 0.45, 0.8, 0.8) }),
+                ],
+            ),
+        ];
+        for i in 0..cart::INPUTS {
+            let frame = format!("wheel_{}", i + 1);
+            entities.push(entity(
+                t,
+                &frame,
+                &frame,
+                vec![],
+                vec![json!({
+                    "pose": pose([0.0; 3], IDENTITY), "size": { "x": 2.0 * r, "y": 2.0 * r, "z": 0.3 * l },
+                    "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.2, 0.2, 1.0),
+                })],
+                vec![json!({ "pose": pose([0.5 * r, 0.0, 0.0], IDENTITY), "size": { "x": r, "y": 0.2 * r, "z": 0.32 * l }, "color": color(0.9, 0.8, 0.1, 1.0) })],
             ));
         }
         json!({ "deletions": [], "entities": entities })

@@ -15,7 +15,8 @@ use ballbot_core::control::{
 };
 use ballbot_core::integrate::Dopri5Options;
 use ballbot_core::linalg::Mat;
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::{ParamError, INPUTS, STATES};
+use ballbot_core::models::cart::{self, CartParams, CartState, ContactModel};
 use ballbot_core::sim::PlantIntegrator;
 use ballbot_core::{Ballbot, BallbotParams};
 use serde::Deserialize;
@@ -48,23 +49,88 @@ struct RawScenario {
 pub enum ModelKind {
     /// The physical four-omniwheel ballbot (`shared/spec/ballbot-model.md`).
     Ballbot,
+    /// The two-wheeled cart (`shared/spec/cart-model.md`).
+    Cart,
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+enum RawContact {
+    Free,
+    NoSlip,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawModel {
-    kind: ModelKind,
+    kind: Spanned<ModelKind>,
     #[serde(default)]
     params: BTreeMap<Spanned<String>, Spanned<f64>>,
+    contact: Option<Spanned<RawContact>>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawInitial {
-    #[serde(default)]
-    q: [f64; 5],
-    #[serde(default)]
-    q_dot: [f64; 5],
+    q: Option<Spanned<Vec<f64>>>,
+    q_dot: Option<Spanned<Vec<f64>>>,
+}
+
+/// A model with its validated parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ModelSpec {
+    /// The physical ballbot.
+    Ballbot(BallbotParams<f64>),
+    /// The cart and how its wheels meet the floor.
+    Cart(CartParams<f64>, ContactModel),
+}
+
+impl ModelSpec {
+    /// The model's kind.
+    pub fn kind(&self) -> ModelKind {
+        match self {
+            Self::Ballbot(_) => ModelKind::Ballbot,
+            Self::Cart(..) => ModelKind::Cart,
+        }
+    }
+
+    /// Parameter names and values, in the model's order.
+    pub fn parameters(&self) -> Vec<(&'static str, f64)> {
+        match self {
+            Self::Ballbot(p) => BallbotParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
+            Self::Cart(p, _) => CartParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
+        }
+    }
+}
+
+/// Parameter structs that can be overridden key by key from a file.
+trait ParamTable: Sized {
+    const NAMES: &'static [&'static str];
+    fn defaults() -> Vec<f64>;
+    /// Builds and validates; an error names its field.
+    fn build(values: &[f64]) -> Result<Self, ParamError>;
+}
+
+impl ParamTable for BallbotParams<f64> {
+    const NAMES: &'static [&'static str] = &BallbotParams::<f64>::NAMES;
+    fn defaults() -> Vec<f64> {
+        Self::default().to_array().to_vec()
+    }
+    fn build(values: &[f64]) -> Result<Self, ParamError> {
+        let p = Self::from_array(&core::array::from_fn(|i| values[i]));
+        p.validate().map(|()| p)
+    }
+}
+
+impl ParamTable for CartParams<f64> {
+    const NAMES: &'static [&'static str] = &CartParams::<f64>::NAMES;
+    fn defaults() -> Vec<f64> {
+        Self::default().to_array().to_vec()
+    }
+    fn build(values: &[f64]) -> Result<Self, ParamError> {
+        let p = Self::from_array(&core::array::from_fn(|i| values[i]));
+        p.validate().map(|()| p)
+    }
 }
 
 #[derive(Deserialize)]
@@ -138,7 +204,7 @@ struct RawController {
 #[serde(deny_unknown_fields)]
 struct RawStep {
     t: f64,
-    tau: [f64; 4],
+    tau: Vec<f64>,
 }
 
 #[derive(Deserialize)]
@@ -301,8 +367,9 @@ struct RawOutput {
 pub enum ControllerSpec {
     /// Zero torque.
     None,
-    /// `(t, tau)` steps, sorted by time: `tau` from `t` (s) on (N m).
-    TorqueSchedule(Vec<(f64, [f64; INPUTS])>),
+    /// `(t, tau)` steps, sorted by time: `tau` from `t` (s) on (N m, one
+    /// per wheel).
+    TorqueSchedule(Vec<(f64, Vec<f64>)>),
     /// The PID loops.
     Pid(Box<BallbotPid<f64>>),
     /// `u = -K (x - x_ref)`.
@@ -366,12 +433,10 @@ pub struct Scenario {
     pub description: String,
     /// The scenario file's text, recorded in the log.
     pub text: String,
-    /// The model kind.
-    pub model_kind: ModelKind,
-    /// The robot's parameters, with the file's overrides applied.
-    pub params: BallbotParams<f64>,
-    /// Initial state `(q, q_dot)`.
-    pub x0: [f64; STATES],
+    /// The model and its parameters, with the file's overrides applied.
+    pub model: ModelSpec,
+    /// Initial state `(q, q_dot)`: 10 numbers for the ballbot, 6 for the cart.
+    pub x0: Vec<f64>,
     /// Simulated time (s).
     pub duration: f64,
     /// Controller sample period (s).
@@ -458,18 +523,8 @@ impl Scenario {
             ScenarioError::at(&src, e.span(), e.message().trim_end().to_owned())
         })?;
         let c = Checker { src };
-        let params = model_params(&c, &raw.model)?;
-        let model =
-            Ballbot::new(params).map_err(|e| ScenarioError::at(&c.src, None, format!("model: {e}")))?;
-        let x0 = match &raw.initial {
-            Some(init) => {
-                let i = init.get_ref();
-                let x0: [f64; STATES] = core::array::from_fn(|k| if k < 5 { i.q[k] } else { i.q_dot[k - 5] });
-                c.finite_all(&x0, init.span(), "initial state")?;
-                x0
-            }
-            None => [0.0; STATES],
-        };
+        let model = model_spec(&c, &raw.model)?;
+        let x0 = initial_state(&c, raw.initial.as_ref(), &model)?;
         let sim = &raw.simulation;
         let duration = c.number(&sim.duration, "duration", |x| x > 0.0, "a positive time in seconds")?;
         let max_tilt = match &sim.max_tilt_deg {
@@ -502,6 +557,9 @@ impl Scenario {
             Some(rc) => controller(&c, rc, &model, control_period, duration)?,
             None => ControllerSpec::None,
         };
+        if let (ModelSpec::Cart(..), Some(d)) = (&model, raw.disturbances.first()) {
+            return Err(c.error(d.span(), "disturbances act on the ballbot's body; the cart takes none"));
+        }
         let disturbances =
             raw.disturbances.iter().map(|d| disturbance(&c, d, duration)).collect::<Result<Vec<_>, _>>()?;
         let period = |v: &Option<Spanned<f64>>, what: &str, default_hz: f64| -> Result<f64, ScenarioError> {
@@ -520,8 +578,7 @@ impl Scenario {
             name: name.to_owned(),
             description: raw.description,
             text: text.to_owned(),
-            model_kind: raw.model.kind,
-            params,
+            model,
             x0,
             duration,
             control_period,
@@ -535,27 +592,85 @@ impl Scenario {
     }
 }
 
-fn model_params(c: &Checker<'_>, m: &RawModel) -> Result<BallbotParams<f64>, ScenarioError> {
-    let mut values = BallbotParams::<f64>::default().to_array();
+fn overridden<P: ParamTable>(c: &Checker<'_>, m: &RawModel) -> Result<P, ScenarioError> {
+    let mut values = P::defaults();
     for (key, value) in &m.params {
-        let Some(i) = BallbotParams::<f64>::NAMES.iter().position(|n| n == key.get_ref()) else {
+        let Some(i) = P::NAMES.iter().position(|n| n == key.get_ref()) else {
             return Err(c.error(
                 key.span(),
-                format!(
-                    "unknown parameter `{}`: expected one of {}",
-                    key.get_ref(),
-                    BallbotParams::<f64>::NAMES.join(", ")
-                ),
+                format!("unknown parameter `{}`: expected one of {}", key.get_ref(), P::NAMES.join(", ")),
             ));
         };
         values[i] = *value.get_ref();
     }
-    let params = BallbotParams::from_array(&values);
-    params.validate().map_err(|e| {
+    P::build(&values).map_err(|e| {
         let span = m.params.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span());
         ScenarioError::at(&c.src, span, format!("model: {e}"))
-    })?;
-    Ok(params)
+    })
+}
+
+fn model_spec(c: &Checker<'_>, m: &RawModel) -> Result<ModelSpec, ScenarioError> {
+    match (*m.kind.get_ref(), &m.contact) {
+        (ModelKind::Ballbot, None) => Ok(ModelSpec::Ballbot(overridden(c, m)?)),
+        (ModelKind::Ballbot, Some(contact)) => {
+            Err(c.error(contact.span(), "`contact` is a cart setting; the ballbot's contacts are fixed"))
+        }
+        (ModelKind::Cart, contact) => {
+            let contact = match contact.as_ref().map(|k| *k.get_ref()) {
+                Some(RawContact::Free) => ContactModel::Free,
+                Some(RawContact::NoSlip) | None => ContactModel::NoSlip,
+            };
+            Ok(ModelSpec::Cart(overridden(c, m)?, contact))
+        }
+    }
+}
+
+/// Coordinate names of each model, for messages.
+fn coordinates(model: &ModelSpec) -> &'static str {
+    match model {
+        ModelSpec::Ballbot(_) => "x, y, psi_x, psi_y, psi_z",
+        ModelSpec::Cart(..) => "alpha, x, y",
+    }
+}
+
+fn initial_state(
+    c: &Checker<'_>,
+    init: Option<&Spanned<RawInitial>>,
+    model: &ModelSpec,
+) -> Result<Vec<f64>, ScenarioError> {
+    let n = match model {
+        ModelSpec::Ballbot(_) => STATES / 2,
+        ModelSpec::Cart(..) => cart::STATES / 2,
+    };
+    let half = |v: Option<&Spanned<Vec<f64>>>, what: &str| -> Result<Vec<f64>, ScenarioError> {
+        let Some(v) = v else { return Ok(vec![0.0; n]) };
+        if v.get_ref().len() != n {
+            return Err(c.error(
+                v.span(),
+                format!("{what} has {} entries: expected {n} ({})", v.get_ref().len(), coordinates(model)),
+            ));
+        }
+        c.finite_all(v.get_ref(), v.span(), "initial state")?;
+        Ok(v.get_ref().clone())
+    };
+    let (q, q_dot) = match init.map(|i| i.get_ref()) {
+        Some(i) => (half(i.q.as_ref(), "q")?, half(i.q_dot.as_ref(), "q_dot")?),
+        None => (vec![0.0; n], vec![0.0; n]),
+    };
+    if let (ModelSpec::Cart(_, ContactModel::NoSlip), Some(init)) = (model, init) {
+        let s = CartState { q: [q[0], q[1], q[2]], q_dot: [q_dot[0], q_dot[1], q_dot[2]] };
+        if s.lateral_speed().abs() > 1e-12 {
+            return Err(c.error(
+                init.span(),
+                format!(
+                    "a no-slip cart cannot start sliding sideways (lateral speed {} m/s): q_dot must be \
+                     (turn rate, v cos alpha, v sin alpha)",
+                    s.lateral_speed()
+                ),
+            ));
+        }
+    }
+    Ok(q.into_iter().chain(q_dot).collect())
 }
 
 fn plant_integrator(
@@ -625,12 +740,16 @@ fn target_state(t: Option<&Spanned<RawTarget>>) -> [f64; STATES] {
 fn controller(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
-    model: &Ballbot<f64>,
+    model: &ModelSpec,
     period: f64,
     duration: f64,
 ) -> Result<ControllerSpec, ScenarioError> {
     let r = raw.get_ref();
     let kind = *r.kind.get_ref();
+    let inputs = match model {
+        ModelSpec::Ballbot(_) => INPUTS,
+        ModelSpec::Cart(..) => cart::INPUTS,
+    };
     let name = match kind {
         ControllerKind::None => "none",
         ControllerKind::TorqueSchedule => "torque_schedule",
@@ -666,6 +785,12 @@ fn controller(
             let mut last = f64::NEG_INFINITY;
             for step in schedule.get_ref() {
                 let s = step.get_ref();
+                if s.tau.len() != inputs {
+                    return Err(c.error(
+                        step.span(),
+                        format!("tau has {} entries: expected {inputs} wheel torques", s.tau.len()),
+                    ));
+                }
                 c.finite_all(&s.tau, step.span(), "tau")?;
                 if !(s.t.is_finite() && s.t >= 0.0 && s.t <= duration && s.t > last) {
                     return Err(c.error(
@@ -674,15 +799,24 @@ fn controller(
                     ));
                 }
                 last = s.t;
-                steps.push((s.t, s.tau));
+                steps.push((s.t, s.tau.clone()));
             }
             if steps.is_empty() {
                 return Err(c.error(schedule.span(), "the schedule is empty"));
             }
             Ok(ControllerSpec::TorqueSchedule(steps))
         }
-        ControllerKind::Pid => pid(c, raw, model),
-        ControllerKind::Lqr => lqr_controller(c, raw, model, period),
+        ControllerKind::Pid | ControllerKind::Lqr => {
+            let ModelSpec::Ballbot(params) = model else {
+                return Err(c.error(r.kind.span(), format!("controller kind `{name}` balances the ballbot; the cart takes `none` or `torque_schedule`")));
+            };
+            let robot = Ballbot::new(*params).map_err(|e| c.error(r.kind.span(), e.to_string()))?;
+            if kind == ControllerKind::Pid {
+                pid(c, raw, &robot)
+            } else {
+                lqr_controller(c, raw, &robot, period)
+            }
+        }
     }
 }
 

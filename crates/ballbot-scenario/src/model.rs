@@ -1,0 +1,150 @@
+//! What the runner needs of each model: its state message, its 3-D scene,
+//! when it counts as settled, and the disturbances it can take.
+
+use ballbot_core::models::ballbot::{Pushed, INPUTS, STATES};
+use ballbot_core::models::cart::{self, Cart, CartState};
+use ballbot_core::sim::BodyTilt;
+use ballbot_core::{Ballbot, Dynamics};
+use serde_json::{json, Value};
+
+use crate::scene::{BallbotScene, CartScene, Scene};
+
+/// Angle error (rad) below which a balancing robot counts as settled: both
+/// tilts and the heading's distance from the controller's heading target.
+pub const SETTLED: f64 = 1e-3;
+
+/// A model the scenario runner can simulate and log, with `N` states and
+/// `M` inputs.
+pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + BodyTilt<f64, N> {
+    /// The state channel's topic, schema name and JSON Schema.
+    fn state_channel(&self) -> (&'static str, &'static str, &'static str);
+    /// The state message at time `t` (s).
+    fn state_message(&self, t: f64, x: &[f64; N]) -> Value;
+    /// The display state for the 3-D scene, at rest.
+    fn scene(&self) -> Box<dyn Scene<N> + '_>;
+    /// Whether the robot is settled at `x` (`None`: not a balancing robot).
+    fn settled(&self, x: &[f64; N], heading_target: f64) -> Option<bool>;
+    /// The position on the floor `(x, y)` (m).
+    fn position(&self, x: &[f64; N]) -> [f64; 2];
+    /// Applies an impulse (N s) at the body's centre of mass; `false` if
+    /// the model takes none (validation rejects such scenarios).
+    fn apply_impulse(&self, x: &mut [f64; N], impulse: &[f64; 3]) -> bool;
+    /// One step of `sim` with a force (N) on the body's centre of mass.
+    fn step_pushed(
+        &self,
+        sim: &mut ballbot_core::sim::Simulation<f64, N, M>,
+        controller: &mut dyn ballbot_core::control::Controller<f64, N, M>,
+        force: [f64; 3],
+    ) -> Result<ballbot_core::sim::Sample<f64, N, M>, ballbot_core::sim::Outcome<f64>>;
+}
+
+/// The JSON object `{name: value}` of the first `names.len()` entries of `v`.
+pub fn named(names: &[&str], v: &[f64]) -> Value {
+    names.iter().zip(v).map(|(n, x)| ((*n).to_owned(), json!(x))).collect::<serde_json::Map<_, _>>().into()
+}
+
+const BALLBOT_Q: [&str; 5] = ["x", "y", "psi_x", "psi_y", "psi_z"];
+
+/// Settled when both tilts are within [`SETTLED`] of zero and the heading
+/// of its target.
+pub fn balanced(x: &[f64; STATES], heading: f64) -> bool {
+    x[2].abs() < SETTLED && x[3].abs() < SETTLED && (x[4] - heading).abs() < SETTLED
+}
+
+impl LoggedModel<STATES, INPUTS> for Ballbot<f64> {
+    fn state_channel(&self) -> (&'static str, &'static str, &'static str) {
+        ("/ballbot/state", "ballbot.State", include_str!("../schemas/ballbot.State.json"))
+    }
+
+    fn state_message(&self, t: f64, x: &[f64; STATES]) -> Value {
+        let (kinetic, potential) = self.energy(x);
+        json!({
+            "t": t,
+            "q": named(&BALLBOT_Q, &x[..5]),
+            "q_dot": named(&BALLBOT_Q, &x[5..]),
+            "tilt_deg": self.tilt(x).to_degrees(),
+            "wheel_speeds": self.wheel_speeds(x),
+            "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
+        })
+    }
+
+    fn scene(&self) -> Box<dyn Scene<STATES> + '_> {
+        Box::new(BallbotScene::new(self))
+    }
+
+    fn settled(&self, x: &[f64; STATES], heading: f64) -> Option<bool> {
+        Some(balanced(x, heading))
+    }
+
+    fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
+        [x[0], x[1]]
+    }
+
+    fn apply_impulse(&self, x: &mut [f64; STATES], impulse: &[f64; 3]) -> bool {
+        let jump = self.velocity_jump_at_com(x, impulse);
+        for (v, j) in x[5..].iter_mut().zip(jump) {
+            *v += j;
+        }
+        true
+    }
+
+    fn step_pushed(
+        &self,
+        sim: &mut ballbot_core::sim::Simulation<f64, STATES, INPUTS>,
+        controller: &mut dyn ballbot_core::control::Controller<f64, STATES, INPUTS>,
+        force: [f64; 3],
+    ) -> Result<ballbot_core::sim::Sample<f64, STATES, INPUTS>, ballbot_core::sim::Outcome<f64>> {
+        sim.step(&Pushed { model: self, force }, controller)
+    }
+}
+
+const CART_Q: [&str; 3] = ["alpha", "x", "y"];
+
+impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
+    fn state_channel(&self) -> (&'static str, &'static str, &'static str) {
+        ("/cart/state", "cart.State", include_str!("../schemas/cart.State.json"))
+    }
+
+    fn state_message(&self, t: f64, x: &[f64; cart::STATES]) -> Value {
+        let s = CartState::from_array(x);
+        json!({
+            "t": t,
+            "q": named(&CART_Q, &s.q),
+            "q_dot": named(&CART_Q, &s.q_dot),
+            "forward_speed": s.forward_speed(),
+            "lateral_speed": s.lateral_speed(),
+            "wheel_speeds": self.wheel_speeds(x),
+            "kinetic_energy": self.kinetic_energy(x),
+        })
+    }
+
+    fn scene(&self) -> Box<dyn Scene<{ cart::STATES }> + '_> {
+        Box::new(CartScene::new(self))
+    }
+
+    fn settled(&self, _x: &[f64; cart::STATES], _heading: f64) -> Option<bool> {
+        None
+    }
+
+    fn position(&self, x: &[f64; cart::STATES]) -> [f64; 2] {
+        [x[1], x[2]]
+    }
+
+    fn apply_impulse(&self, _x: &mut [f64; cart::STATES], _impulse: &[f64; 3]) -> bool {
+        false
+    }
+
+    fn step_pushed(
+        &self,
+        sim: &mut ballbot_core::sim::Simulation<f64, { cart::STATES }, { cart::INPUTS }>,
+        controller: &mut dyn ballbot_core::control::Controller<f64, { cart::STATES }, { cart::INPUTS }>,
+        _force: [f64; 3],
+    ) -> Result<
+        ballbot_core::sim::Sample<f64, { cart::STATES }, { cart::INPUTS }>,
+        ballbot_core::sim::Outcome<f64>,
+    > {
+        // Validation admits no pushes on the cart; the plain step is its
+        // answer to a zero force.
+        sim.step(self, controller)
+    }
+}
