@@ -92,6 +92,23 @@ fn torque_tests_move_the_coordinates_of_the_spec() {
 }
 
 #[test]
+fn thesis_scenarios_reproduce_its_experiments_on_its_own_model() {
+    let moved = |x: &[f64]| x.iter().map(|v| v.abs() > 1e-9).collect::<Vec<_>>();
+    let (_, s) = run_json("thesis-torque-wheels-1-3-opposite.toml");
+    assert_eq!(moved(&q(&s)), [true, false, false, true, false]);
+    let (_, s) = run_json("thesis-torque-wheels-1-3-same.toml");
+    assert_eq!(moved(&q(&s)), [false, false, false, false, true]);
+    let (_, s) = run_json("thesis-torque-wheels-1-2.toml");
+    let x = q(&s);
+    assert!(x[0] < 0.0 && x[1] > 0.0 && x[2] > 0.0 && x[3] > 0.0 && x[4] < 0.0, "{x:?}");
+    // Its PID settles in about 30 s, as the thesis reports; its LQR faster.
+    let (_, pid) = run_json("thesis-pid.toml");
+    let (_, lqr) = run_json("thesis-lqr.toml");
+    let (t_pid, t_lqr) = (pid["settling_time"].as_f64().unwrap(), lqr["settling_time"].as_f64().unwrap());
+    assert!(t_pid > 15.0 && t_pid < 30.0 && t_lqr < t_pid, "PID {t_pid} s, LQR {t_lqr} s");
+}
+
+#[test]
 fn cart_scenarios_drive_as_the_spec_says() {
     let (out, s) = run_json("cart-straight.toml");
     assert!(out.status.success());
@@ -208,6 +225,7 @@ const BAD: &[(&str, &str, &str)] = &[
     ("unused controller field", "[controller]\nkind = \"pid\"\ntuning = { tilt_bandwidth = 8.0, heading_bandwidth = 4.0 }\nq = [1.0]", "`q` is not used by controller kind `pid`"),
     ("malformed TOML", "duration = = 3", "extra `=`, expected nothing"),
     ("cart contact on the ballbot", "[model]\ncontact = \"free\"", "`contact` is a cart setting"),
+    ("unknown model", "[model]\nkind = \"segway\"", "unknown variant `segway`"),
 ];
 
 /// Bad cart scenarios: edits of a valid no-slip cart scenario.
@@ -215,7 +233,7 @@ const BAD_CART: &[(&str, &str, &str)] = &[
     (
         "a balance controller on the cart",
         "[controller]\nkind = \"pid\"\ntuning = { tilt_bandwidth = 8.0, heading_bandwidth = 4.0 }",
-        "controller kind `pid` balances the ballbot",
+        "controller kind `pid` balances a ballbot",
     ),
     (
         "a push on the cart",
@@ -246,7 +264,9 @@ const BAD_CART: &[(&str, &str, &str)] = &[
 fn edited(model: &str, edit: &str) -> String {
     let base = format!("description = \"test\"\n\n[model]\nkind = \"{model}\"\n\n[simulation]\nduration = 1.0\nintegrator = {{ kind = \"rk4\", dt = 0.001 }}\n");
     if let Some(rest) = edit.strip_prefix("[model]\n") {
-        base.replace("[model]\n", &format!("[model]\n{rest}\n"))
+        let key = rest.split([' ', '=']).next().unwrap();
+        let kept: Vec<&str> = base.lines().filter(|l| !l.starts_with(&format!("{key} "))).collect();
+        (kept.join("\n") + "\n").replace("[model]\n", &format!("[model]\n{rest}\n"))
     } else if edit.starts_with('[') {
         format!("{base}\n{edit}\n")
     } else {
@@ -261,7 +281,16 @@ fn edited(model: &str, edit: &str) -> String {
 #[test]
 fn bad_scenarios_are_rejected_with_their_own_message_and_nothing_written() {
     let mut seen = std::collections::HashSet::new();
-    let cases = BAD.iter().map(|c| ("ballbot", c)).chain(BAD_CART.iter().map(|c| ("cart", c)));
+    let thesis_push: &[(&str, &str, &str)] = &[(
+        "a push on the thesis model",
+        "[[disturbance]]\nkind = \"impulse\"\nt = 0.5\nimpulse = [1.0, 0.0, 0.0]",
+        "the thesis model (its equations have no external force) takes none",
+    )];
+    let cases = BAD
+        .iter()
+        .map(|c| ("ballbot", c))
+        .chain(BAD_CART.iter().map(|c| ("cart", c)))
+        .chain(thesis_push.iter().map(|c| ("thesis", c)));
     for (model, (kind, edit, want)) in cases {
         let file = tmp(&format!("bad-{}.toml", kind.replace(' ', "-")));
         std::fs::write(&file, edited(model, edit)).unwrap();

@@ -4,10 +4,10 @@
 use ballbot_core::models::ballbot::{Pushed, INPUTS, STATES};
 use ballbot_core::models::cart::{self, Cart, CartState};
 use ballbot_core::sim::BodyTilt;
-use ballbot_core::{Ballbot, Dynamics};
+use ballbot_core::{Ballbot, Dynamics, ThesisBallbot};
 use serde_json::{json, Value};
 
-use crate::scene::{BallbotScene, CartScene, Scene};
+use crate::scene::{BallbotGeometry, BallbotScene, CartScene, Scene};
 
 /// Angle error (rad) below which a balancing robot counts as settled: both
 /// tilts and the heading's distance from the controller's heading target.
@@ -51,25 +51,39 @@ pub fn balanced(x: &[f64; STATES], heading: f64) -> bool {
     x[2].abs() < SETTLED && x[3].abs() < SETTLED && (x[4] - heading).abs() < SETTLED
 }
 
+const BALLBOT_STATE: (&str, &str, &str) =
+    ("/ballbot/state", "ballbot.State", include_str!("../schemas/ballbot.State.json"));
+
+/// The `ballbot.State` message, shared by the physical and the thesis model.
+fn ballbot_state(
+    t: f64,
+    x: &[f64; STATES],
+    tilt: f64,
+    wheel_speeds: [f64; INPUTS],
+    energy: (f64, f64),
+) -> Value {
+    let (kinetic, potential) = energy;
+    json!({
+        "t": t,
+        "q": named(&BALLBOT_Q, &x[..5]),
+        "q_dot": named(&BALLBOT_Q, &x[5..]),
+        "tilt_deg": tilt.to_degrees(),
+        "wheel_speeds": wheel_speeds,
+        "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
+    })
+}
+
 impl LoggedModel<STATES, INPUTS> for Ballbot<f64> {
     fn state_channel(&self) -> (&'static str, &'static str, &'static str) {
-        ("/ballbot/state", "ballbot.State", include_str!("../schemas/ballbot.State.json"))
+        BALLBOT_STATE
     }
 
     fn state_message(&self, t: f64, x: &[f64; STATES]) -> Value {
-        let (kinetic, potential) = self.energy(x);
-        json!({
-            "t": t,
-            "q": named(&BALLBOT_Q, &x[..5]),
-            "q_dot": named(&BALLBOT_Q, &x[5..]),
-            "tilt_deg": self.tilt(x).to_degrees(),
-            "wheel_speeds": self.wheel_speeds(x),
-            "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
-        })
+        ballbot_state(t, x, self.tilt(x), self.wheel_speeds(x), self.energy(x))
     }
 
     fn scene(&self) -> Box<dyn Scene<STATES> + '_> {
-        Box::new(BallbotScene::new(self))
+        Box::new(BallbotScene::new(self, BallbotGeometry::of(self.params())))
     }
 
     fn settled(&self, x: &[f64; STATES], heading: f64) -> Option<bool> {
@@ -95,6 +109,44 @@ impl LoggedModel<STATES, INPUTS> for Ballbot<f64> {
         force: [f64; 3],
     ) -> Result<ballbot_core::sim::Sample<f64, STATES, INPUTS>, ballbot_core::sim::Outcome<f64>> {
         sim.step(&Pushed { model: self, force }, controller)
+    }
+}
+
+impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
+    fn state_channel(&self) -> (&'static str, &'static str, &'static str) {
+        BALLBOT_STATE
+    }
+
+    /// Energy as the thesis's model defines it (its `H_i` and its gravity term).
+    fn state_message(&self, t: f64, x: &[f64; STATES]) -> Value {
+        ballbot_state(t, x, self.tilt(x), self.wheel_speeds(x), self.energy(x))
+    }
+
+    fn scene(&self) -> Box<dyn Scene<STATES> + '_> {
+        Box::new(BallbotScene::new(self, BallbotGeometry::of_thesis(self.params())))
+    }
+
+    fn settled(&self, x: &[f64; STATES], heading: f64) -> Option<bool> {
+        Some(balanced(x, heading))
+    }
+
+    fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
+        [x[0], x[1]]
+    }
+
+    fn apply_impulse(&self, _x: &mut [f64; STATES], _impulse: &[f64; 3]) -> bool {
+        false
+    }
+
+    fn step_pushed(
+        &self,
+        sim: &mut ballbot_core::sim::Simulation<f64, STATES, INPUTS>,
+        controller: &mut dyn ballbot_core::control::Controller<f64, STATES, INPUTS>,
+        _force: [f64; 3],
+    ) -> Result<ballbot_core::sim::Sample<f64, STATES, INPUTS>, ballbot_core::sim::Outcome<f64>> {
+        // Validation admits no pushes on the thesis model (its equations
+        // have no external force); the plain step is its answer to zero.
+        sim.step(self, controller)
     }
 }
 

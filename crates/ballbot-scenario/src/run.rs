@@ -9,7 +9,7 @@ use ballbot_core::control::{Controller, StateFeedback};
 use ballbot_core::models::ballbot::{INPUTS, STATES};
 use ballbot_core::models::cart::{self, Cart};
 use ballbot_core::sim::{ClosedLoop, Outcome, Sample, Simulation};
-use ballbot_core::Ballbot;
+use ballbot_core::{Ballbot, ThesisBallbot};
 use serde_json::{json, Value};
 
 use crate::error::RunError;
@@ -248,6 +248,10 @@ pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunSummary, R
     match scenario.model {
         ModelSpec::Ballbot(p) => {
             let model = Ballbot::new(p).expect("validated with the scenario");
+            run_model(&model, ballbot_controller(&scenario.controller), scenario, options)
+        }
+        ModelSpec::Thesis(p) => {
+            let model = ThesisBallbot::new(p).expect("validated with the scenario");
             run_model(&model, ballbot_controller(&scenario.controller), scenario, options)
         }
         ModelSpec::Cart(p, contact) => {

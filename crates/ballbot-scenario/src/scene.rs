@@ -9,7 +9,7 @@
 
 use ballbot_core::models::ballbot::{INPUTS, STATES};
 use ballbot_core::models::cart::{self, Cart, CartParams};
-use ballbot_core::{Ballbot, BallbotParams};
+use ballbot_core::{Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
 use serde_json::{json, Value};
 
 /// The 3-D view of a model with `N` states.
@@ -59,10 +59,10 @@ const AZIMUTHS: [f64; INPUTS] =
     [core::f64::consts::FRAC_PI_2, 0.0, 3.0 * core::f64::consts::FRAC_PI_2, core::f64::consts::PI];
 
 /// Wheel centre `c_i` and axle `a_i` in the body frame.
-fn wheel_geometry(p: &BallbotParams<f64>, i: usize) -> ([f64; 3], [f64; 3]) {
-    let (s, c) = p.contact_zenith.sin_cos();
+fn wheel_geometry(g: &BallbotGeometry, i: usize) -> ([f64; 3], [f64; 3]) {
+    let (s, c) = g.contact_zenith.sin_cos();
     let (sb, cb) = AZIMUTHS[i].sin_cos();
-    let d = p.ball_radius + p.wheel_radius;
+    let d = g.ball_radius + g.wheel_radius;
     ([d * s * cb, d * s * sb, d * c], [c * cb, c * sb, -s])
 }
 
@@ -85,38 +85,87 @@ fn turn(w: [f64; 3], dt: f64) -> Quat {
     axis_angle([w[0] / rate, w[1] / rate, w[2] / rate], rate * dt)
 }
 
-/// Shapes of the robot, from its parameters: the body as the solid
-/// cylinder whose inertia it has, the wheels as discs.
-#[derive(Clone, Copy, Debug)]
-struct Shapes {
-    body_radius: f64,
-    body_length: f64,
-    wheel_width: f64,
+/// What the scene draws of a ballbot (m, rad): the body as a cylinder,
+/// the wheels as discs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallbotGeometry {
+    /// Ball radius.
+    pub ball_radius: f64,
+    /// Omniwheel radius.
+    pub wheel_radius: f64,
+    /// Omniwheel width.
+    pub wheel_width: f64,
+    /// Contact zenith angle of the wheels on the ball.
+    pub contact_zenith: f64,
+    /// Height of the body's centre of mass above the ball centre.
+    pub body_com_height: f64,
+    /// Body cylinder radius.
+    pub body_radius: f64,
+    /// Body cylinder length.
+    pub body_length: f64,
 }
 
-impl Shapes {
-    fn of(p: &BallbotParams<f64>) -> Self {
-        // I_z = m r^2 / 2, I_x = m (3 r^2 + L^2) / 12 for a solid cylinder;
-        // J_wt = m (3 r^2 + w^2) / 12 for a disc of width w.
+impl BallbotGeometry {
+    /// The physical model's shapes, from its inertias: the solid cylinder
+    /// (`I_z = m r^2 / 2`, `I_x = m (3 r^2 + L^2) / 12`) and discs
+    /// (`J_wt = m (3 r^2 + w^2) / 12`) that have them.
+    pub fn of(p: &BallbotParams<f64>) -> Self {
         let r2 = 2.0 * p.body_inertia_z / p.body_mass;
         let l2 = 12.0 * p.body_inertia_x / p.body_mass - 3.0 * r2;
         let w2 = 12.0 * p.wheel_transverse_inertia / p.wheel_mass - 3.0 * p.wheel_radius * p.wheel_radius;
         Self {
+            ball_radius: p.ball_radius,
+            wheel_radius: p.wheel_radius,
+            wheel_width: w2.max((0.2 * p.wheel_radius).powi(2)).sqrt(),
+            contact_zenith: p.contact_zenith,
+            body_com_height: p.body_com_height,
             body_radius: r2.sqrt(),
             body_length: l2.max((0.2 * p.body_com_height).powi(2)).sqrt(),
-            wheel_width: w2.max((0.2 * p.wheel_radius).powi(2)).sqrt(),
+        }
+    }
+
+    /// The thesis model's shapes, from its own dimensions (motor tilt
+    /// `alpha` puts the wheels at the zenith `alpha - 90 deg`).
+    pub fn of_thesis(p: &ThesisParams<f64>) -> Self {
+        Self {
+            ball_radius: p.ball_radius,
+            wheel_radius: p.wheel_radius,
+            wheel_width: p.wheel_width,
+            contact_zenith: p.motor_tilt - core::f64::consts::FRAC_PI_2,
+            body_com_height: p.body_com_height,
+            body_radius: p.body_radius,
+            body_length: p.body_length,
         }
     }
 }
 
-/// The ballbot's display state: ball orientation and wheel angles.
-#[derive(Clone, Debug)]
-pub struct BallbotScene<'a> {
-    model: &'a Ballbot<f64>,
-    params: BallbotParams<f64>,
-    shapes: Shapes,
-    ball: Quat,
-    wheel_angles: [f64; INPUTS],
+/// The rates a ballbot scene integrates.
+pub trait BallbotKinematics {
+    /// Ball angular velocity in the world frame (rad/s).
+    fn ball_angular_velocity(&self, x: &[f64; STATES]) -> [f64; 3];
+    /// Wheel spin rates relative to the body (rad/s).
+    fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; INPUTS];
+}
+
+impl BallbotKinematics for Ballbot<f64> {
+    fn ball_angular_velocity(&self, x: &[f64; STATES]) -> [f64; 3] {
+        Ballbot::ball_angular_velocity(self, x)
+    }
+    fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; INPUTS] {
+        Ballbot::wheel_speeds(self, x)
+    }
+}
+
+impl BallbotKinematics for ThesisBallbot<f64> {
+    /// Rolling without slip or spin (the thesis's own reading swaps the
+    /// axes, which moves nothing in its equations; the display rolls right).
+    fn ball_angular_velocity(&self, x: &[f64; STATES]) -> [f64; 3] {
+        let r = self.params().ball_radius;
+        [-x[6] / r, x[5] / r, 0.0]
+    }
+    fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; INPUTS] {
+        ThesisBallbot::wheel_speeds(self, x)
+    }
 }
 
 /// Foxglove `time` / `duration` from seconds.
@@ -166,6 +215,14 @@ fn entity(
     })
 }
 
+/// A ballbot's display state: ball orientation and wheel angles.
+pub struct BallbotScene<'a> {
+    model: &'a dyn BallbotKinematics,
+    geometry: BallbotGeometry,
+    ball: Quat,
+    wheel_angles: [f64; INPUTS],
+}
+
 /// Adds the mean of two rates times `dt` to each angle, modulo a turn.
 fn integrate_angles<const K: usize>(angles: &mut [f64; K], r0: &[f64; K], r1: &[f64; K], dt: f64) {
     for (a, (v0, v1)) in angles.iter_mut().zip(r0.iter().zip(r1)) {
@@ -175,9 +232,8 @@ fn integrate_angles<const K: usize>(angles: &mut [f64; K], r0: &[f64; K], r1: &[
 
 impl<'a> BallbotScene<'a> {
     /// At rest: ball and wheels unturned.
-    pub fn new(model: &'a Ballbot<f64>) -> Self {
-        let params = *model.params();
-        Self { model, params, shapes: Shapes::of(&params), ball: IDENTITY, wheel_angles: [0.0; INPUTS] }
+    pub fn new(model: &'a dyn BallbotKinematics, geometry: BallbotGeometry) -> Self {
+        Self { model, geometry, ball: IDENTITY, wheel_angles: [0.0; INPUTS] }
     }
 }
 
@@ -195,13 +251,13 @@ impl Scene<STATES> for BallbotScene<'_> {
     }
 
     fn transforms(&self, t: f64, x: &[f64; STATES]) -> Vec<Value> {
-        let centre = [x[0], x[1], self.params.ball_radius];
+        let centre = [x[0], x[1], self.geometry.ball_radius];
         let mut out = vec![
             transform(t, "world", "ball", centre, self.ball),
             transform(t, "world", "body", centre, body_orientation(x)),
         ];
         for i in 0..INPUTS {
-            let (c, a) = wheel_geometry(&self.params, i);
+            let (c, a) = wheel_geometry(&self.geometry, i);
             let spin = axis_angle([0.0, 0.0, 1.0], self.wheel_angles[i]);
             out.push(transform(t, "body", &format!("wheel_{}", i + 1), c, quat_mul(&z_to(a), &spin)));
         }
@@ -210,8 +266,7 @@ impl Scene<STATES> for BallbotScene<'_> {
 
     /// Floor, ball with a marker, body cylinder, wheels with a spoke.
     fn update(&self, t: f64) -> Value {
-        let p = &self.params;
-        let s = &self.shapes;
+        let p = &self.geometry;
         let d_ball = 2.0 * p.ball_radius;
         let d_wheel = 2.0 * p.wheel_radius;
         let mut entities = vec![
@@ -234,7 +289,7 @@ impl Scene<STATES> for BallbotScene<'_> {
                 vec![],
                 vec![json!({
                     "pose": pose([0.0, 0.0, p.body_com_height], IDENTITY),
-                    "size": { "x": 2.0 * s.body_radius, "y": 2.0 * s.body_radius, "z": s.body_length },
+                    "size": { "x": 2.0 * p.body_radius, "y": 2.0 * p.body_radius, "z": p.body_length },
                     "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.3, 0.45, 0.8, 0.8),
                 })],
                 vec![],
@@ -249,12 +304,12 @@ impl Scene<STATES> for BallbotScene<'_> {
                 vec![],
                 vec![json!({
                     "pose": pose([0.0; 3], IDENTITY),
-                    "size": { "x": d_wheel, "y": d_wheel, "z": s.wheel_width },
+                    "size": { "x": d_wheel, "y": d_wheel, "z": p.wheel_width },
                     "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.2, 0.2, 1.0),
                 })],
                 vec![json!({
                     "pose": pose([0.25 * d_wheel, 0.0, 0.0], IDENTITY),
-                    "size": { "x": 0.5 * d_wheel, "y": 0.1 * d_wheel, "z": 1.05 * s.wheel_width },
+                    "size": { "x": 0.5 * d_wheel, "y": 0.1 * d_wheel, "z": 1.05 * p.wheel_width },
                     "color": color(0.9, 0.8, 0.1, 1.0),
                 })],
             ));
@@ -381,9 +436,9 @@ mod tests {
 
     #[test]
     fn wheel_frames_put_z_on_the_axle() {
-        let p = BallbotParams::default();
+        let g = BallbotGeometry::of(&BallbotParams::default());
         for i in 0..INPUTS {
-            let (_, a) = wheel_geometry(&p, i);
+            let (_, a) = wheel_geometry(&g, i);
             let z = rotate(&z_to(a), [0.0, 0.0, 1.0]);
             for (u, v) in z.iter().zip(&a) {
                 assert!((u - v).abs() < 1e-15);
@@ -393,7 +448,7 @@ mod tests {
 
     #[test]
     fn shapes_recover_the_thesis_cylinder_and_disc() {
-        let s = Shapes::of(&BallbotParams::default());
+        let s = BallbotGeometry::of(&BallbotParams::default());
         assert!((s.body_radius - 0.15).abs() < 1e-6 && (s.body_length - 0.5).abs() < 1e-6);
         assert!((s.wheel_width - 0.03).abs() < 1e-6);
     }

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use ballbot_core::control::Linearize;
 use ballbot_core::control::{
     discretize_zoh, dlqr, expand_gain, linearize, lqr, select_inputs, select_states, BallbotPid, Pid,
     PidGains, PositionLoop, RiccatiError, WheelMixer,
@@ -18,7 +19,7 @@ use ballbot_core::linalg::Mat;
 use ballbot_core::models::ballbot::{ParamError, INPUTS, STATES};
 use ballbot_core::models::cart::{self, CartParams, CartState, ContactModel};
 use ballbot_core::sim::PlantIntegrator;
-use ballbot_core::{Ballbot, BallbotParams};
+use ballbot_core::{Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -49,6 +50,9 @@ struct RawScenario {
 pub enum ModelKind {
     /// The physical four-omniwheel ballbot (`shared/spec/ballbot-model.md`).
     Ballbot,
+    /// The thesis's own model, its printed equations reproduced
+    /// (`shared/spec/thesis-notes.md`).
+    Thesis,
     /// The two-wheeled cart (`shared/spec/cart-model.md`).
     Cart,
 }
@@ -81,6 +85,8 @@ struct RawInitial {
 pub enum ModelSpec {
     /// The physical ballbot.
     Ballbot(BallbotParams<f64>),
+    /// The thesis's model.
+    Thesis(ThesisParams<f64>),
     /// The cart and how its wheels meet the floor.
     Cart(CartParams<f64>, ContactModel),
 }
@@ -90,6 +96,7 @@ impl ModelSpec {
     pub fn kind(&self) -> ModelKind {
         match self {
             Self::Ballbot(_) => ModelKind::Ballbot,
+            Self::Thesis(_) => ModelKind::Thesis,
             Self::Cart(..) => ModelKind::Cart,
         }
     }
@@ -98,6 +105,7 @@ impl ModelSpec {
     pub fn parameters(&self) -> Vec<(&'static str, f64)> {
         match self {
             Self::Ballbot(p) => BallbotParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
+            Self::Thesis(p) => ThesisParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
             Self::Cart(p, _) => CartParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
         }
     }
@@ -113,6 +121,17 @@ trait ParamTable: Sized {
 
 impl ParamTable for BallbotParams<f64> {
     const NAMES: &'static [&'static str] = &BallbotParams::<f64>::NAMES;
+    fn defaults() -> Vec<f64> {
+        Self::default().to_array().to_vec()
+    }
+    fn build(values: &[f64]) -> Result<Self, ParamError> {
+        let p = Self::from_array(&core::array::from_fn(|i| values[i]));
+        p.validate().map(|()| p)
+    }
+}
+
+impl ParamTable for ThesisParams<f64> {
+    const NAMES: &'static [&'static str] = &ThesisParams::<f64>::NAMES;
     fn defaults() -> Vec<f64> {
         Self::default().to_array().to_vec()
     }
@@ -301,7 +320,7 @@ fn weights<const N: usize>(w: &Weights, what: &str) -> Result<Mat<f64, N, N>, St
 /// for weights on `states`; discrete-time for the sample period
 /// `discrete_period` (s) if given, else continuous-time.
 pub fn design_lqr(
-    model: &Ballbot<f64>,
+    model: &dyn Linearize<f64, STATES, INPUTS>,
     states: LqrStates,
     q: &Weights,
     r: &Weights,
@@ -557,8 +576,16 @@ impl Scenario {
             Some(rc) => controller(&c, rc, &model, control_period, duration)?,
             None => ControllerSpec::None,
         };
-        if let (ModelSpec::Cart(..), Some(d)) = (&model, raw.disturbances.first()) {
-            return Err(c.error(d.span(), "disturbances act on the ballbot's body; the cart takes none"));
+        if let (ModelSpec::Cart(..) | ModelSpec::Thesis(_), Some(d)) = (&model, raw.disturbances.first()) {
+            let which = if model.kind() == ModelKind::Cart {
+                "the cart"
+            } else {
+                "the thesis model (its equations have no external force)"
+            };
+            return Err(c.error(
+                d.span(),
+                format!("disturbances act on the physical ballbot's body; {which} takes none"),
+            ));
         }
         let disturbances =
             raw.disturbances.iter().map(|d| disturbance(&c, d, duration)).collect::<Result<Vec<_>, _>>()?;
@@ -612,7 +639,8 @@ fn overridden<P: ParamTable>(c: &Checker<'_>, m: &RawModel) -> Result<P, Scenari
 fn model_spec(c: &Checker<'_>, m: &RawModel) -> Result<ModelSpec, ScenarioError> {
     match (*m.kind.get_ref(), &m.contact) {
         (ModelKind::Ballbot, None) => Ok(ModelSpec::Ballbot(overridden(c, m)?)),
-        (ModelKind::Ballbot, Some(contact)) => {
+        (ModelKind::Thesis, None) => Ok(ModelSpec::Thesis(overridden(c, m)?)),
+        (ModelKind::Ballbot | ModelKind::Thesis, Some(contact)) => {
             Err(c.error(contact.span(), "`contact` is a cart setting; the ballbot's contacts are fixed"))
         }
         (ModelKind::Cart, contact) => {
@@ -628,7 +656,7 @@ fn model_spec(c: &Checker<'_>, m: &RawModel) -> Result<ModelSpec, ScenarioError>
 /// Coordinate names of each model, for messages.
 fn coordinates(model: &ModelSpec) -> &'static str {
     match model {
-        ModelSpec::Ballbot(_) => "x, y, psi_x, psi_y, psi_z",
+        ModelSpec::Ballbot(_) | ModelSpec::Thesis(_) => "x, y, psi_x, psi_y, psi_z",
         ModelSpec::Cart(..) => "alpha, x, y",
     }
 }
@@ -639,7 +667,7 @@ fn initial_state(
     model: &ModelSpec,
 ) -> Result<Vec<f64>, ScenarioError> {
     let n = match model {
-        ModelSpec::Ballbot(_) => STATES / 2,
+        ModelSpec::Ballbot(_) | ModelSpec::Thesis(_) => STATES / 2,
         ModelSpec::Cart(..) => cart::STATES / 2,
     };
     let half = |v: Option<&Spanned<Vec<f64>>>, what: &str| -> Result<Vec<f64>, ScenarioError> {
@@ -747,7 +775,7 @@ fn controller(
     let r = raw.get_ref();
     let kind = *r.kind.get_ref();
     let inputs = match model {
-        ModelSpec::Ballbot(_) => INPUTS,
+        ModelSpec::Ballbot(_) | ModelSpec::Thesis(_) => INPUTS,
         ModelSpec::Cart(..) => cart::INPUTS,
     };
     let name = match kind {
@@ -807,14 +835,21 @@ fn controller(
             Ok(ControllerSpec::TorqueSchedule(steps))
         }
         ControllerKind::Pid | ControllerKind::Lqr => {
-            let ModelSpec::Ballbot(params) = model else {
-                return Err(c.error(r.kind.span(), format!("controller kind `{name}` balances the ballbot; the cart takes `none` or `torque_schedule`")));
+            let build = |robot: &dyn Linearize<f64, STATES, INPUTS>| {
+                if kind == ControllerKind::Pid {
+                    pid(c, raw, robot)
+                } else {
+                    lqr_controller(c, raw, robot, period)
+                }
             };
-            let robot = Ballbot::new(*params).map_err(|e| c.error(r.kind.span(), e.to_string()))?;
-            if kind == ControllerKind::Pid {
-                pid(c, raw, &robot)
-            } else {
-                lqr_controller(c, raw, &robot, period)
+            let invalid = |e: ParamError| c.error(r.kind.span(), e.to_string());
+            match model {
+                ModelSpec::Ballbot(p) => build(&Ballbot::new(*p).map_err(invalid)?),
+                ModelSpec::Thesis(p) => build(&ThesisBallbot::new(*p).map_err(invalid)?),
+                ModelSpec::Cart(..) => Err(c.error(
+                    r.kind.span(),
+                    format!("controller kind `{name}` balances a ballbot; the cart takes `none` or `torque_schedule`"),
+                )),
             }
         }
     }
@@ -823,7 +858,7 @@ fn controller(
 fn pid(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
-    model: &Ballbot<f64>,
+    model: &dyn Linearize<f64, STATES, INPUTS>,
 ) -> Result<ControllerSpec, ScenarioError> {
     let r = raw.get_ref();
     let mut pid = match (&r.tuning, &r.tilt, &r.heading) {
@@ -893,7 +928,7 @@ fn pid(
 fn lqr_controller(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
-    model: &Ballbot<f64>,
+    model: &dyn Linearize<f64, STATES, INPUTS>,
     period: f64,
 ) -> Result<ControllerSpec, ScenarioError> {
     let r = raw.get_ref();
