@@ -1,0 +1,152 @@
+"""Benchmarks of the Python package.
+
+1. Batch stepping: 4096 robots x 1000 RK4 steps of 1 ms, as one call
+   (``steps=1000``) and as 1000 calls with new torques each step (how an RL
+   loop uses it); and one robot stepped alone for the single-core rate.
+2. The same 10 s closed-loop trajectory (LQR at 100 Hz, zero-order hold,
+   adaptive RK45 at rtol 1e-6, atol 1e-9) through ``Ballbot.simulate`` and
+   through ``scipy.integrate.solve_ivp`` on a NumPy right-hand side
+   lambdified from the same SymPy model (``codegen``'s ``derive()``),
+   restarted at every control sample as the core's simulator does.
+
+Run: ``.venv/bin/python crates/ballbot-py/bench/bench.py`` (after installing
+the package; needs codegen's SymPy model, found next to this repository's
+crates).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.integrate
+
+import ballbot
+
+ROOT = Path(__file__).resolve().parents[3]
+DT = 1e-3
+
+
+def best_of(repeats: int, run) -> float:
+    """Shortest wall time (s) of ``repeats`` runs of ``run()``."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def bench_batch(robots: int, steps: int, repeats: int) -> None:
+    robot = ballbot.Ballbot()
+    rng = np.random.default_rng(0)
+    start = np.zeros((robots, 10))
+    start[:, 2:4] = rng.uniform(-1e-4, 1e-4, (robots, 2))  # stays finite for 1 s
+    tau = np.zeros((robots, 4))
+    x = start.copy()
+
+    def one_call() -> None:
+        x[:] = start
+        robot.step_batch(x, tau, DT, steps=steps, out=x)
+
+    def per_step() -> None:
+        x[:] = start
+        for _ in range(steps):
+            robot.step_batch(x, tau, DT, out=x)
+
+    one = best_of(repeats, one_call)
+    calls = best_of(repeats, per_step)
+    single = robot.step_batch(start[:1], tau[:1], DT)  # warm
+    alone_steps = 200_000
+    alone = best_of(repeats, lambda: robot.step_batch(single, tau[:1], 1e-9, steps=alone_steps))
+    work = robots * steps
+    print(f"batch: {robots} robots x {steps} RK4 steps on {os.cpu_count()} cores")
+    print(f"  one call (steps={steps}):   {one:7.3f} s  {work / one / 1e6:6.2f} M robot-steps/s")
+    print(f"  {steps} calls (steps=1):   {calls:7.3f} s  {work / calls / 1e6:6.2f} M robot-steps/s")
+    print(f"  one robot, one core:       {alone_steps / alone / 1e6:6.2f} M robot-steps/s "
+          f"({alone / alone_steps * 1e9:.0f} ns per RK4 step)")
+
+
+def sympy_rhs():
+    """A NumPy right-hand side ``f(x, tau)`` from codegen's SymPy model."""
+    try:
+        from ballbot_codegen.models import ballbot as model
+    except ImportError:
+        sys.path.insert(0, str(ROOT / "codegen"))
+        from ballbot_codegen.models import ballbot as model
+    import sympy as sp
+
+    started = time.perf_counter()
+    eq = model.derive()
+    values = dict(zip(model.PARAMS, ballbot.Ballbot().params.values()))
+    mass = eq.mass_matrix.subs(values)
+    forcing = eq.forcing.subs(values)
+    args = (*model.Q, *model.U, *model.TAU)
+    mass_f = sp.lambdify(args, mass, modules="numpy", cse=True)
+    forcing_f = sp.lambdify(args, forcing, modules="numpy", cse=True)
+    print(f"  (SymPy derivation and lambdify: {time.perf_counter() - started:.1f} s)")
+
+    def rhs(t: float, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        a = (*x, *tau)
+        q_ddot = np.linalg.solve(np.asarray(mass_f(*a), dtype=float), np.asarray(forcing_f(*a), dtype=float).ravel())
+        return np.concatenate((x[5:], q_ddot))
+
+    return rhs
+
+
+def bench_closed_loop(repeats: int) -> None:
+    robot = ballbot.Ballbot()
+    a, b = robot.linearize()
+    k, _ = ballbot.lqr(a, b, np.eye(10), np.eye(4))
+    controller = ballbot.StateFeedback(k)
+    x0 = np.zeros(10)
+    x0[:5] = [0.3, -0.2, 0.1, -0.08, 0.2]
+    t_final, rate, rtol, atol = 10.0, 100.0, 1e-6, 1e-9
+
+    def ours():
+        return robot.simulate(x0, t_final, controller, control_rate=rate, method="rk45", rtol=rtol, atol=atol)
+
+    rhs = sympy_rhs()
+    samples = round(t_final * rate)
+    evaluations = 0
+
+    def scipy_run() -> np.ndarray:
+        nonlocal evaluations
+        evaluations = 0
+        states = [x0.copy()]
+        for i in range(samples):
+            tau = -k @ states[-1]
+            sol = scipy.integrate.solve_ivp(
+                rhs, (i / rate, (i + 1) / rate), states[-1], method="RK45", rtol=rtol, atol=atol, args=(tau,)
+            )
+            evaluations += sol.nfev
+            states.append(sol.y[:, -1])
+        return np.array(states)
+
+    t_ours = best_of(repeats, ours)
+    scipy_states = scipy_run()
+    t_scipy = best_of(1, scipy_run)
+    _, states, _, outcome = ours()
+    difference = np.max(np.abs(states - scipy_states)) / np.max(np.abs(states))
+    print(f"closed loop: {t_final:g} s, LQR at {rate:g} Hz, RK45 rtol={rtol:g} atol={atol:g} ({outcome.kind})")
+    print(f"  ballbot.simulate:      {t_ours * 1e3:9.2f} ms")
+    print(f"  scipy solve_ivp/SymPy: {t_scipy * 1e3:9.2f} ms  ({evaluations} right-hand-side calls)")
+    print(f"  ratio: {t_scipy / t_ours:.0f}x   trajectories differ by {difference:.1e} (relative to the largest state)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", type=int, default=4096)
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    bench_batch(args.robots, args.steps, args.repeats)
+    bench_closed_loop(args.repeats)
+
+
+if __name__ == "__main__":
+    main()

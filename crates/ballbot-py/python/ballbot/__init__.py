@@ -1,0 +1,43 @@
+"""Fast simulation of a ball-balancing robot driven by four omniwheels.
+
+The models, integrators and controllers are the Rust core's (``ballbot-core``),
+called on numpy arrays:
+
+>>> import numpy as np, ballbot
+>>> robot = ballbot.Ballbot(body_mass=12.0)           # keyword parameters, SI units
+>>> A, B = robot.linearize()                          # at the upright
+>>> K, _ = ballbot.lqr(A, B, np.eye(10), np.eye(4))
+>>> x0 = np.zeros(10); x0[3] = 0.05                   # tilted by 0.05 rad
+>>> times, states, torques, outcome = robot.simulate(x0, 5.0, ballbot.StateFeedback(K))
+
+``ballbot.envs`` registers the Gymnasium environment ``ballbot/Balance-v0``.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from ballbot._ballbot import (
+    Ballbot,
+    BallbotPid,
+    IntegrationError,
+    Outcome,
+    PidGains,
+    StateFeedback,
+    dlqr,
+    lqr,
+)
+
+try:
+    __version__ = version("ballbot")
+except PackageNotFoundError:  # imported from a source tree, not installed
+    __version__ = "unknown"
+
+__all__ = [
+    "Ballbot",
+    "BallbotPid",
+    "IntegrationError",
+    "Outcome",
+    "PidGains",
+    "StateFeedback",
+    "dlqr",
+    "lqr",
+]

@@ -1,0 +1,210 @@
+"""Type stubs of the extension module ``ballbot._ballbot`` (written in Rust)."""
+
+from collections.abc import Callable
+from typing import ClassVar, Literal, final
+
+import numpy as np
+import numpy.typing as npt
+
+_FloatArray = npt.NDArray[np.float64]
+#: A controller callable: ``controller(t, x) -> tau``, ``t`` in s.
+_ControllerFn = Callable[[float, _FloatArray], npt.ArrayLike]
+_Method = Literal["rk4", "rk45"]
+
+__all__ = [
+    "Ballbot",
+    "BallbotPid",
+    "IntegrationError",
+    "Outcome",
+    "PidGains",
+    "StateFeedback",
+    "dlqr",
+    "lqr",
+]
+
+class IntegrationError(RuntimeError):
+    """An integration failed; ``outcome`` says how and when."""
+
+    outcome: Outcome
+
+@final
+class Outcome:
+    """How a simulation or an integration ended."""
+
+    @property
+    def kind(self) -> Literal["completed", "fell", "non_finite", "integration_failed"]: ...
+    @property
+    def t(self) -> float: ...
+    @property
+    def tilt(self) -> float | None: ...
+    @property
+    def message(self) -> str: ...
+    @property
+    def completed(self) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Ballbot:
+    """The four-omniwheel ballbot (see the module documentation for units)."""
+
+    STATE_SIZE: ClassVar[int]
+    INPUT_SIZE: ClassVar[int]
+    def __new__(
+        cls,
+        *,
+        ball_radius: float = ...,
+        ball_mass: float = ...,
+        ball_inertia_factor: float = ...,
+        body_mass: float = ...,
+        body_com_height: float = ...,
+        body_inertia_x: float = ...,
+        body_inertia_y: float = ...,
+        body_inertia_z: float = ...,
+        wheel_radius: float = ...,
+        wheel_mass: float = ...,
+        wheel_spin_inertia: float = ...,
+        wheel_transverse_inertia: float = ...,
+        contact_zenith: float = ...,
+        gravity: float = ...,
+    ) -> Ballbot: ...
+    @property
+    def params(self) -> dict[str, float]: ...
+    def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
+    def step(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        method: _Method = "rk4",
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> _FloatArray: ...
+    def step_batch(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        *,
+        steps: int = 1,
+        out: _FloatArray | None = None,
+    ) -> _FloatArray: ...
+    def linearize(
+        self, x: npt.ArrayLike | None = None, tau: npt.ArrayLike | None = None
+    ) -> tuple[_FloatArray, _FloatArray]: ...
+    def tilt(self, x: npt.ArrayLike) -> float | _FloatArray: ...
+    def simulate(
+        self,
+        x0: npt.ArrayLike,
+        t_final: float,
+        controller: StateFeedback | BallbotPid | _ControllerFn | None = None,
+        *,
+        dt: float | None = None,
+        control_rate: float = 1000.0,
+        torque_limit: float | npt.ArrayLike | None = None,
+        method: _Method = "rk4",
+        max_tilt: float | None = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
+    def energy(self, x: npt.ArrayLike) -> tuple[float, float]: ...
+    def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float]]: ...
+
+def lqr(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    Q: npt.ArrayLike,
+    R: npt.ArrayLike,
+    N: npt.ArrayLike | None = None,
+) -> tuple[_FloatArray, _FloatArray]: ...
+def dlqr(
+    A: npt.ArrayLike,
+    B: npt.ArrayLike,
+    Q: npt.ArrayLike,
+    R: npt.ArrayLike,
+    N: npt.ArrayLike | None = None,
+) -> tuple[_FloatArray, _FloatArray]: ...
+@final
+class StateFeedback:
+    """State feedback ``u = u_ref - K (x - x_ref)``."""
+
+    def __new__(
+        cls,
+        gain: npt.ArrayLike,
+        x_ref: npt.ArrayLike | None = None,
+        u_ref: npt.ArrayLike | None = None,
+    ) -> StateFeedback: ...
+    @property
+    def gain(self) -> _FloatArray: ...
+    @property
+    def x_ref(self) -> _FloatArray: ...
+    @property
+    def u_ref(self) -> _FloatArray: ...
+    def update(self, t: float, dt: float, x: npt.ArrayLike) -> _FloatArray: ...
+    def reset(self) -> None: ...
+
+@final
+class PidGains:
+    """Gains and limits of one PID axis."""
+
+    def __new__(
+        cls,
+        kp: float,
+        ki: float = 0.0,
+        kd: float = 0.0,
+        *,
+        derivative_filter: float = 0.0,
+        output_limit: float = ...,
+    ) -> PidGains: ...
+    @property
+    def kp(self) -> float: ...
+    @property
+    def ki(self) -> float: ...
+    @property
+    def kd(self) -> float: ...
+    @property
+    def derivative_filter(self) -> float: ...
+    @property
+    def output_limit(self) -> float: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class BallbotPid:
+    """The ballbot's PID balance controller with its wheel mixer."""
+
+    def __new__(cls, model: Ballbot, tilt: PidGains, heading: PidGains) -> BallbotPid: ...
+    @staticmethod
+    def pole_placement(model: Ballbot, tilt_bandwidth: float, heading_bandwidth: float) -> BallbotPid: ...
+    @staticmethod
+    def position_hold(
+        model: Ballbot,
+        tilt_bandwidth: float,
+        heading_bandwidth: float,
+        position_bandwidth: float,
+        max_lean: float,
+    ) -> BallbotPid: ...
+    @property
+    def tilt_x(self) -> PidGains: ...
+    @property
+    def tilt_y(self) -> PidGains: ...
+    @property
+    def heading(self) -> PidGains: ...
+    @property
+    def position(self) -> tuple[PidGains, PidGains] | None: ...
+    @property
+    def heading_target(self) -> float: ...
+    @heading_target.setter
+    def heading_target(self, value: float) -> None: ...
+    @property
+    def position_target(self) -> tuple[float, float] | None: ...
+    @position_target.setter
+    def position_target(self, value: tuple[float, float]) -> None: ...
+    @property
+    def mixer(self) -> _FloatArray: ...
+    def update(self, t: float, dt: float, x: npt.ArrayLike) -> _FloatArray: ...
+    def reset(self) -> None: ...

@@ -1,0 +1,334 @@
+"""Gymnasium environments: keep the ballbot upright and near where it started.
+
+Importing this module registers ``ballbot/Balance-v0`` with Gymnasium:
+``gymnasium.make("ballbot/Balance-v0")`` gives a :class:`BalanceEnv`,
+``gymnasium.make_vec("ballbot/Balance-v0", num_envs=n,
+vectorization_mode="vector_entry_point")`` a :class:`BalanceVectorEnv` that
+steps all ``n`` robots in one call to :meth:`ballbot.Ballbot.step_batch`.
+
+The task (both environments):
+
+- **Observation**: the state ``(x, y, psi_x, psi_y, psi_z, x_dot, y_dot,
+  psi_x_dot, psi_y_dot, psi_z_dot)`` (m, rad, m/s, rad/s), with the heading
+  ``psi_z`` wrapped to ``[-pi, pi]``. Bounds: ``|x|, |y| <= arena`` (m),
+  ``|psi_x|, |psi_y| <= pi/2``, ``|psi_z| <= pi``, ball speeds ``<= 5`` m/s,
+  tilt rates ``<= 10`` rad/s, heading rate ``<= 50`` rad/s.
+- **Action**: the four wheel torques as fractions of ``max_torque``, in
+  ``[-1, 1]`` (clipped); the torque on wheel ``i`` is
+  ``action[i] * max_torque`` N m, held for one control period.
+- **Reward** per step: ``1 - (tilt / max_tilt)^2 - 0.5 (d / arena)^2 -
+  0.1 mean(action^2)``, with ``tilt`` the body's angle from the vertical
+  and ``d`` the ball's distance from the start: staying upright, near the
+  start, with little torque.
+- **Termination**: a fall (``tilt > max_tilt``), or the state leaving the
+  observation bounds (the terminal observation is then clipped to them).
+- **Truncation**: after ``max_episode_seconds`` of simulated time.
+- **Reset**: upright at the origin, at rest, with ``psi_x`` and ``psi_y``
+  drawn uniformly from ``[-initial_tilt, initial_tilt]`` by the seeded
+  generator; ``options={"state": x0}`` starts from a given state instead
+  (shape ``(10,)``, or ``(num_envs, 10)`` for the vector environment).
+
+Each control period of ``1 / control_rate`` s is integrated by ``substeps``
+RK4 steps. No rendering: ``render_mode`` must be None.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+try:
+    import gymnasium as gym
+except ImportError as _missing:  # an optional dependency of the package
+    raise ImportError("ballbot.envs needs Gymnasium: pip install 'ballbot[gym]'") from _missing
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ballbot._ballbot import Ballbot
+
+__all__ = ["ENV_ID", "BalanceEnv", "BalanceVectorEnv"]
+
+#: The registered environment id.
+ENV_ID = "ballbot/Balance-v0"
+
+_FloatArray = npt.NDArray[np.float64]
+_BoolArray = npt.NDArray[np.bool_]
+
+
+class _Task:
+    """The balance task on ``n`` robots at once (rows of a ``(n, 10)`` array)."""
+
+    def __init__(
+        self,
+        model: Ballbot | None,
+        control_rate: float,
+        substeps: int,
+        max_torque: float,
+        max_tilt: float,
+        arena: float,
+        initial_tilt: float,
+        max_episode_seconds: float,
+        render_mode: str | None,
+    ) -> None:
+        checks = {
+            "control_rate": control_rate,
+            "max_torque": max_torque,
+            "max_tilt": max_tilt,
+            "arena": arena,
+            "max_episode_seconds": max_episode_seconds,
+        }
+        for name, value in checks.items():
+            if not (value > 0 and math.isfinite(value)):
+                raise ValueError(f"{name} must be positive and finite, got {value}")
+        if not (0 <= initial_tilt < max_tilt):
+            raise ValueError(f"initial_tilt must lie in [0, max_tilt = {max_tilt}), got {initial_tilt}")
+        if not max_tilt < math.pi / 2:
+            raise ValueError(f"max_tilt must be below pi/2, got {max_tilt}")
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise ValueError(f"substeps must be an integer of at least 1, got {substeps!r}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None (the ballbot environments do not render), got {render_mode!r}")
+        self.model = Ballbot() if model is None else model
+        self.h = 1.0 / control_rate / substeps
+        self.substeps = substeps
+        self.max_torque = max_torque
+        self.max_tilt = max_tilt
+        self.arena = arena
+        self.initial_tilt = initial_tilt
+        self.max_steps = max(1, round(max_episode_seconds * control_rate))
+        speed, tilt_rate, heading_rate = 5.0, 10.0, 50.0
+        half_pi = math.pi / 2
+        high = np.array(
+            [arena, arena, half_pi, half_pi, math.pi, speed, speed, tilt_rate, tilt_rate, heading_rate],
+            dtype=np.float64,
+        )
+        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float64)
+        self.high = high
+
+    def initial_states(self, rng: np.random.Generator, n: int) -> _FloatArray:
+        states = np.zeros((n, 10))
+        states[:, 2:4] = rng.uniform(-self.initial_tilt, self.initial_tilt, size=(n, 2))
+        return states
+
+    def given_states(self, state: Any, n: int) -> _FloatArray:
+        shape = (10,) if n == 1 else (n, 10)
+        states = np.asarray(state, dtype=np.float64)
+        if states.shape != shape:
+            raise ValueError(f"options['state'] must have shape {shape}, got {states.shape}")
+        return states.reshape(n, 10).copy()
+
+    def actions(self, action: Any, n: int) -> _FloatArray:
+        shape = (4,) if n == 1 else (n, 4)
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != shape:
+            raise ValueError(f"action must have shape {shape}, got {a.shape}")
+        return np.clip(a, -1.0, 1.0).reshape(n, 4)
+
+    def advance(self, states: _FloatArray, actions: _FloatArray) -> None:
+        """Integrates one control period in place."""
+        self.model.step_batch(states, actions * self.max_torque, self.h, steps=self.substeps, out=states)
+
+    def observe(self, states: _FloatArray) -> tuple[_FloatArray, _FloatArray, _BoolArray]:
+        """Observations, tilts and terminations of the rows of ``states``."""
+        obs = states.copy()
+        obs[:, 4] = np.mod(obs[:, 4] + np.pi, 2 * np.pi) - np.pi
+        tilt = np.asarray(self.model.tilt(states), dtype=np.float64)
+        outside = np.any(np.abs(obs) > self.high, axis=1)
+        terminated = (tilt > self.max_tilt) | outside | ~np.all(np.isfinite(states), axis=1)
+        return np.clip(obs, -self.high, self.high), tilt, terminated
+
+    def reward(self, states: _FloatArray, tilt: _FloatArray, actions: _FloatArray) -> _FloatArray:
+        distance2 = states[:, 0] ** 2 + states[:, 1] ** 2
+        reward: _FloatArray = (
+            1.0
+            - (tilt / self.max_tilt) ** 2
+            - 0.5 * distance2 / self.arena**2
+            - 0.1 * np.mean(actions**2, axis=1)
+        )
+        return reward
+
+
+class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
+    """``ballbot/Balance-v0``: balance one ballbot (see the module docstring).
+
+    Args:
+        model: the robot (default ``Ballbot()``).
+        control_rate: actions per second (Hz).
+        substeps: RK4 steps per action.
+        max_torque: wheel torque at ``action = 1`` (N m).
+        max_tilt: tilt that counts as a fall (rad).
+        arena: half-width of the square the ball must stay in (m).
+        initial_tilt: largest initial ``|psi_x|``, ``|psi_y|`` (rad).
+        max_episode_seconds: simulated time before truncation (s).
+        render_mode: must be None.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(
+        self,
+        model: Ballbot | None = None,
+        *,
+        control_rate: float = 100.0,
+        substeps: int = 10,
+        max_torque: float = 2.0,
+        max_tilt: float = 0.35,
+        arena: float = 2.0,
+        initial_tilt: float = 0.05,
+        max_episode_seconds: float = 10.0,
+        render_mode: str | None = None,
+    ) -> None:
+        self._task = _Task(
+            model,
+            control_rate,
+            substeps,
+            max_torque,
+            max_tilt,
+            arena,
+            initial_tilt,
+            max_episode_seconds,
+            render_mode,
+        )
+        self.observation_space = self._task.observation_space
+        self.action_space = self._task.action_space
+        self.render_mode = render_mode
+        self._states: _FloatArray | None = None
+        self._steps = 0
+
+    @property
+    def model(self) -> Ballbot:
+        """The simulated robot."""
+        return self._task.model
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[_FloatArray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if options is not None and "state" in options:
+            self._states = self._task.given_states(options["state"], 1)
+        else:
+            self._states = self._task.initial_states(self.np_random, 1)
+        self._steps = 0
+        obs, tilt, _ = self._task.observe(self._states)
+        return obs[0], {"tilt": float(tilt[0]), "time": 0.0}
+
+    def step(self, action: _FloatArray) -> tuple[_FloatArray, float, bool, bool, dict[str, Any]]:
+        if self._states is None:
+            raise RuntimeError("call reset() before step()")
+        actions = self._task.actions(action, 1)
+        self._task.advance(self._states, actions)
+        self._steps += 1
+        obs, tilt, terminated = self._task.observe(self._states)
+        reward = float(self._task.reward(self._states, tilt, actions)[0])
+        done = bool(terminated[0])
+        truncated = not done and self._steps >= self._task.max_steps
+        info = {"tilt": float(tilt[0]), "time": self._steps * self._task.substeps * self._task.h}
+        return obs[0], reward, done, truncated, info
+
+
+class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
+    """``num_envs`` balancing ballbots stepped together by batch stepping.
+
+    Takes the arguments of :class:`BalanceEnv`. Sub-environments reset
+    automatically on the step after they end (``AutoresetMode.NEXT_STEP``):
+    that step ignores their action and returns their new first observation
+    with zero reward. Each robot's trajectory is bit-for-bit the one
+    :class:`BalanceEnv` gives from the same state and actions.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        model: Ballbot | None = None,
+        *,
+        control_rate: float = 100.0,
+        substeps: int = 10,
+        max_torque: float = 2.0,
+        max_tilt: float = 0.35,
+        arena: float = 2.0,
+        initial_tilt: float = 0.05,
+        max_episode_seconds: float = 10.0,
+        render_mode: str | None = None,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer of at least 1, got {num_envs!r}")
+        self._task = _Task(
+            model,
+            control_rate,
+            substeps,
+            max_torque,
+            max_tilt,
+            arena,
+            initial_tilt,
+            max_episode_seconds,
+            render_mode,
+        )
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        self.single_observation_space = self._task.observation_space
+        self.single_action_space = self._task.action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._states = np.zeros((num_envs, 10))
+        self._steps = np.zeros(num_envs, dtype=np.int64)
+        self._done = np.zeros(num_envs, dtype=np.bool_)
+        self._started = False
+
+    @property
+    def model(self) -> Ballbot:
+        """The simulated robot."""
+        return self._task.model
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[_FloatArray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if options is not None and "state" in options:
+            self._states = self._task.given_states(options["state"], self.num_envs)
+        else:
+            self._states = self._task.initial_states(self.np_random, self.num_envs)
+        self._steps[:] = 0
+        self._done[:] = False
+        self._started = True
+        obs, _, _ = self._task.observe(self._states)
+        return obs, {}
+
+    def step(
+        self, actions: _FloatArray
+    ) -> tuple[_FloatArray, npt.NDArray[Any], npt.NDArray[Any], npt.NDArray[Any], dict[str, Any]]:
+        """Steps every robot; rewards, terminations and truncations are arrays ``(num_envs,)``."""
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a = self._task.actions(actions, self.num_envs)
+        done = self._done
+        fresh = self._task.initial_states(self.np_random, int(done.sum()))
+        # Ended robots restart instead of stepping; give them a valid state
+        # to step alongside the others, then put the fresh state back.
+        self._states[done] = fresh
+        self._task.advance(self._states, a)
+        self._states[done] = fresh
+        self._steps += 1
+        self._steps[done] = 0
+        obs, tilt, terminated = self._task.observe(self._states)
+        reward = self._task.reward(self._states, tilt, a)
+        truncated = ~terminated & (self._steps >= self._task.max_steps)
+        reward[done] = 0.0
+        terminated[done] = False
+        truncated[done] = False
+        self._done = terminated | truncated
+        return obs, reward, terminated, truncated, {}
+
+
+if ENV_ID not in gym.registry:
+    gym.register(
+        id=ENV_ID,
+        entry_point="ballbot.envs:BalanceEnv",
+        vector_entry_point="ballbot.envs:BalanceVectorEnv",
+    )

@@ -1,0 +1,107 @@
+//! How runs end (`Outcome`) and the exceptions that carry a failed one.
+
+use ballbot_core::integrate::IntegrationError as CoreIntegrationError;
+use ballbot_core::sim::Outcome as CoreOutcome;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    ballbot,
+    IntegrationError,
+    PyRuntimeError,
+    "An integration failed: the state became non-finite, or the adaptive \
+     integrator gave up. The ``outcome`` attribute holds the ``Outcome``."
+);
+
+/// How a simulation or an integration ended.
+///
+/// ``kind`` is ``"completed"``, ``"fell"`` (the tilt passed the limit),
+/// ``"non_finite"`` (the state or the command stopped being finite) or
+/// ``"integration_failed"`` (the adaptive integrator gave up); ``t`` is the
+/// time of that event (s), the end time for a completed run; ``tilt`` the
+/// tilt at a fall (rad), else None.
+#[pyclass(module = "ballbot", frozen, eq, from_py_object)]
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    /// One of the four kinds above.
+    #[pyo3(get)]
+    pub kind: &'static str,
+    /// Time of the event (s).
+    #[pyo3(get)]
+    pub t: f64,
+    /// Tilt at a fall (rad).
+    #[pyo3(get)]
+    pub tilt: Option<f64>,
+    /// A sentence saying what happened.
+    #[pyo3(get)]
+    pub message: String,
+}
+
+#[pymethods]
+impl Outcome {
+    /// True for a run that simulated its whole duration.
+    #[getter]
+    fn completed(&self) -> bool {
+        self.kind == "completed"
+    }
+
+    fn __repr__(&self) -> String {
+        let tilt = self.tilt.map_or_else(|| "None".to_string(), |v| format!("{v:?}"));
+        format!("Outcome(kind={:?}, t={:?}, tilt={tilt})", self.kind, self.t)
+    }
+
+    fn __str__(&self) -> String {
+        self.message.clone()
+    }
+}
+
+impl Outcome {
+    /// The outcome of a closed-loop run that ended at `end` (s), or the
+    /// `ValueError` of rejected settings.
+    pub fn from_core(outcome: &CoreOutcome<f64>, end: f64) -> PyResult<Self> {
+        let message = outcome.to_string();
+        let (kind, t, tilt) = match *outcome {
+            CoreOutcome::Completed => ("completed", end, None),
+            CoreOutcome::Fell { t, tilt } => ("fell", t, Some(tilt)),
+            CoreOutcome::NonFinite { t } => ("non_finite", t, None),
+            CoreOutcome::IntegrationFailed { t, .. } => ("integration_failed", t, None),
+            CoreOutcome::InvalidSettings(why) => return Err(PyValueError::new_err(why)),
+        };
+        Ok(Self { kind, t, tilt, message })
+    }
+
+    /// A state that stopped being finite at `t` (s).
+    pub fn non_finite(t: f64, message: String) -> Self {
+        Self { kind: "non_finite", t, tilt: None, message }
+    }
+
+    /// True for outcomes that are raised rather than returned.
+    pub fn is_failure(&self) -> bool {
+        matches!(self.kind, "non_finite" | "integration_failed")
+    }
+
+    /// The `IntegrationError` carrying this outcome.
+    pub fn into_err(self, py: Python<'_>) -> PyErr {
+        let err = IntegrationError::new_err(self.message.clone());
+        match Py::new(py, self) {
+            Ok(outcome) => match err.value(py).setattr("outcome", outcome) {
+                Ok(()) => err,
+                Err(e) => e,
+            },
+            Err(e) => e,
+        }
+    }
+}
+
+/// A core integrator error as a Python exception: bad options are a
+/// `ValueError`, a failed integration an `IntegrationError`.
+pub fn integration_error(py: Python<'_>, error: CoreIntegrationError) -> PyErr {
+    let message = error.to_string();
+    match error {
+        CoreIntegrationError::InvalidOptions(_) => PyValueError::new_err(message),
+        CoreIntegrationError::NonFinite { t } => Outcome::non_finite(t, message).into_err(py),
+        CoreIntegrationError::MaxSteps { t, .. } | CoreIntegrationError::StepTooSmall { t, .. } => {
+            Outcome { kind: "integration_failed", t, tilt: None, message }.into_err(py)
+        }
+    }
+}

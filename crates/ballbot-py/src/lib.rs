@@ -1,0 +1,34 @@
+//! # ballbot-py
+//!
+//! The extension module `ballbot._ballbot` behind the Python package
+//! `ballbot`: the core's models, integrators and controllers on numpy
+//! arrays, batch stepping on every core without the GIL, and the errors
+//! that carry a failed run's outcome. The Python side (`python/ballbot`)
+//! re-exports it and adds the Gymnasium environments.
+//!
+//! A model class is the core model plus [`model_class!`], which supplies
+//! every method written against the core's traits; see `ballbot.rs`.
+
+pub mod ballbot;
+pub mod batch;
+pub mod control;
+mod convert;
+pub mod errors;
+pub mod model;
+pub mod sim;
+
+use pyo3::prelude::*;
+
+/// The extension module.
+#[pymodule]
+fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<ballbot::PyBallbot>()?;
+    m.add_class::<control::StateFeedback>()?;
+    m.add_class::<control::PidGains>()?;
+    m.add_class::<control::BallbotPid>()?;
+    m.add_class::<errors::Outcome>()?;
+    m.add("IntegrationError", m.py().get_type::<errors::IntegrationError>())?;
+    m.add_function(wrap_pyfunction!(control::lqr, m)?)?;
+    m.add_function(wrap_pyfunction!(control::dlqr, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,378 @@
+//! What every model class offers, written once against the core's traits
+//! (`Dynamics + Linearize + BodyTilt`), and the macro that turns a core
+//! model into a Python class with those methods.
+
+use std::borrow::Cow;
+
+use ballbot_core::control::Linearize;
+use ballbot_core::integrate::{rk4_step, Dopri5Options};
+use ballbot_core::sim::BodyTilt;
+use ballbot_core::Dynamics;
+use numpy::prelude::*;
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+
+use crate::batch;
+use crate::convert::{array1, array2, check_shape, pair, positive, real_array, shape_str, vector};
+use crate::errors::Outcome;
+
+/// A core model the Python classes can wrap.
+pub trait Model<const N: usize, const M: usize>:
+    Dynamics<f64, N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
+{
+}
+
+impl<S, const N: usize, const M: usize> Model<N, M> for S where
+    S: Dynamics<f64, N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
+{
+}
+
+/// An integration method of `step` and `simulate`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// Classic fixed-step fourth-order Runge-Kutta.
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4), scipy's `RK45`.
+    Rk45,
+}
+
+impl Method {
+    /// Parses `"rk4"` or `"rk45"`.
+    pub fn parse(name: &str) -> PyResult<Self> {
+        match name {
+            "rk4" => Ok(Self::Rk4),
+            "rk45" => Ok(Self::Rk45),
+            other => Err(PyValueError::new_err(format!("method must be 'rk4' or 'rk45', got {other:?}"))),
+        }
+    }
+}
+
+/// Tolerances of the adaptive method, checked.
+pub fn dopri5_options(rtol: f64, atol: f64) -> PyResult<Dopri5Options<f64>> {
+    Ok(Dopri5Options {
+        rtol: positive("rtol", rtol)?,
+        atol: positive("atol", atol)?,
+        ..Dopri5Options::default()
+    })
+}
+
+/// `x_dot = f(x, tau)`.
+pub fn derivative<'py, S: Model<N, M>, const N: usize, const M: usize>(
+    py: Python<'py>,
+    model: &S,
+    x: &Bound<'py, PyAny>,
+    tau: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let x = vector::<N>(x, "x")?;
+    let tau = vector::<M>(tau, "tau")?;
+    Ok(array1(py, &model.derivative(0.0, &x, &tau)))
+}
+
+/// The state after `dt` (s) with `tau` held.
+#[allow(clippy::too_many_arguments)]
+pub fn step<'py, S: Model<N, M>, const N: usize, const M: usize>(
+    py: Python<'py>,
+    model: &S,
+    x: &Bound<'py, PyAny>,
+    tau: &Bound<'py, PyAny>,
+    dt: f64,
+    method: &str,
+    rtol: f64,
+    atol: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let x = vector::<N>(x, "x")?;
+    let tau = vector::<M>(tau, "tau")?;
+    let dt = positive("dt", dt)?;
+    let next = match Method::parse(method)? {
+        Method::Rk4 => {
+            let next = rk4_step(model, 0.0, &x, &tau, dt);
+            if !next.iter().all(|v| v.is_finite()) {
+                let message = format!("the RK4 step of {dt} s gave a non-finite state");
+                return Err(Outcome::non_finite(0.0, message).into_err(py));
+            }
+            next
+        }
+        Method::Rk45 => {
+            let opts = dopri5_options(rtol, atol)?;
+            let (next, _) = opts
+                .integrate(model, 0.0, &x, &tau, dt)
+                .map_err(|e| crate::errors::integration_error(py, e))?;
+            next
+        }
+    };
+    Ok(array1(py, &next))
+}
+
+/// `(A, B) = (df/dx, df/dtau)` at `(x, tau)`, zero by default.
+pub fn linearize<'py, S: Model<N, M>, const N: usize, const M: usize>(
+    py: Python<'py>,
+    model: &S,
+    x: Option<&Bound<'py, PyAny>>,
+    tau: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let x = x.map_or(Ok([0.0; N]), |x| vector::<N>(x, "x"))?;
+    let tau = tau.map_or(Ok([0.0; M]), |t| vector::<M>(t, "tau"))?;
+    let (a, b) = model.jacobians(&x, &tau);
+    pair(py, array2(py, &a)?.into_any(), array2(py, &b)?.into_any())
+}
+
+/// The tilt of one state `(N,)` as a float, or of states `(n, N)` as an array.
+pub fn tilt<'py, S: Model<N, M>, const N: usize, const M: usize>(
+    py: Python<'py>,
+    model: &S,
+    x: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = real_array(x, "x")?;
+    let view = a.as_array();
+    if view.ndim() == 1 {
+        check_shape("x", view.shape(), &[Some(N)])?;
+        let s: [f64; N] = core::array::from_fn(|i| view[[i]]);
+        return Ok(model.tilt(&s).into_pyobject(py)?.into_any());
+    }
+    check_shape("x", view.shape(), &[None, Some(N)])?;
+    let tilts: Vec<f64> =
+        (0..view.shape()[0]).map(|r| model.tilt(&core::array::from_fn(|i| view[[r, i]]))).collect();
+    Ok(PyArray1::from_vec(py, tilts).into_any())
+}
+
+/// A float64, C-contiguous, writeable `(n, N)` array to step in place.
+fn output_array<'py>(
+    out: &Bound<'py, PyAny>,
+    shape: &[Option<usize>],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let wrong = || PyTypeError::new_err(format!("out must be a float64 array of shape {}", shape_str(shape)));
+    let out = out.cast::<PyArray2<f64>>().map_err(|_| wrong())?;
+    check_shape("out", out.shape(), shape)?;
+    if !out.is_c_contiguous() {
+        return Err(PyValueError::new_err("out must be C-contiguous"));
+    }
+    Ok(out.clone())
+}
+
+/// `steps` RK4 steps of `dt` (s) for each row of `x` `(n, N)` with the
+/// matching row of `tau` `(n, M)`; into `out` (which may be `x`) or a new array.
+pub fn step_batch<'py, S: Model<N, M>, const N: usize, const M: usize>(
+    py: Python<'py>,
+    model: &S,
+    x: &Bound<'py, PyAny>,
+    tau: &Bound<'py, PyAny>,
+    dt: f64,
+    steps: i64,
+    out: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let dt = positive("dt", dt)?;
+    let steps = usize::try_from(steps)
+        .ok()
+        .filter(|&s| s >= 1)
+        .ok_or_else(|| PyValueError::new_err(format!("steps must be at least 1, got {steps}")))?;
+    let in_place = out.is_some_and(|o| o.is(x));
+    // Read x's shape first, releasing the borrow before `out` (maybe x) is written.
+    let rows = {
+        let xs = real_array(x, "x")?;
+        check_shape("x", xs.shape(), &[None, Some(N)])?;
+        xs.shape()[0]
+    };
+    let target = match out {
+        Some(o) => output_array(o, &[Some(rows), Some(N)])?,
+        None => PyArray1::<f64>::zeros(py, rows * N, false).reshape([rows, N])?,
+    };
+    if !in_place {
+        let xs = real_array(x, "x")?;
+        let mut dst = target
+            .try_readwrite()
+            .map_err(|_| PyValueError::new_err("out must not overlap x unless it is x itself"))?;
+        for (d, s) in dst.as_array_mut().iter_mut().zip(xs.as_array().iter()) {
+            *d = *s;
+        }
+    }
+    let taus = real_array(tau, "tau")?;
+    check_shape("tau", taus.shape(), &[Some(rows), Some(M)])?;
+    let tau: Cow<'_, [f64]> = match taus.as_slice() {
+        Ok(s) if taus.is_c_contiguous() => Cow::Borrowed(s),
+        _ => Cow::Owned(taus.as_array().iter().copied().collect()),
+    };
+    let mut guard = target.try_readwrite().map_err(|_| PyValueError::new_err("out must not overlap tau"))?;
+    let states = guard.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+    let tau = &*tau;
+    let bad = py
+        .detach(|| batch::rk4_in_place::<S, N, M>(model, states, tau, dt, steps))
+        .map_err(|e| PyRuntimeError::new_err(format!("could not start a worker thread: {e}")))?;
+    drop(guard);
+    if let Some(&first) = bad.first() {
+        let message = format!(
+            "{} of {rows} states became non-finite after {steps} RK4 steps of {dt} s (first: row {first})",
+            bad.len()
+        );
+        return Err(Outcome::non_finite(steps as f64 * dt, message).into_err(py));
+    }
+    Ok(target)
+}
+
+/// The common methods of a model class: `derivative`, `step`,
+/// `step_batch`, `linearize`, `tilt`, `simulate`, and the sizes.
+///
+/// `model_class!(PyName, CoreModel, N, M, "Name", { extra methods })`
+/// defines the `#[pyclass]` holding a `model: CoreModel` field and one
+/// `#[pymethods]` block with these methods followed by the extra ones (the
+/// constructor, parameters, model-specific quantities).
+#[macro_export]
+macro_rules! model_class {
+    ($(#[$meta:meta])* $name:ident($model:ty, $n:expr, $m:expr, $pyname:literal) { $($extra:tt)* }) => {
+        $(#[$meta])*
+        #[pyclass(name = $pyname, module = "ballbot", frozen)]
+        pub struct $name {
+            model: $model,
+        }
+
+        #[pymethods]
+        impl $name {
+            /// Length of the state vector.
+            #[classattr]
+            const STATE_SIZE: usize = $n;
+            /// Number of inputs (torques).
+            #[classattr]
+            const INPUT_SIZE: usize = $m;
+
+            /// The state derivative ``dx/dt`` at state ``x`` with torques ``tau`` (N m).
+            fn derivative<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                tau: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+                $crate::model::derivative::<_, $n, $m>(py, &self.model, x, tau)
+            }
+
+            /// The state after ``dt`` seconds with the torques ``tau`` (N m) held.
+            ///
+            /// ``method="rk4"`` takes one classic Runge-Kutta step;
+            /// ``"rk45"`` integrates adaptively (Dormand-Prince 5(4), as
+            /// scipy's ``RK45``) to relative and absolute tolerances ``rtol``
+            /// and ``atol``. Raises ``IntegrationError`` if the state stops
+            /// being finite or the adaptive integrator gives up.
+            #[pyo3(signature = (x, tau, dt, method = "rk4", *, rtol = 1e-6, atol = 1e-9))]
+            #[allow(clippy::too_many_arguments)]
+            fn step<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                tau: &Bound<'py, PyAny>,
+                dt: f64,
+                method: &str,
+                rtol: f64,
+                atol: f64,
+            ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+                $crate::model::step::<_, $n, $m>(py, &self.model, x, tau, dt, method, rtol, atol)
+            }
+
+            /// Advances ``n`` robots at once: ``steps`` RK4 steps of ``dt``
+            /// seconds for every row of the states ``x`` ``(n, STATE_SIZE)``
+            /// with the matching row of the torques ``tau`` ``(n, INPUT_SIZE)``
+            /// held. Returns a new array, or writes into ``out`` (a float64
+            /// C-contiguous array of ``x``'s shape, ``x`` itself to step in
+            /// place) and returns it.
+            ///
+            /// Runs without the GIL on every core; each row gets exactly the
+            /// bits of ``step(x[i], tau[i], dt)`` repeated ``steps`` times.
+            /// Raises ``IntegrationError`` naming the rows whose state is no
+            /// longer finite (after writing every row).
+            #[pyo3(signature = (x, tau, dt, *, steps = 1, out = None))]
+            fn step_batch<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                tau: &Bound<'py, PyAny>,
+                dt: f64,
+                steps: i64,
+                out: Option<&Bound<'py, PyAny>>,
+            ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+                $crate::model::step_batch::<_, $n, $m>(py, &self.model, x, tau, dt, steps, out)
+            }
+
+            /// The exact Jacobians ``(A, B) = (df/dx, df/dtau)`` of the state
+            /// derivative at ``(x, tau)`` (default: the origin, upright at
+            /// rest, zero torque).
+            #[pyo3(signature = (x = None, tau = None))]
+            fn linearize<'py>(
+                &self,
+                py: Python<'py>,
+                x: Option<&Bound<'py, PyAny>>,
+                tau: Option<&Bound<'py, PyAny>>,
+            ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+                $crate::model::linearize::<_, $n, $m>(py, &self.model, x, tau)
+            }
+
+            /// The angle between the body's axis and the vertical (rad): a
+            /// float for one state, an array ``(n,)`` for states ``(n, STATE_SIZE)``.
+            fn tilt<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+                $crate::model::tilt::<_, $n, $m>(py, &self.model, x)
+            }
+
+            /// Simulates the robot from ``x0`` for ``t_final`` seconds under
+            /// ``controller``, sampled ``control_rate`` times a second with
+            /// its command held in between (zero-order hold) and clipped to
+            /// ``torque_limit`` (N m; a number or one per input).
+            ///
+            /// ``controller`` is None (zero torque), a ``StateFeedback``, a
+            /// ``BallbotPid``, or a callable ``controller(t, x) -> tau``
+            /// (exceptions it raises propagate). ``method="rk4"`` integrates
+            /// with RK4 steps of ``dt`` seconds (default: one step per
+            /// control period; ``dt`` must divide the period into whole
+            /// steps); ``"rk45"`` adaptively to ``rtol`` and ``atol``. The
+            /// run stops early when the tilt exceeds ``max_tilt`` (rad; default
+            /// 60 degrees).
+            ///
+            /// Returns ``(times, states, torques, outcome)``: the sample
+            /// times ``(k + 1,)`` (s), the states at those times
+            /// ``(k + 1, STATE_SIZE)``, the torques applied from each sample
+            /// to the next ``(k, INPUT_SIZE)`` (N m), and the ``Outcome``
+            /// (completed or fell). Raises ``IntegrationError`` when the
+            /// state or the command stops being finite or the integrator
+            /// fails.
+            #[pyo3(signature = (
+                x0,
+                t_final,
+                controller = None,
+                *,
+                dt = None,
+                control_rate = 1000.0,
+                torque_limit = None,
+                method = "rk4",
+                max_tilt = None,
+                rtol = 1e-6,
+                atol = 1e-9,
+            ))]
+            #[allow(clippy::too_many_arguments)]
+            fn simulate<'py>(
+                &self,
+                py: Python<'py>,
+                x0: &Bound<'py, PyAny>,
+                t_final: f64,
+                controller: Option<&Bound<'py, PyAny>>,
+                dt: Option<f64>,
+                control_rate: f64,
+                torque_limit: Option<&Bound<'py, PyAny>>,
+                method: &str,
+                max_tilt: Option<f64>,
+                rtol: f64,
+                atol: f64,
+            ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+                let options = $crate::sim::RunOptions {
+                    t_final,
+                    dt,
+                    control_rate,
+                    torque_limit,
+                    method,
+                    max_tilt,
+                    rtol,
+                    atol,
+                };
+                $crate::sim::simulate::<_, $n, $m>(py, &self.model, x0, controller, options)
+            }
+
+            $($extra)*
+        }
+    };
+}
