@@ -36,7 +36,7 @@ where
     D: Dynamics<f64, N, M> + Sync,
 {
     let rows = states.len() / N;
-    let threads = (rows * steps / MIN_WORK_PER_THREAD).clamp(1, cores());
+    let threads = (rows.saturating_mul(steps) / MIN_WORK_PER_THREAD).clamp(1, cores());
     let per_thread = rows.div_ceil(threads).max(1);
     let mut chunks = states.chunks_mut(per_thread * N).zip(torques.chunks(per_thread * M)).enumerate();
     thread::scope(|scope| {

@@ -13,6 +13,11 @@ use crate::convert::{array1, array2, positive, real_array, vector};
 use crate::errors::Outcome;
 use crate::model::{dopri5_options, Method, Model};
 
+/// Most samples a run records (each holds a state, a time and a torque).
+const MAX_SAMPLES: f64 = 1e8;
+/// Most RK4 steps per control period.
+const MAX_SUBSTEPS: f64 = 1e6;
+
 /// The keyword arguments of `simulate`, before checking.
 pub struct RunOptions<'a, 'py> {
     /// Simulated time (s).
@@ -43,6 +48,12 @@ impl RunOptions<'_, '_> {
             )));
         }
         let period = 1.0 / positive("control_rate", self.control_rate)?;
+        let samples = (self.t_final * self.control_rate).ceil();
+        if samples > MAX_SAMPLES {
+            return Err(PyValueError::new_err(format!(
+                "t_final * control_rate = {samples} samples; at most {MAX_SAMPLES} are recorded"
+            )));
+        }
         let max_tilt = match self.max_tilt {
             Some(tilt) if tilt > 0.0 => tilt,
             Some(tilt) => {
@@ -56,6 +67,11 @@ impl RunOptions<'_, '_> {
             (Method::Rk4, None) => PlantIntegrator::Rk4 { substeps: 1 },
             (Method::Rk4, Some(dt)) => {
                 let steps = (period / positive("dt", dt)?).round();
+                if steps > MAX_SUBSTEPS {
+                    return Err(PyValueError::new_err(format!(
+                        "dt = {dt:e} s makes more than {MAX_SUBSTEPS} RK4 steps per control period"
+                    )));
+                }
                 if steps < 1.0 || (steps * dt - period).abs() > 1e-9 * period {
                     return Err(PyValueError::new_err(format!(
                         "dt must divide the control period 1/control_rate = {period} s into whole steps, got {dt}"
