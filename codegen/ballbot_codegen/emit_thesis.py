@@ -74,8 +74,9 @@ def functions(eq: model.Equations):
     db_dq_full = []
     for i in range(5):
         db_dq_full += [zero, zero] + ex(db_dq[3 * i:3 * i + 3])
-    s_x, s_y = GENS.sc[0], GENS.sc[2]
-    potential = cache.slot(model.m_robot * model.g * model.d_torobot) * (s_x - model.PI[2] + s_y - model.PI[3])
+    # V is not a trig polynomial (it has psi itself): its parameter factor goes to the cache.
+    coef, shape = sp.factor(model.gravity_potential()).as_independent(*model.PI)
+    potential = cache.slot(coef) * shape.xreplace(GENS.replacement())
     q, pi_dot, tau = _arguments()
     fs = [
         Function(

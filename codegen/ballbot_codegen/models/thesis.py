@@ -267,8 +267,8 @@ class Raw:
 
     #: f_k = dU/d pi_ddot_k - Q_k.
     implicit: list
+    #: 1/2 sum tr(T_i' H_i T_i'^T).
     kinetic_energy: object
-    acceleration_energy: object
 
 
 @lru_cache(maxsize=1)
@@ -285,7 +285,7 @@ def derive_raw() -> Raw:
         kinetic += _trace_form(t_dot, h, t_dot) / 2
     forces = generalised_forces()
     implicit = [acceleration.diff(_G[str(PI_DDOT[k])]) - forces[k] for k in range(n)]
-    return Raw(implicit, kinetic, acceleration)
+    return Raw(implicit, kinetic)
 
 
 def evaluate(p, values: dict, sin, cos, one=1.0):
@@ -382,7 +382,7 @@ class Equations:
     implicit: list
     #: 1/2 sum tr(T_i' H_i T_i'^T) (J) over GENS_IMPLICIT.
     kinetic_energy: TrigPoly
-    #: theta_i_dot from the constraints (rad/s), ring elements in pi_dot.
+    #: theta_i_dot from the constraints (rad/s) over GENS_IMPLICIT.
     wheel_speeds: list
 
 
