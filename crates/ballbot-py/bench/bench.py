@@ -33,12 +33,21 @@ DT = 1e-3
 
 def best_of(repeats: int, run) -> float:
     """Shortest wall time (s) of ``repeats`` runs of ``run()``."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - start)
-    return min(times)
+    return min(timed(run) for _ in range(repeats))
+
+
+def timed(run) -> float:
+    start = time.perf_counter()
+    run()
+    return time.perf_counter() - start
+
+
+def cpu_time(run) -> float:
+    """Processor time (s) of all threads of this process during ``run()``:
+    on a machine shared with other jobs, what the work costs in core-seconds."""
+    start = time.process_time()
+    run()
+    return time.process_time() - start
 
 
 def bench_batch(robots: int, steps: int, repeats: int) -> None:
@@ -60,6 +69,7 @@ def bench_batch(robots: int, steps: int, repeats: int) -> None:
 
     one = best_of(repeats, one_call)
     calls = best_of(repeats, per_step)
+    core_seconds = min(cpu_time(one_call) for _ in range(repeats))
     single = robot.step_batch(start[:1], tau[:1], DT)  # warm
     alone_steps = 200_000
     alone = best_of(repeats, lambda: robot.step_batch(single, tau[:1], 1e-9, steps=alone_steps))
@@ -69,6 +79,9 @@ def bench_batch(robots: int, steps: int, repeats: int) -> None:
     print(f"  {steps} calls (steps=1):   {calls:7.3f} s  {work / calls / 1e6:6.2f} M robot-steps/s")
     print(f"  one robot, one core:       {alone_steps / alone / 1e6:6.2f} M robot-steps/s "
           f"({alone / alone_steps * 1e9:.0f} ns per RK4 step)")
+    print(f"  processor time of the one-call batch: {core_seconds:.3f} core-s, "
+          f"{work / core_seconds / 1e6:.2f} M robot-steps per core-second "
+          f"(x{os.cpu_count()} cores = {os.cpu_count() * work / core_seconds / 1e6:.2f} M/s when they are free)")
 
 
 def sympy_rhs():

@@ -1,12 +1,14 @@
 //! The physical four-omniwheel ballbot as a Python class.
 
 use ballbot_core::models::ballbot::{INPUTS, STATES};
-use ballbot_core::{Ballbot, BallbotParams};
+use ballbot_core::{Ballbot, BallbotParams, Real};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
+use crate::lanes::Lanes;
+use crate::model::Model;
 
 /// The spec's parameters, the constructor's defaults.
 fn defaults() -> BallbotParams<f64> {
@@ -146,5 +148,14 @@ impl PyBallbot {
     /// The core model.
     pub fn core(&self) -> &Ballbot<f64> {
         &self.model
+    }
+}
+
+impl Model<STATES, INPUTS> for Ballbot<f64> {
+    type Lanes = Ballbot<Lanes>;
+
+    fn lanes(&self) -> Option<Ballbot<Lanes>> {
+        let params = self.params().to_array().map(Lanes::lit);
+        Ballbot::new(BallbotParams::from_array(&params)).ok()
     }
 }

@@ -1,14 +1,18 @@
 //! Stepping many robots at once on every core.
 //!
-//! Each robot is advanced by exactly the same call as when stepped alone
-//! ([`rk4_step`]), so the result does not depend on the batch size or on
-//! how the rows are split between threads.
+//! Each robot is advanced by [`rk4_step`], either alone or as one lane of
+//! the model in [`Lanes`] arithmetic, which gives every lane the bits of
+//! the lone `f64` step; so the result does not depend on the batch size or
+//! on how the rows are split between threads and lanes.
 
 use std::sync::OnceLock;
 use std::thread;
 
 use ballbot_core::integrate::rk4_step;
-use ballbot_core::Dynamics;
+use ballbot_core::{Dynamics, Real};
+
+use crate::lanes::{Lanes, LANES};
+use crate::model::Model;
 
 /// Robot-steps below which a batch stays on the calling thread: starting a
 /// thread costs about as much as a few dozen RK4 steps.
@@ -25,19 +29,21 @@ fn cores() -> usize {
 /// worker thread that could not be started (its rows are then not stepped).
 ///
 /// `torques` must hold `M` numbers per row of `states`.
-pub fn rk4_in_place<D, const N: usize, const M: usize>(
-    model: &D,
+pub fn rk4_in_place<S, const N: usize, const M: usize>(
+    model: &S,
     states: &mut [f64],
     torques: &[f64],
     dt: f64,
     steps: usize,
 ) -> std::io::Result<Vec<usize>>
 where
-    D: Dynamics<f64, N, M> + Sync,
+    S: Model<N, M>,
 {
     let rows = states.len() / N;
     let threads = (rows.saturating_mul(steps) / MIN_WORK_PER_THREAD).clamp(1, cores());
-    let per_thread = rows.div_ceil(threads).max(1);
+    let per_thread = rows.div_ceil(threads).next_multiple_of(LANES).max(LANES);
+    let lanes = model.lanes();
+    let model = &Models { scalar: model, lanes: lanes.as_ref() };
     let mut chunks = states.chunks_mut(per_thread * N).zip(torques.chunks(per_thread * M)).enumerate();
     thread::scope(|scope| {
         // The first chunk runs on this thread, the others on their own.
@@ -63,10 +69,16 @@ where
     })
 }
 
-/// Steps the rows of one chunk; returns the indices (offset by `first_row`)
-/// of the rows that ended non-finite.
-fn rk4_rows<D, const N: usize, const M: usize>(
-    model: &D,
+/// A model in both arithmetics.
+struct Models<'a, S, L> {
+    scalar: &'a S,
+    lanes: Option<&'a L>,
+}
+
+/// Steps the rows of one chunk, [`LANES`] at a time where it can; returns
+/// the indices (offset by `first_row`) of the rows that ended non-finite.
+fn rk4_rows<S, L, const N: usize, const M: usize>(
+    model: &Models<'_, S, L>,
     states: &mut [f64],
     torques: &[f64],
     dt: f64,
@@ -74,17 +86,41 @@ fn rk4_rows<D, const N: usize, const M: usize>(
     first_row: usize,
 ) -> Vec<usize>
 where
-    D: Dynamics<f64, N, M>,
+    S: Dynamics<f64, N, M>,
+    L: Dynamics<Lanes, N, M>,
 {
+    let mut done = 0;
+    if let Some(lanes) = model.lanes {
+        let groups = states.chunks_exact_mut(N * LANES).zip(torques.chunks_exact(M * LANES));
+        for (x_rows, tau_rows) in groups {
+            let lane =
+                |rows: &[f64], width: usize, j: usize| Lanes(core::array::from_fn(|k| rows[k * width + j]));
+            let tau: [Lanes; M] = core::array::from_fn(|j| lane(tau_rows, M, j));
+            let mut x: [Lanes; N] = core::array::from_fn(|j| lane(x_rows, N, j));
+            let h = Lanes::lit(dt);
+            for _ in 0..steps {
+                x = rk4_step(lanes, Lanes::lit(0.0), &x, &tau, h);
+            }
+            for (j, xj) in x.iter().enumerate() {
+                for (k, v) in xj.0.iter().enumerate() {
+                    x_rows[k * N + j] = *v;
+                }
+            }
+            done += LANES;
+        }
+    }
     let mut bad = Vec::new();
-    for (i, (row, tau_row)) in states.chunks_exact_mut(N).zip(torques.chunks_exact(M)).enumerate() {
+    let rows = states[done * N..].chunks_exact_mut(N).zip(torques[done * M..].chunks_exact(M));
+    for (row, tau_row) in rows {
         let tau: [f64; M] = core::array::from_fn(|j| tau_row[j]);
         let mut x: [f64; N] = core::array::from_fn(|j| row[j]);
         for _ in 0..steps {
-            x = rk4_step(model, 0.0, &x, &tau, dt);
+            x = rk4_step(model.scalar, 0.0, &x, &tau, dt);
         }
         row.copy_from_slice(&x);
-        if !x.iter().all(|v| v.is_finite()) {
+    }
+    for (i, row) in states.chunks_exact(N).enumerate() {
+        if !row.iter().all(|v| v.is_finite()) {
             bad.push(first_row + i);
         }
     }
@@ -126,6 +162,12 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn empty_batch() {
+        let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
+        assert!(rk4_in_place::<_, 10, 4>(&model, &mut [], &[], 1e-3, 5).unwrap().is_empty());
     }
 
     #[test]

@@ -6,14 +6,17 @@
 //! that carry a failed run's outcome. The Python side (`python/ballbot`)
 //! re-exports it and adds the Gymnasium environments.
 //!
-//! A model class is the core model plus [`model_class!`], which supplies
-//! every method written against the core's traits; see `ballbot.rs`.
+//! A model class is the core model, its [`model::Model`] impl (the model
+//! in [`lanes::Lanes`] arithmetic for batch stepping) and [`model_class!`],
+//! which supplies every method written against the core's traits; see
+//! `ballbot.rs`.
 
 pub mod ballbot;
 pub mod batch;
 pub mod control;
 mod convert;
 pub mod errors;
+pub mod lanes;
 pub mod model;
 pub mod sim;
 

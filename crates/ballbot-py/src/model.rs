@@ -17,16 +17,19 @@ use pyo3::types::PyTuple;
 use crate::batch;
 use crate::convert::{array1, array2, check_shape, pair, positive, real_array, shape_str, vector};
 use crate::errors::Outcome;
+use crate::lanes::Lanes;
 
 /// A core model the Python classes can wrap.
 pub trait Model<const N: usize, const M: usize>:
     Dynamics<f64, N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
 {
-}
+    /// The same model in [`Lanes`] arithmetic, which batch stepping uses to
+    /// advance [`crate::lanes::LANES`] robots per evaluation.
+    type Lanes: Dynamics<Lanes, N, M> + Sync;
 
-impl<S, const N: usize, const M: usize> Model<N, M> for S where
-    S: Dynamics<f64, N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
-{
+    /// The model with every parameter copied to all lanes; `None` makes
+    /// batch stepping use the `f64` model alone.
+    fn lanes(&self) -> Option<Self::Lanes>;
 }
 
 /// An integration method of `step` and `simulate`.
@@ -214,9 +217,9 @@ pub fn step_batch<'py, S: Model<N, M>, const N: usize, const M: usize>(
 /// `step_batch`, `linearize`, `tilt`, `simulate`, and the sizes.
 ///
 /// `model_class!(PyName, CoreModel, N, M, "Name", { extra methods })`
-/// defines the `#[pyclass]` holding a `model: CoreModel` field and one
-/// `#[pymethods]` block with these methods followed by the extra ones (the
-/// constructor, parameters, model-specific quantities).
+/// defines the `#[pyclass]` holding a `model: CoreModel` field (a
+/// [`Model`]) and one `#[pymethods]` block with these methods followed by
+/// the extra ones (the constructor, parameters, model-specific quantities).
 #[macro_export]
 macro_rules! model_class {
     ($(#[$meta:meta])* $name:ident($model:ty, $n:expr, $m:expr, $pyname:literal) { $($extra:tt)* }) => {
