@@ -9,7 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use ballbot_core::{Ballbot, BallbotParams};
+use ballbot_core::control::Linearize;
+use ballbot_core::{Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
 use ballbot_scenario::{design_lqr, run, LqrStates, RunOptions, RunOutcome, RunSummary, Scenario, Weights};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -85,8 +86,19 @@ enum StatesArg {
     TiltHeading,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum ModelArg {
+    /// The physical ballbot.
+    Ballbot,
+    /// The thesis's own model.
+    Thesis,
+}
+
 #[derive(Args)]
 struct LqrArgs {
+    /// The model to design for.
+    #[arg(long, value_enum, default_value = "ballbot")]
+    model: ModelArg,
     /// Which states the regulator weighs.
     #[arg(long, value_enum, default_value = "tilt-heading")]
     states: StatesArg,
@@ -99,7 +111,7 @@ struct LqrArgs {
     /// Design a discrete-time regulator for this control rate (Hz).
     #[arg(long)]
     rate: Option<f64>,
-    /// Parameter override NAME=VALUE (SI units), repeatable.
+    /// Parameter override NAME=VALUE (SI units; the model's own names), repeatable.
     #[arg(long = "param", value_parser = parse_param)]
     params: Vec<(String, f64)>,
     /// Print the gain as JSON.
@@ -287,23 +299,38 @@ fn check(files: &[PathBuf]) -> ExitCode {
     code
 }
 
-fn lqr_command(args: &LqrArgs) -> ExitCode {
-    let mut values = BallbotParams::<f64>::default().to_array();
-    for (name, v) in &args.params {
-        match BallbotParams::<f64>::NAMES.iter().position(|n| n == name) {
-            Some(i) => values[i] = *v,
-            None => {
-                return fail(
-                    exit::USAGE,
-                    format!(
-                        "unknown parameter `{name}`: expected one of {}",
-                        BallbotParams::<f64>::NAMES.join(", ")
-                    ),
-                )
-            }
-        }
+/// Applies `NAME=VALUE` overrides to a parameter array of the given names.
+fn overrides(names: &[&str], values: &mut [f64], params: &[(String, f64)]) -> Result<(), String> {
+    for (name, v) in params {
+        let i = names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| format!("unknown parameter `{name}`: expected one of {}", names.join(", ")))?;
+        values[i] = *v;
     }
-    let model = match Ballbot::new(BallbotParams::from_array(&values)) {
+    Ok(())
+}
+
+fn lqr_command(args: &LqrArgs) -> ExitCode {
+    let built: Result<Box<dyn Linearize<f64, 10, 4>>, String> = match args.model {
+        ModelArg::Ballbot => {
+            let mut v = BallbotParams::<f64>::default().to_array();
+            overrides(&BallbotParams::<f64>::NAMES, &mut v, &args.params).and_then(|()| {
+                Ballbot::new(BallbotParams::from_array(&v))
+                    .map(|m| Box::new(m) as _)
+                    .map_err(|e| e.to_string())
+            })
+        }
+        ModelArg::Thesis => {
+            let mut v = ThesisParams::<f64>::default().to_array();
+            overrides(&ThesisParams::<f64>::NAMES, &mut v, &args.params).and_then(|()| {
+                ThesisBallbot::new(ThesisParams::from_array(&v))
+                    .map(|m| Box::new(m) as _)
+                    .map_err(|e| e.to_string())
+            })
+        }
+    };
+    let model = match built {
         Ok(m) => m,
         Err(e) => return fail(exit::USAGE, e),
     };
@@ -318,7 +345,7 @@ fn lqr_command(args: &LqrArgs) -> ExitCode {
         Some(hz) => return fail(exit::USAGE, format!("--rate {hz}: expected a positive rate in Hz")),
         None => None,
     };
-    let gain = match design_lqr(&model, states, &q, &r, &[0.0; 10], period) {
+    let gain = match design_lqr(&*model, states, &q, &r, &[0.0; 10], period) {
         Ok(k) => k,
         Err(e) => return fail(exit::USAGE, e),
     };

@@ -344,3 +344,30 @@ fn interrupting_a_run_leaves_a_valid_log() {
     assert!(last.2["detail"].as_str().unwrap().starts_with("interrupted"));
     assert!(msgs.iter().filter(|(t, _, _)| t == "/ballbot/state").count() > 10);
 }
+
+#[test]
+fn lqr_command_prints_scipys_gain() {
+    let out = bin().args(["lqr", "--json"]).output().unwrap();
+    assert!(out.status.success());
+    let ours = summary(&out);
+    let fixture: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/riccati_scipy.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let case =
+        fixture["cases"].as_array().unwrap().iter().find(|c| c["name"] == "ballbot_tilt_heading").unwrap();
+    let scipy = case["care"]["k"].as_array().unwrap();
+    for (i, row) in scipy.iter().enumerate() {
+        for (j, &col) in [2, 3, 4, 7, 8, 9].iter().enumerate() {
+            let (a, b) = (ours["gain"][i][col].as_f64().unwrap(), row[j].as_f64().unwrap());
+            assert!((a - b).abs() < 1e-9 * b.abs().max(1.0), "K[{i}][{col}]: {a} vs scipy {b}");
+        }
+        assert_eq!(ours["gain"][i][0], 0.0, "the 6-state gain does not feed back position");
+    }
+    let out = bin().args(["lqr", "--states", "full", "--q", "1,1"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("q has the wrong size: expected 10"));
+}
