@@ -162,4 +162,12 @@ mod tests {
         assert_eq!(a.partial_cmp(&b), None);
         assert!(!Lanes([1.0, 2.0, f64::NAN, 0.0]).is_finite());
     }
+
+    #[test]
+    fn the_ballbot_has_a_lanes_form() {
+        use crate::model::Model;
+        use ballbot_core::{Ballbot, BallbotParams};
+        let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
+        assert!(model.lanes().is_some(), "batch stepping would fall back to one robot at a time");
+    }
 }
