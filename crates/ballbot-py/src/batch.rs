@@ -15,8 +15,9 @@ use crate::lanes::{Lanes, LANES};
 use crate::model::Model;
 
 /// Robot-steps below which a batch stays on the calling thread: starting a
-/// thread costs about as much as a few dozen RK4 steps.
-const MIN_WORK_PER_THREAD: usize = 256;
+/// thread and waking another core for it takes 50 to 500 us on a virtual
+/// machine, the time of a few hundred to a thousand RK4 steps.
+const MIN_WORK_PER_THREAD: usize = 2048;
 
 fn cores() -> usize {
     static CORES: OnceLock<usize> = OnceLock::new();
@@ -136,7 +137,7 @@ mod tests {
     #[test]
     fn batch_equals_single_for_any_split() {
         let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
-        for rows in [1, 2, 7, 300, 1001] {
+        for rows in [1, 2, 7, 300, 1001, 3001] {
             let x0: Vec<[f64; 10]> = (0..rows)
                 .map(|i| {
                     let mut s =
@@ -173,12 +174,12 @@ mod tests {
     #[test]
     fn non_finite_rows_are_reported_in_order() {
         let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
-        let rows = 600;
+        let rows = 6000;
         let mut flat = vec![0.0; rows * 10];
-        for bad_row in [3, 299, 599] {
+        for bad_row in [3, 2999, 5999] {
             flat[bad_row * 10 + 7] = f64::NAN;
         }
         let tau = vec![0.0; rows * 4];
-        assert_eq!(rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, 1).unwrap(), vec![3, 299, 599]);
+        assert_eq!(rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, 1).unwrap(), vec![3, 2999, 5999]);
     }
 }

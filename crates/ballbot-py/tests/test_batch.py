@@ -90,12 +90,19 @@ def test_batch_releases_the_gil() -> None:
 
 def test_non_finite_rows_are_reported_after_writing_all(rng: np.random.Generator) -> None:
     robot = ballbot.Ballbot()
-    x, tau = random_batch(rng, 600)
-    x[[5, 400], 7] = np.nan
-    finite_rows = np.setdiff1d(np.arange(600), [5, 400])
-    expected = robot.step_batch(x[finite_rows], tau[finite_rows], DT)
-    with pytest.raises(ballbot.IntegrationError, match=r"2 of 600 states became non-finite .*first: row 5\)") as info:
+    x, tau = random_batch(rng, 5000)  # split between threads
+    x[[5, 4000], 7] = np.nan
+    finite_rows = np.setdiff1d(np.arange(5000), [5, 4000])
+    expected = np.array([robot.step(x[i], tau[i], DT) for i in finite_rows])
+    with pytest.raises(ballbot.IntegrationError, match=r"2 of 5000 states became non-finite .*first: row 5\)") as info:
         robot.step_batch(x, tau, DT, out=x)
     assert info.value.outcome.kind == "non_finite"
     assert info.value.outcome.t == DT
     assert_bits_equal(x[finite_rows], expected, "finite rows written")
+
+
+def test_batch_split_between_threads_equals_single(rng: np.random.Generator) -> None:
+    robot = ballbot.Ballbot()
+    x, tau = random_batch(rng, 3001)
+    expected = np.array([robot.step(robot.step(x[i], tau[i], DT), tau[i], DT) for i in range(3001)])
+    assert_bits_equal(robot.step_batch(x, tau, DT, steps=2), expected, "threads")
