@@ -1,33 +1,11 @@
-//! Linear-quadratic regulators: gains, sub-system selection and the
-//! state-feedback controller.
+//! Linear-quadratic regulators: sub-system selection and the state-feedback
+//! controller. The gains come from [`super::lqr`] (continuous time, the
+//! CARE) and [`super::dlqr`] (discrete time, the DARE): `u = -K x`
+//! minimising `int x^T Q x + u^T R u + 2 x^T N u`.
 
-use super::riccati::{solve_care, solve_dare, RiccatiError, RiccatiSolution};
 use super::Controller;
 use crate::linalg::Mat;
 use crate::real::Real;
-
-/// Continuous-time LQR: the gain `K` of `u = -K x` minimising
-/// `int x^T Q x + u^T R u + 2 x^T N u dt` for `x_dot = A x + B u`.
-pub fn lqr<T: Real, const N: usize, const M: usize>(
-    a: &Mat<T, N, N>,
-    b: &Mat<T, N, M>,
-    q: &Mat<T, N, N>,
-    r: &Mat<T, M, M>,
-    n: Option<&Mat<T, N, M>>,
-) -> Result<RiccatiSolution<T, N, M>, RiccatiError> {
-    solve_care(a, b, q, r, n)
-}
-
-/// Discrete-time LQR for `x[k+1] = A x[k] + B u[k]` (see [`lqr`]).
-pub fn dlqr<T: Real, const N: usize, const M: usize>(
-    a: &Mat<T, N, N>,
-    b: &Mat<T, N, M>,
-    q: &Mat<T, N, N>,
-    r: &Mat<T, M, M>,
-    n: Option<&Mat<T, N, M>>,
-) -> Result<RiccatiSolution<T, N, M>, RiccatiError> {
-    solve_dare(a, b, q, r, n)
-}
 
 /// The sub-matrix of `a` on the states `idx` (rows and columns).
 pub fn select_states<T: Real, const N: usize, const S: usize>(
