@@ -1,6 +1,6 @@
 //! Linear-quadratic regulators: sub-system selection and the state-feedback
-//! controller. The gains come from [`super::lqr`] (continuous time, the
-//! CARE) and [`super::dlqr`] (discrete time, the DARE): `u = -K x`
+//! controller. The gains come from [`super::lqr()`] (continuous time, the
+//! CARE) and [`super::dlqr()`] (discrete time, the DARE): `u = -K x`
 //! minimising `int x^T Q x + u^T R u + 2 x^T N u`.
 
 use super::Controller;
