@@ -385,8 +385,11 @@ fn with_ballbot_like<R>(
     if let Ok(m) = model.cast::<PyBallbot>() {
         return Ok(f(m.get().core()));
     }
+    if let Ok(m) = model.cast::<crate::thesis::PyThesisBallbot>() {
+        return Ok(f(m.get().core()));
+    }
     Err(PyTypeError::new_err(format!(
-        "model must be a ballbot model (Ballbot), got {}",
+        "model must be a ballbot model (Ballbot or ThesisBallbot), got {}",
         model.get_type().name()?
     )))
 }

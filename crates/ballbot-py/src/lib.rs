@@ -13,12 +13,16 @@
 
 pub mod ballbot;
 pub mod batch;
+pub mod cart;
 pub mod control;
 mod convert;
 pub mod errors;
 pub mod lanes;
 pub mod model;
+mod params;
+pub mod scenario;
 pub mod sim;
+pub mod thesis;
 
 use pyo3::prelude::*;
 
@@ -26,6 +30,8 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ballbot::PyBallbot>()?;
+    m.add_class::<thesis::PyThesisBallbot>()?;
+    m.add_class::<cart::PyCart>()?;
     m.add_class::<control::StateFeedback>()?;
     m.add_class::<control::PidGains>()?;
     m.add_class::<control::BallbotPid>()?;
@@ -33,5 +39,6 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("IntegrationError", m.py().get_type::<errors::IntegrationError>())?;
     m.add_function(wrap_pyfunction!(control::lqr, m)?)?;
     m.add_function(wrap_pyfunction!(control::dlqr, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     Ok(())
 }

@@ -14,7 +14,9 @@ pub use linearize::{discretize_zoh, linearize, Linearization, Linearize};
 pub use lqr::{expand_gain, select_inputs, select_states, StateFeedback};
 pub use mixer::WheelMixer;
 pub use pid::{BallbotPid, Pid, PidGains, PositionLoop};
-pub use riccati::{solve_care, solve_care as lqr, solve_dare, solve_dare as dlqr, RiccatiError, RiccatiSolution};
+pub use riccati::{
+    solve_care, solve_care as lqr, solve_dare, solve_dare as dlqr, RiccatiError, RiccatiSolution,
+};
 
 use crate::real::Real;
 

@@ -10,7 +10,10 @@ called on numpy arrays:
 >>> x0 = np.zeros(10); x0[3] = 0.05                   # tilted by 0.05 rad
 >>> times, states, torques, outcome = robot.simulate(x0, 5.0, ballbot.StateFeedback(K))
 
-``ballbot.envs`` registers the Gymnasium environment ``ballbot/Balance-v0``.
+``ThesisBallbot`` is the thesis's own model and ``Cart`` the two-wheeled
+cart; ``run_scenario(path, log=...)`` runs a scenario file exactly as the
+``ballbot run`` command does. ``ballbot.envs`` registers the Gymnasium
+environment ``ballbot/Balance-v0``.
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -18,12 +21,15 @@ from importlib.metadata import PackageNotFoundError, version
 from ballbot._ballbot import (
     Ballbot,
     BallbotPid,
+    Cart,
     IntegrationError,
     Outcome,
     PidGains,
     StateFeedback,
+    ThesisBallbot,
     dlqr,
     lqr,
+    run_scenario,
 )
 
 try:
@@ -34,10 +40,13 @@ except PackageNotFoundError:  # imported from a source tree, not installed
 __all__ = [
     "Ballbot",
     "BallbotPid",
+    "Cart",
     "IntegrationError",
     "Outcome",
     "PidGains",
     "StateFeedback",
+    "ThesisBallbot",
     "dlqr",
     "lqr",
+    "run_scenario",
 ]

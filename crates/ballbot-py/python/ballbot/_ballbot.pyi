@@ -1,7 +1,8 @@
 """Type stubs of the extension module ``ballbot._ballbot`` (written in Rust)."""
 
+import os
 from collections.abc import Callable
-from typing import ClassVar, Literal, final
+from typing import Any, ClassVar, Literal, final
 
 import numpy as np
 import numpy.typing as npt
@@ -14,12 +15,15 @@ _Method = Literal["rk4", "rk45"]
 __all__ = [
     "Ballbot",
     "BallbotPid",
+    "Cart",
     "IntegrationError",
     "Outcome",
     "PidGains",
     "StateFeedback",
+    "ThesisBallbot",
     "dlqr",
     "lqr",
+    "run_scenario",
 ]
 
 class IntegrationError(RuntimeError):
@@ -113,6 +117,116 @@ class Ballbot:
     def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
     def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float]]: ...
 
+@final
+class ThesisBallbot:
+    """The thesis's own ballbot model (for reproducing its numbers)."""
+
+    STATE_SIZE: ClassVar[int]
+    INPUT_SIZE: ClassVar[int]
+    def __new__(cls, **params: float) -> ThesisBallbot: ...
+    @property
+    def params(self) -> dict[str, float]: ...
+    def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
+    def step(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        method: _Method = "rk4",
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> _FloatArray: ...
+    def step_batch(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        *,
+        steps: int = 1,
+        out: _FloatArray | None = None,
+    ) -> _FloatArray: ...
+    def linearize(
+        self, x: npt.ArrayLike | None = None, tau: npt.ArrayLike | None = None
+    ) -> tuple[_FloatArray, _FloatArray]: ...
+    def tilt(self, x: npt.ArrayLike) -> float | _FloatArray: ...
+    def simulate(
+        self,
+        x0: npt.ArrayLike,
+        t_final: float,
+        controller: StateFeedback | BallbotPid | _ControllerFn | None = None,
+        *,
+        dt: float | None = None,
+        control_rate: float = 1000.0,
+        torque_limit: float | npt.ArrayLike | None = None,
+        method: _Method = "rk4",
+        max_tilt: float | None = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
+    def energy(self, x: npt.ArrayLike) -> tuple[float, float]: ...
+    def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float]]: ...
+
+@final
+class Cart:
+    """The two-wheeled cart, free or without slip."""
+
+    STATE_SIZE: ClassVar[int]
+    INPUT_SIZE: ClassVar[int]
+    def __new__(cls, *, contact: Literal["no_slip", "free"] = "no_slip", **params: float) -> Cart: ...
+    @property
+    def params(self) -> dict[str, float]: ...
+    def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
+    def step(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        method: _Method = "rk4",
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> _FloatArray: ...
+    def step_batch(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        *,
+        steps: int = 1,
+        out: _FloatArray | None = None,
+    ) -> _FloatArray: ...
+    def linearize(
+        self, x: npt.ArrayLike | None = None, tau: npt.ArrayLike | None = None
+    ) -> tuple[_FloatArray, _FloatArray]: ...
+    def tilt(self, x: npt.ArrayLike) -> float | _FloatArray: ...
+    def simulate(
+        self,
+        x0: npt.ArrayLike,
+        t_final: float,
+        controller: StateFeedback | BallbotPid | _ControllerFn | None = None,
+        *,
+        dt: float | None = None,
+        control_rate: float = 1000.0,
+        torque_limit: float | npt.ArrayLike | None = None,
+        method: _Method = "rk4",
+        max_tilt: float | None = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
+    @property
+    def contact(self) -> Literal["no_slip", "free"]: ...
+    @staticmethod
+    def rolling(
+        alpha: float = 0.0, x: float = 0.0, y: float = 0.0, forward_speed: float = 0.0, turn_rate: float = 0.0
+    ) -> _FloatArray: ...
+    def energy(self, x: npt.ArrayLike) -> float: ...
+    def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
+    def affine(self, x: npt.ArrayLike) -> tuple[_FloatArray, _FloatArray]: ...
+    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float | str]]: ...
+
+def run_scenario(path: str | os.PathLike[str], *, log: str | os.PathLike[str] | None = None) -> dict[str, Any]: ...
 def lqr(
     A: npt.ArrayLike,
     B: npt.ArrayLike,
