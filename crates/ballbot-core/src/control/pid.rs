@@ -216,8 +216,11 @@ impl<T: Real> BallbotPid<T> {
     /// lean); so the position loop `r = kp_p e - kd_p v` sees
     /// `s^2 + c g kd_p s + c g kp_p`. The tilt loops carry no integral: its
     /// slow zero would sit close to the position loop and make the cascade
-    /// oscillate. Keep `position_bandwidth` well below the tilt one (about a
-    /// tenth).
+    /// oscillate. The design also neglects the ball's direct reaction to the
+    /// tilt loop's torque, which grows with the tilt gains, so keep
+    /// `position_bandwidth` low: on the default robot the cascade settles
+    /// up to 0.7 rad/s with `tilt_bandwidth` 8 rad/s (oscillating from
+    /// 1 rad/s), but only up to about 0.2 rad/s with 20 rad/s.
     pub fn position_hold<S: Linearize<T, STATES, INPUTS> + ?Sized>(
         model: &S,
         tilt_bandwidth: T,
