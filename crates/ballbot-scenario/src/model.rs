@@ -27,15 +27,26 @@ pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + Bod
     /// The position on the floor `(x, y)` (m).
     fn position(&self, x: &[f64; N]) -> [f64; 2];
     /// Applies an impulse (N s) at the body's centre of mass; `false` if
-    /// the model takes none (validation rejects such scenarios).
-    fn apply_impulse(&self, x: &mut [f64; N], impulse: &[f64; 3]) -> bool;
-    /// One step of `sim` with a force (N) on the body's centre of mass.
+    /// the model takes none. Only the physical ballbot does: validation
+    /// rejects disturbances on the other models, so they keep this default.
+    fn apply_impulse(&self, _x: &mut [f64; N], _impulse: &[f64; 3]) -> bool {
+        false
+    }
+
+    /// One step of `sim` with a force (N) on the body's centre of mass. The
+    /// default, for models that take no disturbances (see
+    /// [`Self::apply_impulse`]), is the plain step.
     fn step_pushed(
         &self,
         sim: &mut ballbot_core::sim::Simulation<f64, N, M>,
         controller: &mut dyn ballbot_core::control::Controller<f64, N, M>,
-        force: [f64; 3],
-    ) -> Result<ballbot_core::sim::Sample<f64, N, M>, ballbot_core::sim::Outcome<f64>>;
+        _force: [f64; 3],
+    ) -> Result<ballbot_core::sim::Sample<f64, N, M>, ballbot_core::sim::Outcome<f64>>
+    where
+        Self: Sized,
+    {
+        sim.step(self, controller)
+    }
 }
 
 /// The JSON object `{name: value}` of the first `names.len()` entries of `v`.
@@ -133,21 +144,6 @@ impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
     fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
         [x[0], x[1]]
     }
-
-    fn apply_impulse(&self, _x: &mut [f64; STATES], _impulse: &[f64; 3]) -> bool {
-        false
-    }
-
-    fn step_pushed(
-        &self,
-        sim: &mut ballbot_core::sim::Simulation<f64, STATES, INPUTS>,
-        controller: &mut dyn ballbot_core::control::Controller<f64, STATES, INPUTS>,
-        _force: [f64; 3],
-    ) -> Result<ballbot_core::sim::Sample<f64, STATES, INPUTS>, ballbot_core::sim::Outcome<f64>> {
-        // Validation admits no pushes on the thesis model (its equations
-        // have no external force); the plain step is its answer to zero.
-        sim.step(self, controller)
-    }
 }
 
 const CART_Q: [&str; 3] = ["alpha", "x", "y"];
@@ -180,23 +176,5 @@ impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
 
     fn position(&self, x: &[f64; cart::STATES]) -> [f64; 2] {
         [x[1], x[2]]
-    }
-
-    fn apply_impulse(&self, _x: &mut [f64; cart::STATES], _impulse: &[f64; 3]) -> bool {
-        false
-    }
-
-    fn step_pushed(
-        &self,
-        sim: &mut ballbot_core::sim::Simulation<f64, { cart::STATES }, { cart::INPUTS }>,
-        controller: &mut dyn ballbot_core::control::Controller<f64, { cart::STATES }, { cart::INPUTS }>,
-        _force: [f64; 3],
-    ) -> Result<
-        ballbot_core::sim::Sample<f64, { cart::STATES }, { cart::INPUTS }>,
-        ballbot_core::sim::Outcome<f64>,
-    > {
-        // Validation admits no pushes on the cart; the plain step is its
-        // answer to a zero force.
-        sim.step(self, controller)
     }
 }

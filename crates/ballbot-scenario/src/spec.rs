@@ -119,38 +119,24 @@ trait ParamTable: Sized {
     fn build(values: &[f64]) -> Result<Self, ParamError>;
 }
 
-impl ParamTable for BallbotParams<f64> {
-    const NAMES: &'static [&'static str] = &BallbotParams::<f64>::NAMES;
-    fn defaults() -> Vec<f64> {
-        Self::default().to_array().to_vec()
-    }
-    fn build(values: &[f64]) -> Result<Self, ParamError> {
-        let p = Self::from_array(&core::array::from_fn(|i| values[i]));
-        p.validate().map(|()| p)
-    }
+/// The three parameter structs share one shape: names, defaults, an array
+/// round trip and `validate`.
+macro_rules! param_table {
+    ($($p:ident),*) => {$(
+        impl ParamTable for $p<f64> {
+            const NAMES: &'static [&'static str] = &$p::<f64>::NAMES;
+            fn defaults() -> Vec<f64> {
+                Self::default().to_array().to_vec()
+            }
+            fn build(values: &[f64]) -> Result<Self, ParamError> {
+                let p = Self::from_array(&core::array::from_fn(|i| values[i]));
+                p.validate().map(|()| p)
+            }
+        }
+    )*};
 }
 
-impl ParamTable for ThesisParams<f64> {
-    const NAMES: &'static [&'static str] = &ThesisParams::<f64>::NAMES;
-    fn defaults() -> Vec<f64> {
-        Self::default().to_array().to_vec()
-    }
-    fn build(values: &[f64]) -> Result<Self, ParamError> {
-        let p = Self::from_array(&core::array::from_fn(|i| values[i]));
-        p.validate().map(|()| p)
-    }
-}
-
-impl ParamTable for CartParams<f64> {
-    const NAMES: &'static [&'static str] = &CartParams::<f64>::NAMES;
-    fn defaults() -> Vec<f64> {
-        Self::default().to_array().to_vec()
-    }
-    fn build(values: &[f64]) -> Result<Self, ParamError> {
-        let p = Self::from_array(&core::array::from_fn(|i| values[i]));
-        p.validate().map(|()| p)
-    }
-}
+param_table!(BallbotParams, ThesisParams, CartParams);
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
