@@ -21,6 +21,7 @@ def outputs() -> dict[Path, str]:
     return {
         Path("crates/ballbot-core/src/generated/ballbot.rs"): emit_ballbot.render(),
         Path("tests/fixtures/ballbot_dynamics.json"): fixture.ballbot_fixture(),
+        Path("tests/fixtures/ballbot_wheels_dynamics.json"): fixture.wheels_fixture(),
         Path("crates/ballbot-core/src/generated/cart.rs"): emit_cart.render(),
         Path("tests/fixtures/cart_dynamics.json"): cart_fixture.cart_fixture(),
         Path("crates/ballbot-core/src/generated/thesis.rs"): emit_thesis.render(),

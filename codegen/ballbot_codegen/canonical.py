@@ -145,6 +145,18 @@ class TrigPoly:
             _reduce_monomial(mon, c, n_pairs, reduced)
         return TrigPoly(gens, {m: sp.factor(sp.expand(c)) for m, c in reduced.items()})
 
+    def __add__(self, other: TrigPoly) -> TrigPoly:
+        out = dict(self.terms)
+        for m, c in other.terms.items():
+            out[m] = out.get(m, 0) + c
+        return TrigPoly(self.gens, {m: sp.factor(sp.expand(c)) for m, c in out.items()})
+
+    def map_coefficients(self, f, gens: Generators | None = None) -> TrigPoly:
+        """The same monomials with every coefficient `c` replaced by `f(c)`
+        (over `gens`, by default the same generators)."""
+        out = {m: sp.factor(sp.expand(f(c))) for m, c in self.terms.items()}
+        return TrigPoly(gens or self.gens, out)
+
     def monomial_expr(self, mon):
         return sp.Mul(*(g**e for g, e in zip(self.gens.state_gens, mon)))
 

@@ -155,11 +155,18 @@ class Function:
     args: list
     outputs: list  # of Output; more than one is returned as a tuple
     extra_names: dict = field(default_factory=dict)
+    #: Named values computed from the arguments before the body: (symbol, expression).
+    derived: list = field(default_factory=list)
 
     def render(self) -> str:
         names = dict(self.extra_names)
         flat = [e for o in self.outputs for e in o.exprs]
         used = set().union(*(sp.sympify(e).free_symbols for e in flat))
+        derived = []  # those the outputs need, in dependency order
+        for sym, value in reversed(self.derived):
+            if sym in used:
+                derived.insert(0, (sym, value))
+                used |= sp.sympify(value).free_symbols
         unused = [a.name for a in self.args if not any(s in used for s, _, _ in a.bindings)]
         if unused:
             raise ValueError(f"{self.name}: arguments {unused} are not used")
@@ -170,16 +177,19 @@ class Function:
                     names[sym] = str(sym)
                     call = "" if kind == "value" else f".{kind}()"
                     prelude.append(f"    let {sym} = {arg.name}[{index}]{call};")
+        printer = Printer(names)
+        for sym, value in derived:
+            prelude.append(f"    let {sym} = {printer(value)};")
+            names[sym] = str(sym)
         replacements, reduced = sp.cse(
             flat, symbols=sp.numbered_symbols("t", real=True), optimizations="basic", order="canonical"
         )
         replacements, reduced = _hoist_power_bases(replacements, reduced)
-        printer = Printer(names)
         body = []
         for sym, value in replacements:
             names[sym] = str(sym)
             body.append(f"    let {sym} = {printer(value)};")
-        ops = sum(sp.count_ops(v) for _, v in replacements) + sum(sp.count_ops(v) for v in reduced)
+        ops = sum(sp.count_ops(v) for _, v in derived + replacements) + sum(sp.count_ops(v) for v in reduced)
         results, types, start = [], [], 0
         for o in self.outputs:
             n = len(o.exprs)
@@ -232,9 +242,10 @@ def _hoist_power_bases(replacements, reduced):
 class ParameterCache:
     """Collects parameter-only coefficients into one array computed once."""
 
-    def __init__(self, param_symbols, param_angles):
+    def __init__(self, param_symbols, param_angles, extra=()):
         self.params = tuple(param_symbols)
         self.param_angles = tuple(param_angles)
+        self.extra = list(extra)  # further arguments: (name, Rust type, symbols)
         self.entries: list = []
         self.index: dict = {}
         self.symbols: list = []
@@ -264,10 +275,11 @@ class ParameterCache:
         """The `cache` function: every entry from the parameter array."""
         bindings = [(p, i, "value") for i, p in enumerate(self.params)]
         bindings += [(s, self.params.index(a), kind) for (s, kind), a in trig_names.items()]
-        arg = Argument("p", "[T; PARAM_LEN]", bindings)
+        args = [Argument("p", "[T; PARAM_LEN]", bindings)]
+        args += [Argument(name, ty, [(s, i, "value") for i, s in enumerate(syms)]) for name, ty, syms in self.extra]
         return Function(
             name="cache",
             doc=f"Parameter-only terms, computed once per parameter set (`{param_array}` order).",
-            args=[arg],
+            args=args,
             outputs=[Output("cache", ("CACHE_LEN",), list(self.entries))],
         )

@@ -5,10 +5,12 @@ Model, frames, wheel numbering and signs: shared/spec/ballbot-model.md
 ("the spec"). Nothing here is shared with the symbolic (Kane) derivation in
 ballbot_codegen; the two must agree to rounding error.
 
-Six rigid bodies, index k: 0 ball, 1 robot body, 2..5 wheels 1..4. Their
-maximal velocities are stacked as v = [v_0, w_0, v_1, w_1, ...] (36): CoM
-velocity (m/s) and angular velocity (rad/s), all in the world frame W. The
-31 constraints J(q) v = 0 leave 5 degrees of freedom, q_dot. Units: SI.
+Any wheel set: n wheels at the azimuths p["beta"] (rad; the thesis's four,
+BETA, when absent). 2 + n rigid bodies, index k: 0 ball, 1 robot body,
+2..n+1 wheels 1..n. Their maximal velocities are stacked as
+v = [v_0, w_0, v_1, w_1, ...] (6 (2 + n)): CoM velocity (m/s) and angular
+velocity (rad/s), all in the world frame W. The 7 + 6 n constraints
+J(q) v = 0 leave 5 degrees of freedom, q_dot. Units: SI.
 
 The kinematics, J(q), M(q) and the energies accept complex q / q_dot, so
 time derivatives along the motion are taken by complex step,
@@ -72,10 +74,25 @@ def angular_velocity_map(psi):
     return np.column_stack([[1, 0, 0], rx[:, 1], (rx @ _ry(psi[1]))[:, 2]])
 
 
+def azimuths(p):
+    """The wheel azimuths (rad)."""
+    return np.asarray(p.get("beta", BETA), dtype=float)
+
+
+def n_wheels(p):
+    return len(azimuths(p))
+
+
+def n_maximal(p):
+    """Number of maximal velocities: 6 per body."""
+    return 6 * (2 + n_wheels(p))
+
+
 def wheel_geometry(p):
-    """Contact normals n_i, axles a_i, drive directions t_i = a_i x n_i in B, rows i = 1..4."""
+    """Contact normals n_i, axles a_i, drive directions t_i = a_i x n_i in B, rows i = 1..n."""
     th = p["theta_c"]
-    e_r = np.column_stack([np.cos(BETA), np.sin(BETA), np.zeros(4)])
+    beta = azimuths(p)
+    e_r = np.column_stack([np.cos(beta), np.sin(beta), np.zeros(len(beta))])
     n = np.sin(th) * e_r + np.cos(th) * E_Z
     a = np.cos(th) * e_r - np.sin(th) * E_Z
     return n, a, np.cross(a, n)
@@ -92,18 +109,18 @@ def _speeds(p, q, q_dot):
 
 
 def maximal_velocities(p, q, q_dot):
-    """The 36 maximal velocities implied by (q, q_dot) through the spec's kinematics."""
+    """The maximal velocities implied by (q, q_dot) through the spec's kinematics."""
     R, w_b, w_r, theta_dot = _speeds(p, q, q_dot)
     n, a, _ = wheel_geometry(p)
     v_c = np.array([q_dot[0], q_dot[1], 0 * q_dot[0]])
     v = [v_c, w_b, v_c + np.cross(w_r, p["l"] * R @ E_Z), w_r]
-    for i in range(4):
+    for i in range(n_wheels(p)):
         v += [v_c + np.cross(w_r, (p["r_b"] + p["r_w"]) * R @ n[i]), w_r + theta_dot[i] * R @ a[i]]
     return np.concatenate(v)
 
 
 def constraint_matrix(p, q):
-    """J(q), 31 x 36, with J v = 0 for every admissible motion (spec "Constraints")."""
+    """J(q), (7 + 6 n) x 6 (2 + n), with J v = 0 for every admissible motion (spec "Constraints")."""
     R = rotation(q[2:])
     n, a, t = wheel_geometry(p)
     r_b, r_w = p["r_b"], p["r_w"]
@@ -111,7 +128,7 @@ def constraint_matrix(p, q):
 
     def block(terms, n_rows=3):
         """Rows sum_k (A_k v_k + B_k w_k) = 0 from terms [(k, A_k, B_k)], B_k may be None."""
-        out = np.zeros((n_rows, 36), dtype=R.dtype)
+        out = np.zeros((n_rows, n_maximal(p)), dtype=R.dtype)
         for k, lin, ang in terms:
             out[:, 6 * k:6 * k + 3] += lin
             if ang is not None:
@@ -126,7 +143,7 @@ def constraint_matrix(p, q):
     block([(0, zero[:1], eye[2:])], 1)
     # Body point at C (offset -l R e_z from its CoM) moves with the ball centre.
     block([(1, eye, -_skew(-p["l"] * R @ E_Z)), (0, -eye, None)])
-    for i in range(4):
+    for i in range(n_wheels(p)):
         k = 2 + i
         c_i = (r_b + r_w) * R @ n[i]
         # Revolute joint, translation: wheel centre = body point at R c_i.
@@ -144,15 +161,15 @@ def constraint_matrix(p, q):
 
 
 def mass_matrix(p, q):
-    """Block-diagonal M (36 x 36): m_k 1 and the world inertia of each body (kg, kg m^2)."""
+    """Block-diagonal M: m_k 1 and the world inertia of each body (kg, kg m^2)."""
     R = rotation(q[2:])
     _, a, _ = wheel_geometry(p)
     blocks = [p["m_b"] * np.eye(3), p["k_b"] * p["m_b"] * p["r_b"] ** 2 * np.eye(3),
               p["m_r"] * np.eye(3), R @ np.diag([p["I_rx"], p["I_ry"], p["I_rz"]]) @ R.T]
-    for i in range(4):  # axisymmetric wheel: the spin angle does not enter
+    for i in range(n_wheels(p)):  # axisymmetric wheel: the spin angle does not enter
         j_i = p["J_wt"] * np.eye(3) + (p["J_ws"] - p["J_wt"]) * np.outer(a[i], a[i])
         blocks += [p["m_w"] * np.eye(3), R @ j_i @ R.T]
-    m = np.zeros((36, 36), dtype=R.dtype)
+    m = np.zeros((n_maximal(p), n_maximal(p)), dtype=R.dtype)
     for b, block in enumerate(blocks):
         m[3 * b:3 * b + 3, 3 * b:3 * b + 3] = block
     return m
@@ -163,11 +180,11 @@ def applied_forces(p, q, tau):
     CoM (the floor reaction is a constraint force); motor i puts +tau_i R a_i on
     wheel i and -tau_i R a_i on the body (spec "Bodies")."""
     axles = rotation(q[2:]) @ wheel_geometry(p)[1].T  # columns R a_i
-    f = np.zeros(36)
-    for k, m in enumerate([p["m_b"], p["m_r"]] + 4 * [p["m_w"]]):
+    f = np.zeros(n_maximal(p))
+    for k, m in enumerate([p["m_b"], p["m_r"]] + n_wheels(p) * [p["m_w"]]):
         f[6 * k:6 * k + 3] = -m * p["g"] * E_Z
     f[9:12] = -axles @ tau
-    for i in range(4):
+    for i in range(n_wheels(p)):
         f[6 * (2 + i) + 3:6 * (2 + i) + 6] = tau[i] * axles[:, i]
     return f
 
@@ -178,16 +195,16 @@ def gyroscopic_terms(p, q, v):
     m = mass_matrix(p, q)
     w_r = v[9:12]
     s = _skew(w_r)
-    g = np.zeros(36)
+    g = np.zeros(n_maximal(p))
     g[9:12] = np.cross(w_r, m[9:12, 9:12] @ w_r)
-    for k in range(2, 6):
+    for k in range(2, 2 + n_wheels(p)):
         ang = slice(6 * k + 3, 6 * k + 6)
         g[ang] = (s @ m[ang, ang] - m[ang, ang] @ s) @ v[ang]
     return g
 
 
 def maximal_accelerations(p, q, q_dot, tau):
-    """d/dt of the 36 maximal velocities: M vdot + Mdot v = f + J^T lambda, J vdot = -Jdot v."""
+    """d/dt of the maximal velocities: M vdot + Mdot v = f + J^T lambda, J vdot = -Jdot v."""
     q, q_dot, tau = (np.asarray(z, dtype=float) for z in (q, q_dot, tau))
     v = maximal_velocities(p, q, q_dot)
     J = constraint_matrix(p, q)
@@ -195,13 +212,14 @@ def maximal_accelerations(p, q, q_dot, tau):
     assert residual <= 1e-12 * max(1.0, np.max(np.abs(v))), f"J v = {residual:.3e}"
     # Jdot v: derivative of J(q) v along q_dot with v held fixed, by complex step.
     jdot_v = (constraint_matrix(p, q + 1j * H * q_dot) @ v).imag / H
-    kkt = np.block([[mass_matrix(p, q), -J.T], [J, np.zeros((31, 31))]])
+    n_c = J.shape[0]
+    kkt = np.block([[mass_matrix(p, q), -J.T], [J, np.zeros((n_c, n_c))]])
     rhs = np.concatenate([applied_forces(p, q, tau) - gyroscopic_terms(p, q, v), -jdot_v])
-    return np.linalg.solve(kkt, rhs)[:36]
+    return np.linalg.solve(kkt, rhs)[:n_maximal(p)]
 
 
 def forward_dynamics(p, q, q_dot, tau):
-    """q_ddot (5) of the physical ballbot at (q, q_dot) under wheel torques tau (4, N m)."""
+    """q_ddot (5) of the physical ballbot at (q, q_dot) under wheel torques tau (n, N m)."""
     q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
     v_dot = maximal_accelerations(p, q, q_dot, tau)
     # Body angular acceleration alpha_r = E psi_ddot + Edot psi_dot.
@@ -220,7 +238,7 @@ def kinetic_energy(p, q, q_dot):
     u = v_c + np.cross(w_r, p["l"] * R @ E_Z)
     T = 0.5 * p["m_b"] * v_c @ v_c + 0.5 * p["k_b"] * p["m_b"] * p["r_b"] ** 2 * w_b @ w_b
     T += 0.5 * p["m_r"] * u @ u + 0.5 * w_r @ R @ i_r @ R.T @ w_r
-    for i in range(4):
+    for i in range(n_wheels(p)):
         u = v_c + np.cross(w_r, (p["r_b"] + p["r_w"]) * R @ n[i])
         w_i = w_r + theta_dot[i] * R @ a[i]
         j_i = p["J_wt"] * (np.eye(3) - np.outer(a[i], a[i])) + p["J_ws"] * np.outer(a[i], a[i])
@@ -242,5 +260,5 @@ def energy(p, q, q_dot):
 
 
 def motor_power(p, q, q_dot, tau):
-    """sum_i tau_i theta_i_dot (W): the power the four motors put in."""
+    """sum_i tau_i theta_i_dot (W): the power the motors put in."""
     return np.asarray(tau) @ _speeds(p, q, q_dot)[3]

@@ -148,3 +148,99 @@ def test_agrees_with_symbolic_fixture():
         ref = np.asarray(case["q_ddot"])
         err = np.max(np.abs(ours - ref)) / max(np.max(np.abs(ref)), 1.0)
         assert err <= 1e-10, f"case {n}: relative error {err:.3e}, ours {ours}, fixture {ref}"
+
+
+# --- Any wheel set (spec "Any wheel set (n >= 3 wheels)") -------------------
+
+WHEELS_FIXTURE = FIXTURE.with_name("ballbot_wheels_dynamics.json")
+THREE = np.radians([90.0, 210.0, 330.0])
+IRREGULAR_THREE = np.radians([80.0, 200.0, 325.0])
+IRREGULAR_FIVE = np.radians([10.0, 75.0, 160.0, 220.0, 290.0])
+
+
+def with_wheels(p, beta):
+    return dict(p, beta=np.asarray(beta, dtype=float))
+
+
+def tilt_eigenvalues(p, x0=None):
+    """Eigenvalues of the linearisation at rest (at `x0`, default upright), zero torque."""
+    n = ne.n_wheels(p)
+    x0 = np.zeros(10) if x0 is None else x0
+
+    def f(state):
+        return np.concatenate([state[5:], ne.forward_dynamics(p, state[:5], state[5:], np.zeros(n))])
+
+    h = 1e-6
+    A = np.column_stack([(f(x0 + h * e) - f(x0 - h * e)) / (2 * h) for e in np.eye(10)])
+    return np.linalg.eigvals(A)
+
+
+def test_agrees_with_symbolic_wheels_fixture():
+    """Three (equal, rotated, irregular), four (rotated) and five (irregular)
+    wheels, random moving states: |a - b|_inf <= 1e-10 max(|b|_inf, 1)."""
+    data = json.loads(WHEELS_FIXTURE.read_text())
+    counts = {len(w["azimuths"]) for w in data["wheel_sets"]}
+    assert {3, 4, 5} <= counts and data["cases"]
+    for n, case in enumerate(data["cases"]):
+        p = with_wheels(data["parameter_sets"][case["set"]]["params"], data["wheel_sets"][case["wheels"]]["azimuths"])
+        assert len(case["tau"]) == ne.n_wheels(p)
+        ours = ne.forward_dynamics(p, case["q"], case["q_dot"], case["tau"])
+        ref = np.asarray(case["q_ddot"])
+        err = np.max(np.abs(ours - ref)) / max(np.max(np.abs(ref)), 1.0)
+        assert err <= 1e-10, f"case {n}: relative error {err:.3e}, ours {ours}, fixture {ref}"
+
+
+@pytest.mark.parametrize("beta", [THREE, IRREGULAR_FIVE])
+def test_constraints_of_other_wheel_sets_leave_five_speeds(beta):
+    p = with_wheels(OTHER, beta)
+    n = len(beta)
+    for q, _ in random_states(7, 3):
+        J = ne.constraint_matrix(p, q)
+        assert J.shape == (7 + 6 * n, 6 * (2 + n)) and np.linalg.matrix_rank(J) == 7 + 6 * n
+        G = np.column_stack([ne.maximal_velocities(p, q, e) for e in np.eye(5)])
+        assert np.max(np.abs(J @ G)) <= 1e-12 * np.max(np.abs(G))
+
+
+@pytest.mark.parametrize("beta", [THREE, IRREGULAR_THREE, IRREGULAR_FIVE])
+def test_power_balance_of_other_wheel_sets(beta):
+    p = with_wheels(OTHER, beta)
+    rng = np.random.default_rng(8)
+    for q, q_dot in random_states(9, 6):
+        tau = rng.uniform(-0.5, 0.5, len(beta))
+        q_ddot = ne.forward_dynamics(p, q, q_dot, tau)
+        d_e = time_derivative(lambda a, b: ne.energy(p, a, b), q, q_dot, q_ddot)
+        power = ne.motor_power(p, q, q_dot, tau)
+        assert abs(d_e - power) <= 1e-9 * max(abs(d_e), abs(power), 1e-3)
+
+
+@pytest.mark.parametrize("beta, expected", [(THREE, 6.9368), (ne.BETA, 6.8375)])
+def test_spec_reference_tilt_eigenvalues(beta, expected):
+    """Spec reference values with the default parameters; a rotated wheel set
+    has the same tilt eigenvalues (to the finite differences' 1e-6)."""
+    lam = tilt_eigenvalues(with_wheels(ne.default_params(), beta))
+    real = np.sort(lam.real[np.abs(lam) > 1.0])
+    assert np.allclose(real, [-expected, -expected, expected, expected], atol=5e-4), lam
+    turned = tilt_eigenvalues(with_wheels(ne.default_params(), beta + 0.6180339))
+    assert np.allclose(np.sort(turned.real[np.abs(turned) > 1.0]), real, atol=1e-6)
+
+
+@pytest.mark.parametrize("beta", [IRREGULAR_THREE, IRREGULAR_FIVE])
+def test_irregular_set_tilts_at_zero_torque_and_holds_at_its_trim(beta):
+    """The wheels' centroid off the body axis: the upright accelerates; tilted so
+    that the centre of mass of body and wheels is over the ball centre, it rests."""
+    p = with_wheels(ne.default_params(), beta)
+    n = len(beta)
+    q_ddot = ne.forward_dynamics(p, np.zeros(5), np.zeros(5), np.zeros(n))
+    assert np.max(np.abs(q_ddot)) > 1e-3
+    th, lever = p["theta_c"], p["m_w"] * (p["r_b"] + p["r_w"])
+    h = np.array([lever * np.sin(th) * np.sum(np.cos(beta)), lever * np.sin(th) * np.sum(np.sin(beta)),
+                  p["m_r"] * p["l"] + n * lever * np.cos(th)])
+    psi_y = np.arctan2(-h[0], h[2])
+    psi_x = np.arctan2(h[1], np.hypot(h[0], h[2]))
+    trim = np.array([0.0, 0.0, psi_x, psi_y, 0.0])
+    assert np.allclose(ne.rotation(trim[2:]) @ h / np.linalg.norm(h), ne.E_Z, atol=1e-15)
+    q_ddot = ne.forward_dynamics(p, trim, np.zeros(5), np.zeros(n))
+    assert np.max(np.abs(q_ddot)) <= 1e-12
+
+
+

@@ -1,4 +1,4 @@
-"""The physical four-omniwheel ballbot (shared/spec/ballbot-model.md).
+"""The physical omniwheel ballbot (shared/spec/ballbot-model.md), any wheel set.
 
 Kane's method with the independent speeds u = q_dot. Every body's velocity
 and angular velocity is written in (q, u) with the rolling constraints
@@ -9,6 +9,19 @@ their true accelerations: this is what the nonholonomic constraints need
 Angular velocities of the robot body and the wheels are written in body (B)
 components, where their inertia tensors are constant; the ball's in world
 (W) components (its inertia is isotropic).
+
+Two derivations share the kinematics:
+
+- `derive(azimuths)`: the raw equations of one wheel set, with every wheel
+  a body of its own and the torques `tau_i` (the fixtures' reference).
+- `derive_generic()`: the ball, the body and ONE wheel at a symbolic
+  azimuth `beta`. Kane's equations add up over bodies, and a wheel's terms
+  are trigonometric polynomials of `beta` of degree at most 2 (checked), so
+  the sum over any wheel set only needs the wheel-set moments `MOMENTS`
+  (n, sum cos, sum sin, sum cos^2, sum sin cos). The torques enter only
+  through `w = sum_i tau_i a_i` (`W_TORQUE`, B components), because the
+  wheel speeds are linear in the axles: `Q_j = sum_i tau_i d(theta_i_dot)/du_j
+  = (r_b / r_w) (d s / d u_j) . w` with `theta_i_dot = (r_b / r_w) a_i . s`.
 """
 
 from __future__ import annotations
@@ -17,18 +30,34 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-#: Parameter symbols, in the order of the Rust `BallbotParams` fields.
+#: Parameter symbols, in the order of the Rust `BallbotParams::to_array`.
 PARAMS = sp.symbols("r_b m_b k_b m_r l I_rx I_ry I_rz r_w m_w J_ws J_wt theta_c g", real=True)
 (r_b, m_b, k_b, m_r, l, I_rx, I_ry, I_rz, r_w, m_w, J_ws, J_wt, theta_c, g) = PARAMS
 
 #: Generalised coordinates q = (x, y, psi_x, psi_y, psi_z) and speeds u = q_dot.
 Q = sp.symbols("x y psi_x psi_y psi_z", real=True)
 U = sp.symbols("x_dot y_dot psi_x_dot psi_y_dot psi_z_dot", real=True)
-#: Motor torques at the wheels (N m).
-TAU = sp.symbols("tau_1 tau_2 tau_3 tau_4", real=True)
 
-#: Wheel azimuths in B (rad): wheel 1 on +y, 2 on +x, 3 on -y, 4 on -x.
-WHEEL_AZIMUTHS = (sp.pi / 2, sp.Integer(0), 3 * sp.pi / 2, sp.pi)
+#: The thesis's wheel azimuths in B (rad): wheel 1 on +y, 2 on +x, 3 on -y, 4 on -x.
+THESIS_AZIMUTHS = (sp.pi / 2, sp.Integer(0), 3 * sp.pi / 2, sp.pi)
+
+#: Azimuth of the generic wheel of `derive_generic` (rad).
+beta = sp.Symbol("beta", real=True)
+#: Wheel-set moments: n, sum cos b_i, sum sin b_i, sum cos^2 b_i, sum sin b_i cos b_i.
+MOMENTS = sp.symbols("n_w m_c m_s m_cc m_sc", real=True)
+(n_w, m_c, m_s, m_cc, m_sc) = MOMENTS
+#: The motors' summed torque axis `w = sum_i tau_i a_i` (N m, B components):
+#: the body feels `-w`.
+W_TORQUE = sp.symbols("w_x w_y w_z", real=True)
+
+
+def torques(n: int):
+    """Motor torques tau_1..tau_n at the wheels (N m)."""
+    return sp.symbols(" ".join(f"tau_{i}" for i in range(1, n + 1)), real=True, seq=True)
+
+
+#: The thesis robot's four torques.
+TAU = torques(4)
 
 
 def rot_x(a):
@@ -79,12 +108,21 @@ class Kinematics:
     R: sp.Matrix
     w_body: sp.Matrix  # robot body angular velocity, B components
     w_ball: sp.Matrix  # ball angular velocity, W components
+    drive_rate: sp.Matrix  # s = (r_b / r_w) (w_body - R^T w_ball), B: theta_i_dot = a_i . s
     axles: list  # a_i in B
     centres: list  # c_i in B
     wheel_speeds: list  # theta_i_dot
 
 
-def kinematics() -> Kinematics:
+def wheel_geometry(azimuth):
+    """Axle a and wheel centre c (B components) of a wheel at `azimuth`."""
+    st, ct = sp.sin(theta_c), sp.cos(theta_c)
+    e_r = sp.Matrix([sp.cos(azimuth), sp.sin(azimuth), 0])
+    e_z = sp.Matrix([0, 0, 1])
+    return ct * e_r - st * e_z, (r_b + r_w) * (st * e_r + ct * e_z)
+
+
+def kinematics(azimuths) -> Kinematics:
     x, y, px, py, pz = Q
     xd, yd, pxd, pyd, pzd = U
     R = rot_x(px) * rot_y(py) * rot_z(pz)
@@ -92,17 +130,14 @@ def kinematics() -> Kinematics:
     w_r_world = pxd * e_x + pyd * rot_x(px) * e_y + pzd * rot_x(px) * rot_y(py) * e_z
     w_body = sp.simplify(R.T * w_r_world)
     w_ball = sp.Matrix([-yd / r_b, xd / r_b, 0])
-    w_ball_b = R.T * w_ball
-    st, ct = sp.sin(theta_c), sp.cos(theta_c)
+    drive_rate = (r_b / r_w) * (w_body - R.T * w_ball)
     axles, centres, speeds = [], [], []
-    for beta in WHEEL_AZIMUTHS:
-        e_r = sp.Matrix([sp.cos(beta), sp.sin(beta), 0])
-        n = st * e_r + ct * e_z
-        a = ct * e_r - st * e_z
+    for b in azimuths:
+        a, c = wheel_geometry(b)
         axles.append(a)
-        centres.append((r_b + r_w) * n)
-        speeds.append((r_b / r_w) * (a.T * (w_body - w_ball_b))[0])
-    return Kinematics(R, w_body, w_ball, axles, centres, speeds)
+        centres.append(c)
+        speeds.append((a.T * drive_rate)[0])
+    return Kinematics(R, w_body, w_ball, drive_rate, axles, centres, speeds)
 
 
 def bodies(k: Kinematics) -> list[Body]:
@@ -141,16 +176,15 @@ def kinetic_energy(bs: list[Body]) -> sp.Expr:
 
 @dataclass
 class Equations:
-    """M(q) q_ddot = F(q, q_dot, tau) and the quantities the core emits."""
+    """M(q) q_ddot = F(q, q_dot, tau) of one wheel set, from every body's raw terms."""
 
     mass_matrix: sp.Matrix
     forcing: sp.Matrix
-    input_matrix: sp.Matrix  # dF/dtau = B(q), 5 x 4
+    input_matrix: sp.Matrix  # dF/dtau = B(q), 5 x n
+    torques: tuple  # tau_1..tau_n
     kinetic_energy: sp.Expr
     potential_energy: sp.Expr
     wheel_speeds: sp.Matrix
-    ball_angular_velocity: sp.Matrix
-    body_com_jacobian: sp.Matrix  # d v_com / d q_dot, 3 x 5 (W components)
 
 
 def kane(bs: list[Body], generalised_active: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
@@ -170,21 +204,62 @@ def kane(bs: list[Body], generalised_active: sp.Matrix) -> tuple[sp.Matrix, sp.M
     return M, F
 
 
-def derive() -> Equations:
-    k = kinematics()
+def gravity(V: sp.Expr) -> sp.Matrix:
+    """Generalised gravity forces -dV/dq."""
+    return -sp.Matrix([V]).jacobian(Q).T
+
+
+def derive(azimuths=THESIS_AZIMUTHS) -> Equations:
+    """The raw equations of the wheel set at `azimuths` (rad, SymPy values or symbols)."""
+    k = kinematics(azimuths)
     bs = bodies(k)
     V = potential_energy(k)
     speeds = sp.Matrix(k.wheel_speeds)
     B = speeds.jacobian(U).T  # motor power sum tau_i theta_i_dot
-    gravity = -sp.Matrix([V]).jacobian(Q).T
-    M, F = kane(bs, gravity + B * sp.Matrix(TAU))
-    return Equations(
-        mass_matrix=M,
-        forcing=F,
-        input_matrix=B,
-        kinetic_energy=kinetic_energy(bs),
-        potential_energy=V,
-        wheel_speeds=speeds,
+    tau = torques(len(azimuths))
+    M, F = kane(bs, gravity(V) + B * sp.Matrix(tau))
+    return Equations(M, F, B, tau, kinetic_energy(bs), V, speeds)
+
+
+@dataclass
+class Part:
+    """Kane terms of a group of bodies: `M`, torque-free `F`, `T` and `V`."""
+
+    mass_matrix: sp.Matrix
+    forcing: sp.Matrix
+    kinetic_energy: sp.Expr
+    potential_energy: sp.Expr
+
+
+@dataclass
+class GenericEquations:
+    """The ball and body (`base`), one wheel at azimuth `beta` (`wheel`), and
+    what the torques and the wheel speeds need. The model of a wheel set is
+    `base + sum_i wheel(beta_i) + torque_map w`."""
+
+    base: Part
+    wheel: Part
+    torque_map: sp.Matrix  # dF/dw, 5 x 3
+    drive_rate: sp.Matrix  # s (rad/s, B): theta_i_dot = a_i . s
+    ball_angular_velocity: sp.Matrix
+    body_com_jacobian: sp.Matrix  # d v_com / d q_dot, 3 x 5 (W components)
+
+
+def derive_generic() -> GenericEquations:
+    k = kinematics([beta])
+    ball, body, wheel = bodies(k)
+    e_z = sp.Matrix([0, 0, 1])
+    v_base = g * m_r * (k.R * l * e_z).dot(e_z)
+    v_wheel = g * m_w * (k.R * k.centres[0]).dot(e_z)
+    parts = []
+    for bs, V in (([ball, body], v_base), ([wheel], v_wheel)):
+        M, F = kane(bs, gravity(V))
+        parts.append(Part(M, F, kinetic_energy(bs), V))
+    return GenericEquations(
+        base=parts[0],
+        wheel=parts[1],
+        torque_map=k.drive_rate.jacobian(U).T,
+        drive_rate=k.drive_rate,
         ball_angular_velocity=k.w_ball,
-        body_com_jacobian=bs[1].v.jacobian(U),
+        body_com_jacobian=body.v.jacobian(U),
     )

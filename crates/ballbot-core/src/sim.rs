@@ -8,13 +8,8 @@ use crate::control::Controller;
 use crate::display::Num;
 use crate::integrate::{rk4_step, Dopri5, Dopri5Options, IntegrationError};
 use crate::real::Real;
+pub use crate::system::BodyTilt;
 use crate::system::Dynamics;
-
-/// A model with a body that can fall over.
-pub trait BodyTilt<T: Real, const N: usize> {
-    /// The angle between the body's axis and the vertical (rad, >= 0).
-    fn tilt(&self, x: &[T; N]) -> T;
-}
 
 /// How the plant is integrated over one control period.
 #[derive(Clone, Copy, Debug, PartialEq)]

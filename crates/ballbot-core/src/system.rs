@@ -1,5 +1,9 @@
-//! The one trait every integrable model implements.
+//! The traits the models implement: [`Dynamics`] for every integrable
+//! model, [`Linearize`] for those with exact Jacobians, [`BodyTilt`] for
+//! those with a body that can fall over. The higher layers (`control`,
+//! `sim`) use them; the models import nothing from those layers.
 
+use crate::linalg::Mat;
 use crate::real::Real;
 
 /// A continuous-time system `x_dot = f(t, x, u)` with `N` states and `M`
@@ -19,4 +23,16 @@ impl<T: Real, const N: usize, const M: usize, S: Dynamics<T, N, M> + ?Sized> Dyn
     fn derivative(&self, t: T, x: &[T; N], u: &[T; M]) -> [T; N] {
         (**self).derivative(t, x, u)
     }
+}
+
+/// A model with exact Jacobians of its state derivative.
+pub trait Linearize<T: Real, const N: usize, const M: usize>: Dynamics<T, N, M> {
+    /// `(df/dx, df/du)` at state `x` and input `u`.
+    fn jacobians(&self, x: &[T; N], u: &[T; M]) -> (Mat<T, N, N>, Mat<T, N, M>);
+}
+
+/// A model with a body that can fall over.
+pub trait BodyTilt<T: Real, const N: usize> {
+    /// The angle between the body's axis and the vertical (rad, >= 0).
+    fn tilt(&self, x: &[T; N]) -> T;
 }

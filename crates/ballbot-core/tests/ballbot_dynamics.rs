@@ -5,7 +5,7 @@ mod common;
 use ballbot_core::control::Linearize;
 use ballbot_core::generated::ballbot as gen;
 use ballbot_core::integrate::Dopri5Options;
-use ballbot_core::models::ballbot::split_state;
+use ballbot_core::models::ballbot::{split_state, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics};
 use common::dual::Dual;
 use common::{ballbot_params, ballbot_state, ballbot_torques, config, rel_err, Fixture};
@@ -259,37 +259,48 @@ fn torques_on_wheels_1_and_2_give_the_thesis_initial_signs() {
     assert_eq!(x[..5].iter().map(|v| v.signum()).collect::<Vec<_>>(), signs.to_vec());
 }
 
-/// The sagittal plane (x, psi_y) written from scratch: ball, body, the four
-/// wheel masses and transverse inertias, and wheels 1 and 3 as one virtual
-/// wheel of spin inertia 2 cos^2(theta_c) J_ws. Returns the unstable
-/// eigenvalue of its linearisation at the upright (1/s).
-fn planar_unstable_eigenvalue(p: &BallbotParams<f64>) -> f64 {
+/// The sagittal plane (x, psi_y) written from scratch for `n` equally
+/// spaced wheels: ball, body, the wheel masses and transverse inertias, and
+/// the wheels' spin as one virtual wheel of spin inertia
+/// `(n/2) cos^2(theta_c) J_ws`. Over the set, `sum cos^2 beta_i = sum sin^2
+/// beta_i = n/2` whatever its heading. Returns the unstable eigenvalue of its
+/// linearisation at the upright (1/s).
+fn planar_unstable_eigenvalue<const W: usize>(p: &BallbotParams<f64, W>) -> f64 {
+    let n = W as f64;
     let (r, rw, l) = (p.ball_radius, p.wheel_radius, p.body_com_height);
     let (s, c) = (p.contact_zenith.sin(), p.contact_zenith.cos());
     let d = r + rw; // ball centre to wheel centre
     let (mw, jws, jwt) = (p.wheel_mass, p.wheel_spin_inertia, p.wheel_transverse_inertia);
-    let j_virtual = 2.0 * c * c * jws;
+    let j_virtual = n / 2.0 * c * c * jws;
     // Kinetic energy 1/2 [m_xx x_dot^2 + 2 m_xp x_dot phi_dot + m_pp phi_dot^2] at phi = 0.
     let ball = p.ball_mass + p.ball_inertia_factor * p.ball_mass;
-    let m_xx = ball + p.body_mass + 4.0 * mw + j_virtual / (rw * rw);
-    let m_xp = p.body_mass * l + 4.0 * mw * d * c - j_virtual * d / (rw * rw);
-    let wheel_arms = 2.0 * (d * s).powi(2) + 4.0 * (d * c).powi(2); // sum of X^2 + Z^2
+    let m_xx = ball + p.body_mass + n * mw + j_virtual / (rw * rw);
+    let m_xp = p.body_mass * l + n * mw * d * c - j_virtual * d / (rw * rw);
+    let wheel_arms = n / 2.0 * (d * s).powi(2) + n * (d * c).powi(2); // sum of X^2 + Z^2
     let m_pp = p.body_mass * l * l
         + p.body_inertia_y
         + mw * wheel_arms
-        + 2.0 * jwt // wheels 2 and 4 turn with the body about their transverse axis
-        + 2.0 * jwt * s * s // wheels 1 and 3: the part of the tilt rate off their axle
+        // the part of the tilt rate off each wheel's axle: sum (1 - (a_i . e_y)^2)
+        + jwt * (n - n / 2.0 * c * c)
         + j_virtual * d * d / (rw * rw);
-    // V = g (m_r l + 4 m_w d cos(theta_c)) cos(phi): negative stiffness on phi.
-    let gravity = p.gravity * (p.body_mass * l + 4.0 * mw * d * c);
+    // V = g (m_r l + n m_w d cos(theta_c)) cos(phi): negative stiffness on phi.
+    let gravity = p.gravity * (p.body_mass * l + n * mw * d * c);
     let det = m_xx * m_pp - m_xp * m_xp;
     (gravity * m_xx / det).sqrt()
 }
 
-fn unstable_eigenvalue_3d(model: &Ballbot<f64>) -> f64 {
-    let (a, _) = model.jacobians(&[0.0; 10], &[0.0; 4]);
-    let m = nalgebra::SMatrix::<f64, 10, 10>::from_fn(|i, j| a[i][j]);
+fn unstable_eigenvalue_3d<const W: usize>(model: &Ballbot<f64, W>) -> f64 {
+    let (a, _) = model.jacobians(&[0.0; STATES], &[0.0; W]);
+    let m = nalgebra::SMatrix::<f64, STATES, STATES>::from_fn(|i, j| a[i][j]);
     m.complex_eigenvalues().iter().map(|e| e.re).fold(f64::MIN, f64::max)
+}
+
+fn check_planar<const W: usize>(name: &str, p: BallbotParams<f64, W>) -> f64 {
+    let planar = planar_unstable_eigenvalue(&p);
+    let full = unstable_eigenvalue_3d(&Ballbot::new(p).unwrap());
+    eprintln!("{name}, {W} wheels: planar {planar}, 3-D {full}");
+    assert!((planar - full).abs() < 1e-9 * planar, "{name}, {W} wheels: planar {planar} vs 3-D {full}");
+    full
 }
 
 #[test]
@@ -297,13 +308,18 @@ fn sagittal_plane_model_gives_the_same_unstable_eigenvalue() {
     let fx = Fixture::load();
     for set in 0..fx.parameter_sets.len() {
         let p = fx.params(set);
-        let planar = planar_unstable_eigenvalue(&p);
-        let full = unstable_eigenvalue_3d(&Ballbot::new(p).unwrap());
-        eprintln!("{}: planar {planar}, 3-D {full}", fx.parameter_sets[set].name);
-        assert!((planar - full).abs() < 1e-9 * planar, "planar {planar} vs 3-D {full}");
+        let name = &fx.parameter_sets[set].name;
+        check_planar(name, p);
+        // Equally spaced sets of three and five wheels, at any heading.
+        check_planar(name, p.with_wheel_azimuths_deg([90.0, 210.0, 330.0]));
+        check_planar(name, p.with_wheel_azimuths_deg([90.0, 210.0, 330.0].map(|d| d + 23.9)));
+        check_planar(name, p.with_wheel_azimuths_deg([0.0, 72.0, 144.0, 216.0, 288.0].map(|d| d - 7.0)));
     }
-    let full = unstable_eigenvalue_3d(&default_model());
-    assert!((full - 6.84).abs() < 0.005, "spec: +-6.84 rad/s, got {full}");
+    let four = check_planar("default", BallbotParams::default());
+    assert!((four - 6.8375).abs() < 5e-5, "spec: +-6.8375 rad/s, got {four}");
+    let three =
+        check_planar("default", BallbotParams::default().with_wheel_azimuths_deg([90.0, 210.0, 330.0]));
+    assert!((three - 6.9368).abs() < 5e-5, "spec: +-6.9368 rad/s, got {three}");
 }
 
 #[test]
@@ -422,4 +438,16 @@ fn an_impulse_is_the_limit_of_a_short_push() {
     let jump_fd: Vec<f64> = (0..5).map(|i| after[5 + i] - x[5 + i]).collect();
     // The short push also feels the ordinary dynamics for 1e-7 s: O(1e-7) error.
     assert!(rel_err(&jump, &jump_fd, 1.0) < 1e-5, "{jump:?} vs {jump_fd:?}");
+}
+
+/// Without the `irregular-wheels` feature only balanced sets build a model;
+/// the others are refused with the feature named.
+#[cfg(not(feature = "irregular-wheels"))]
+#[test]
+fn a_build_without_irregular_wheels_refuses_an_irregular_set() {
+    let p = BallbotParams::<f64>::default();
+    assert!(Ballbot::new(p.with_wheel_azimuths_deg([90.0, 210.0, 330.0])).is_ok());
+    let err = Ballbot::new(p.with_wheel_azimuths_deg([80.0, 200.0, 325.0])).unwrap_err();
+    assert_eq!(err.field, "wheel_azimuths");
+    assert!(err.to_string().contains("irregular-wheels"), "{err}");
 }

@@ -94,6 +94,7 @@ crate::model_class! {
                 wheel_transverse_inertia,
                 contact_zenith,
                 gravity,
+                wheel_azimuths: defaults().wheel_azimuths,
             };
             let model = Ballbot::new(params).map_err(|e| PyValueError::new_err(e.to_string()))?;
             Ok(Self { model })
@@ -155,7 +156,6 @@ impl Model<STATES, INPUTS> for Ballbot<f64> {
     type Lanes = Ballbot<Lanes>;
 
     fn lanes(&self) -> Option<Ballbot<Lanes>> {
-        let params = self.params().to_array().map(Lanes::lit);
-        Ballbot::new(BallbotParams::from_array(&params)).ok()
+        Ballbot::new(self.params().map(Lanes::lit)).ok()
     }
 }

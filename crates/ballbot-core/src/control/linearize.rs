@@ -3,13 +3,7 @@
 
 use crate::linalg::{identity, lin_comb, mat_mul, norm_inf, scale, Mat};
 use crate::real::Real;
-use crate::system::Dynamics;
-
-/// A model with exact Jacobians of its state derivative.
-pub trait Linearize<T: Real, const N: usize, const M: usize>: Dynamics<T, N, M> {
-    /// `(df/dx, df/du)` at state `x` and input `u`.
-    fn jacobians(&self, x: &[T; N], u: &[T; M]) -> (Mat<T, N, N>, Mat<T, N, M>);
-}
+pub use crate::system::Linearize;
 
 /// `x_dot ~ f0 + A (x - x0) + B (u - u0)` about the operating point `(x0, u0)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,6 +32,63 @@ where
 {
     let (a, b) = model.jacobians(x0, u0);
     Linearization { x0: *x0, u0: *u0, f0: model.derivative(T::zero(), x0, u0), a, b }
+}
+
+/// An operating point that is not an equilibrium, refused by
+/// [`linearize_at_equilibrium`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotEquilibrium {
+    /// The state component whose derivative is largest.
+    pub component: usize,
+    /// That derivative (state units per second).
+    pub rate: f64,
+    /// The largest rate accepted there.
+    pub tolerance: f64,
+}
+
+impl core::fmt::Display for NotEquilibrium {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "the operating point is not an equilibrium: state component {} changes at {} (at most {} \
+             accepted), so a linearisation there describes no motion that stays; for a ballbot whose \
+             wheels' centroid is off the body axis the upright at zero torque is no equilibrium \
+             (the wheels' weight tilts it): linearise at `Ballbot::trim`",
+            self.component,
+            crate::display::Num(self.rate),
+            crate::display::Num(self.tolerance)
+        )
+    }
+}
+
+impl core::error::Error for NotEquilibrium {}
+
+/// [`linearize`] at `(x0, u0)` if it is an equilibrium: every component of
+/// `f(x0, u0)` within `sqrt(eps) (1 + |A|_inf |x0|_inf)` of zero (the
+/// rounding of an exact equilibrium, far below the rates of a point that
+/// is none); otherwise the component that moves.
+pub fn linearize_at_equilibrium<T, S, const N: usize, const M: usize>(
+    model: &S,
+    x0: &[T; N],
+    u0: &[T; M],
+) -> Result<Linearization<T, N, M>, NotEquilibrium>
+where
+    T: Real,
+    S: Linearize<T, N, M> + ?Sized,
+{
+    let lin = linearize(model, x0, u0);
+    let x_scale = x0.iter().fold(T::zero(), |m, v| m.max(v.abs()));
+    let tolerance = T::epsilon().sqrt() * (T::one() + norm_inf(&lin.a) * x_scale.max(T::one()));
+    let (component, rate) =
+        lin.f0
+            .iter()
+            .enumerate()
+            .fold((0, T::zero()), |(i, m), (j, v)| if v.abs() > m { (j, v.abs()) } else { (i, m) });
+    if lin.f0.iter().all(|v| v.is_finite()) && rate <= tolerance {
+        Ok(lin)
+    } else {
+        Err(NotEquilibrium { component, rate: rate.to_f64(), tolerance: tolerance.to_f64() })
+    }
 }
 
 /// The exact discretisation of `x_dot = A x + B u` for an input held over

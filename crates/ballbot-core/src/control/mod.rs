@@ -10,7 +10,9 @@ pub mod mixer;
 pub mod pid;
 pub mod riccati;
 
-pub use linearize::{discretize_zoh, linearize, Linearization, Linearize};
+pub use linearize::{
+    discretize_zoh, linearize, linearize_at_equilibrium, Linearization, Linearize, NotEquilibrium,
+};
 pub use lqr::{expand_gain, select_inputs, select_states, StateFeedback};
 pub use mixer::WheelMixer;
 pub use pid::{BallbotPid, Pid, PidGains, PositionLoop};

@@ -1,36 +1,126 @@
-//! The physical four-omniwheel ballbot (`shared/spec/ballbot-model.md`).
+//! The physical omniwheel ballbot (`shared/spec/ballbot-model.md`), for
+//! any wheel set.
 //!
 //! A body balancing on a ball that rolls on the floor without slip or spin,
-//! driven by four omniwheels pressed on the ball at the contact zenith
-//! angle `theta_c`. Wheel 1 sits on the body's +y axis, 2 on +x, 3 on -y and
-//! 4 on -x. Generalised coordinates `q = (x, y, psi_x, psi_y, psi_z)`: the
-//! ball centre on the floor (m) and the body orientation
-//! `R = Rx(psi_x) Ry(psi_y) Rz(psi_z)` (rad: two tilts and the heading).
-//! The state is `(q, q_dot)`, 10 numbers; the input is the four wheel torques
-//! (N m).
+//! driven by `W >= 3` omniwheels pressed on the ball at the contact zenith
+//! angle `theta_c`, wheel `i` at azimuth `beta_i` in the body's x-y plane
+//! (from +x toward +y). Generalised coordinates `q = (x, y, psi_x, psi_y,
+//! psi_z)` (indices in [`q`]): the ball centre on the floor (m) and the body
+//! orientation `R = Rx(psi_x) Ry(psi_y) Rz(psi_z)` (rad: two tilts and the
+//! heading). The state is `(q, q_dot)`, [`STATES`] numbers (`q_dot[i]` at
+//! [`rate`]`(i)`); the input is the `W` wheel torques (N m).
+//!
+//! # The wheel set
+//!
+//! The wheel count is the const parameter `W` of [`BallbotParams`] and
+//! [`Ballbot`], defaulting to the thesis's four wheels at (90, 0, 270, 180)
+//! deg ([`THESIS_AZIMUTHS_DEG`]), so `Ballbot<f64>` is the thesis robot and
+//! its state and input sizes are [`STATES`] and [`INPUTS`]. Another set:
+//!
+//! ```
+//! use ballbot_core::models::ballbot::{Ballbot, BallbotParams};
+//! let params = BallbotParams::<f64>::default().with_wheel_azimuths_deg([90.0, 210.0, 330.0]);
+//! let robot: Ballbot<f64, 3> = Ballbot::new(params)?;
+//! let x_dot = ballbot_core::Dynamics::derivative(&robot, 0.0, &[0.0; 10], &[0.1, 0.0, -0.1]);
+//! # assert!(x_dot.iter().all(|v| v.is_finite()));
+//! # Ok::<(), ballbot_core::ParamError>(())
+//! ```
+//!
+//! One generated file serves every wheel set: the set enters the equations
+//! through its moments (`n`, `sum cos beta_i`, `sum sin beta_i`,
+//! `sum cos^2 beta_i`, `sum sin beta_i cos beta_i`, in the parameter cache)
+//! and the torques through the summed torque axis `w = sum_i tau_i a_i`
+//! ([`Ballbot::torque_axis`]), so the per-wheel work is `3 W` multiplies.
+//! A *balanced* set (`sum e_r = 0`, `sum e_r e_r^T = (n/2) I`: every equally
+//! spaced set of three or more) takes a shorter generated path than an
+//! irregular one ([`Ballbot::is_balanced`]). The general path comes with the
+//! default `irregular-wheels` feature; a build without it (the firmware
+//! example, for flash) admits balanced sets only.
+//!
+//! An irregular set whose wheels' centroid is off the body axis has no
+//! upright equilibrium at zero torque: the wheels' weight tilts the body.
+//! [`Ballbot::trim`] gives the rest state that holds (the body tilted so
+//! that the centre of mass of body and wheels is over the ball centre, at
+//! zero torque); linearise there (or use
+//! [`crate::control::linearize_at_equilibrium`], which refuses a point that
+//! is no equilibrium).
 
 use core::fmt;
 
-use crate::control::Linearize;
 use crate::display::Num;
 use crate::generated::ballbot as gen;
 use crate::linalg::cholesky_solve;
 use crate::real::Real;
-use crate::sim::BodyTilt;
-use crate::system::Dynamics;
+use crate::system::{BodyTilt, Dynamics, Linearize};
 
+/// Calls the balanced version of a generated function for a balanced wheel
+/// set, else the general one (which exists with the `irregular-wheels`
+/// feature; without it [`Ballbot::new`] admits balanced sets only).
+macro_rules! by_layout {
+    ($model:expr, $balanced:path, $general:path, ($($arg:expr),*)) => {{
+        #[cfg(feature = "irregular-wheels")]
+        let value = if $model.balanced { $balanced($($arg),*) } else { $general($($arg),*) };
+        #[cfg(not(feature = "irregular-wheels"))]
+        let value = $balanced($($arg),*);
+        value
+    }};
+}
+
+/// Degrees of freedom: `q = (x, y, psi_x, psi_y, psi_z)`.
+pub const DOF: usize = 5;
 /// Number of states: `(q, q_dot)`.
-pub const STATES: usize = 10;
-/// Number of inputs: wheel torques.
-pub const INPUTS: usize = 4;
+pub const STATES: usize = 2 * DOF;
+/// Wheels of the default (thesis) robot.
+pub const DEFAULT_WHEELS: usize = 4;
+/// Number of inputs of the default robot: one torque per wheel.
+pub const INPUTS: usize = DEFAULT_WHEELS;
+/// The fewest wheels that can drive both tilts and the heading.
+pub const MIN_WHEELS: usize = 3;
+/// The thesis's wheel azimuths (deg): wheel 1 on +y, 2 on +x, 3 on -y, 4 on -x.
+pub const THESIS_AZIMUTHS_DEG: [f64; DEFAULT_WHEELS] = [90.0, 0.0, 270.0, 180.0];
 
-/// Physical parameters of the ballbot, SI units.
+/// Indices of the generalised coordinates in `q` (and in the state `x`).
+pub mod q {
+    /// Ball centre x on the floor (m).
+    pub const X: usize = 0;
+    /// Ball centre y on the floor (m).
+    pub const Y: usize = 1;
+    /// Tilt about the world x axis (rad).
+    pub const PSI_X: usize = 2;
+    /// Tilt about the once-turned y axis (rad).
+    pub const PSI_Y: usize = 3;
+    /// Heading about the body's z axis (rad).
+    pub const PSI_Z: usize = 4;
+    /// The three body angles `(psi_x, psi_y, psi_z)`, in order.
+    pub const ANGLES: [usize; 3] = [PSI_X, PSI_Y, PSI_Z];
+}
+
+/// Index in the state `x` of the rate of coordinate `i` (a [`q`] index).
+#[inline(always)]
+pub const fn rate(i: usize) -> usize {
+    DOF + i
+}
+
+/// Smallest spread of the wheels' directions accepted by
+/// [`BallbotParams::validate`]: the smaller eigenvalue of the covariance of
+/// the points `e_r(beta_i)` on the unit circle (1/2 for an equally spaced
+/// set, 0 when they lie on one line, i.e. fewer than three distinct
+/// azimuths, and the input matrix loses rank). At `1e-4` the wheels' thinnest
+/// spread is 1% of the ball radius: the torques for a unit axis command stay
+/// below about 100 times the command, and inverting `A A^T` (condition
+/// about `1 / spread`) keeps four digits in f32.
+pub const MIN_WHEEL_SPREAD: f64 = 1e-4;
+
+/// Physical parameters of the ballbot with `W` wheels, SI units.
 ///
 /// [`Default`] gives the values of the spec (the thesis's section 1.4 where
-/// they are physical). Build a [`Ballbot`] with [`Ballbot::new`], which
-/// validates them.
+/// they are physical) and the thesis's four wheels; other wheel sets come
+/// from [`Self::with_wheel_azimuths`]. Build a [`Ballbot`] with
+/// [`Ballbot::new`], which validates them. [`Self::to_array`] and
+/// [`Self::NAMES`] hold the scalar parameters (the same for every wheel
+/// count); the wheel set is [`Self::wheel_azimuths`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BallbotParams<T> {
+pub struct BallbotParams<T, const W: usize = DEFAULT_WHEELS> {
     /// Ball radius `r_b` (m).
     pub ball_radius: T,
     /// Ball mass `m_b` (kg).
@@ -61,6 +151,9 @@ pub struct BallbotParams<T> {
     pub contact_zenith: T,
     /// Gravitational acceleration `g` (m/s^2).
     pub gravity: T,
+    /// Azimuth `beta_i` of each wheel in the body's x-y plane, from +x toward
+    /// +y (rad); every wheel touches the ball at [`Self::contact_zenith`].
+    pub wheel_azimuths: [T; W],
 }
 
 impl<T: Real> Default for BallbotParams<T> {
@@ -83,7 +176,7 @@ impl<T: Real> Default for BallbotParams<T> {
 }
 
 impl<T: Real> BallbotParams<T> {
-    /// Parameters from the thesis's primitive description: a solid cylinder
+    /// Parameters of the thesis's four-wheel robot from its primitive description: a solid cylinder
     /// body of `(radius, length)` (m), solid-disc wheels of
     /// `(radius (m), mass (kg), width (m))` with `reflected_rotor` inertia
     /// `gear^2 I_rot` added to their spin (kg m^2), and the contact zenith in
@@ -118,7 +211,33 @@ impl<T: Real> BallbotParams<T> {
             wheel_transverse_inertia: T::lit(wheel_mass * (3.0 * r2 + wheel_width * wheel_width) / 12.0),
             contact_zenith: T::lit(contact_zenith_deg.to_radians()),
             gravity: T::lit(gravity),
+            wheel_azimuths: THESIS_AZIMUTHS_DEG.map(|d| T::lit(d.to_radians())),
         }
+    }
+
+    /// The scalar parameters from an array in [`Self::to_array`] order,
+    /// with the thesis's wheel set.
+    pub fn from_array(p: &[T; gen::PARAM_LEN]) -> Self {
+        Self::from_parts(p, THESIS_AZIMUTHS_DEG.map(|d| T::lit(d.to_radians())))
+    }
+}
+
+impl<T: Real, const W: usize> BallbotParams<T, W> {
+    /// The same robot with another wheel set: azimuths in rad.
+    pub fn with_wheel_azimuths<const V: usize>(&self, wheel_azimuths: [T; V]) -> BallbotParams<T, V> {
+        BallbotParams::from_parts(&self.to_array(), wheel_azimuths)
+    }
+
+    /// The same robot with another wheel set: azimuths in degrees.
+    pub fn with_wheel_azimuths_deg<const V: usize>(&self, degrees: [f64; V]) -> BallbotParams<T, V> {
+        self.with_wheel_azimuths(degrees.map(|d| T::lit(d.to_radians())))
+    }
+
+    /// The parameters with every value converted by `f` (to another scalar
+    /// type, for example SIMD lanes).
+    pub fn map<U: Real>(&self, mut f: impl FnMut(T) -> U) -> BallbotParams<U, W> {
+        let p = self.to_array().map(&mut f);
+        BallbotParams::from_parts(&p, self.wheel_azimuths.map(f))
     }
 
     /// The parameters in the order the generated code reads them.
@@ -141,8 +260,9 @@ impl<T: Real> BallbotParams<T> {
         ]
     }
 
-    /// Parameters from an array in [`Self::to_array`] order.
-    pub fn from_array(p: &[T; gen::PARAM_LEN]) -> Self {
+    /// Parameters from the scalars in [`Self::to_array`] order and the
+    /// wheel azimuths (rad).
+    pub fn from_parts(p: &[T; gen::PARAM_LEN], wheel_azimuths: [T; W]) -> Self {
         Self {
             ball_radius: p[0],
             ball_mass: p[1],
@@ -158,6 +278,7 @@ impl<T: Real> BallbotParams<T> {
             wheel_transverse_inertia: p[11],
             contact_zenith: p[12],
             gravity: p[13],
+            wheel_azimuths,
         }
     }
 
@@ -185,7 +306,11 @@ impl<T: Real> BallbotParams<T> {
     /// positive; `k_b` at most 2/3 (a thin shell, the largest a ball of
     /// radius `r_b` can have); the body's inertias must satisfy the triangle
     /// inequality of a real rigid body; `theta_c` in (0, 90) degrees; `g`
-    /// not negative.
+    /// not negative. The wheel set: at least [`MIN_WHEELS`] wheels, each
+    /// azimuth finite, no two wheels at one azimuth, and azimuths that span
+    /// the plane (spread at least [`MIN_WHEEL_SPREAD`]), so that the input
+    /// matrix restricted to `(psi_x, psi_y, psi_z)` at the upright has rank
+    /// 3. An error on a wheel names it ([`ParamError::wheel`]).
     pub fn validate(&self) -> Result<(), ParamError> {
         let values = self.to_array();
         for (name, v) in Self::NAMES.iter().zip(values) {
@@ -245,8 +370,87 @@ impl<T: Real> BallbotParams<T> {
         if self.gravity < zero {
             return Err(ParamError::new("gravity", self.gravity, "must not be negative"));
         }
+        self.validate_wheels()
+    }
+
+    fn validate_wheels(&self) -> Result<(), ParamError> {
+        const FIELD: &str = "wheel_azimuths";
+        if W < MIN_WHEELS {
+            return Err(ParamError {
+                field: FIELD,
+                wheel: None,
+                value: W as f64,
+                reason: "needs at least 3 wheels: fewer cannot drive both tilts and the heading",
+            });
+        }
+        let directions = self.wheel_azimuths.map(|b| (b.cos(), b.sin()));
+        // Two contact directions closer than 1e-6 rad are one contact point.
+        let close = T::lit(1e-6);
+        for (i, &b) in self.wheel_azimuths.iter().enumerate() {
+            let wheel = Some(i + 1);
+            if !b.is_finite() {
+                return Err(ParamError { field: FIELD, wheel, value: b.to_f64(), reason: "must be finite" });
+            }
+            let (c, s) = directions[i];
+            if directions[..i]
+                .iter()
+                .any(|&(c0, s0)| (c0 * s - s0 * c).abs() < close && c0 * c + s0 * s > T::zero())
+            {
+                return Err(ParamError {
+                    field: FIELD,
+                    wheel,
+                    value: b.to_f64(),
+                    reason: "is the azimuth of an earlier wheel: two wheels cannot share a contact point",
+                });
+            }
+        }
+        let spread = wheel_spread(&directions);
+        if spread < T::lit(MIN_WHEEL_SPREAD) {
+            return Err(ParamError {
+                field: FIELD,
+                wheel: None,
+                value: spread.to_f64(),
+                reason: "must span the plane (value: the spread of the wheels' directions, at least 1e-4): \
+                         with fewer than three distinct directions the torques cannot drive both tilts \
+                         and the heading",
+            });
+        }
         Ok(())
     }
+
+    /// The wheel-set moments `(n, sum cos b, sum sin b, sum cos^2 b, sum sin b cos b)`.
+    fn moments(&self) -> [T; gen::MOMENT_LEN] {
+        let mut m = [T::zero(); gen::MOMENT_LEN];
+        m[0] = T::lit(W as f64);
+        for b in self.wheel_azimuths {
+            let (c, s) = (b.cos(), b.sin());
+            m[1] += c;
+            m[2] += s;
+            m[3] += c * c;
+            m[4] += s * c;
+        }
+        m
+    }
+}
+
+/// The smaller eigenvalue of the covariance of the points `(cos b, sin b)`.
+fn wheel_spread<T: Real>(directions: &[(T, T)]) -> T {
+    let n = T::lit(directions.len() as f64);
+    let (mut mc, mut ms) = (T::zero(), T::zero());
+    for &(c, s) in directions {
+        mc += c / n;
+        ms += s / n;
+    }
+    let (mut xx, mut xy, mut yy) = (T::zero(), T::zero(), T::zero());
+    for &(c, s) in directions {
+        let (dx, dy) = (c - mc, s - ms);
+        xx += dx * dx / n;
+        xy += dx * dy / n;
+        yy += dy * dy / n;
+    }
+    let half = T::lit(0.5);
+    let half_gap = ((xx - yy) * (xx - yy) * half * half + xy * xy).sqrt();
+    (xx + yy) * half - half_gap
 }
 
 /// A parameter that does not describe a physical robot.
@@ -254,6 +458,8 @@ impl<T: Real> BallbotParams<T> {
 pub struct ParamError {
     /// The offending field of [`BallbotParams`].
     pub field: &'static str,
+    /// The wheel (numbered from 1) when the field is one wheel's entry.
+    pub wheel: Option<usize>,
     /// Its value (converted to `f64`).
     pub value: f64,
     /// What it must be.
@@ -262,98 +468,164 @@ pub struct ParamError {
 
 impl ParamError {
     fn new<T: Real>(field: &'static str, value: T, reason: &'static str) -> Self {
-        Self { field, value: value.to_f64(), reason }
+        Self { field, wheel: None, value: value.to_f64(), reason }
     }
 }
 
 impl fmt::Display for ParamError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "invalid parameter `{}` = {}: {}", self.field, Num(self.value), self.reason)
+        match self.wheel {
+            Some(i) => write!(
+                f,
+                "invalid parameter `{}` of wheel {i} = {}: {}",
+                self.field,
+                Num(self.value),
+                self.reason
+            ),
+            None => write!(f, "invalid parameter `{}` = {}: {}", self.field, Num(self.value), self.reason),
+        }
     }
 }
 
 impl core::error::Error for ParamError {}
 
-/// The ballbot model: validated parameters and their cached terms.
+/// The ballbot model with `W` wheels: validated parameters and their
+/// cached terms.
 #[derive(Clone, Debug)]
-pub struct Ballbot<T> {
-    params: BallbotParams<T>,
+pub struct Ballbot<T, const W: usize = DEFAULT_WHEELS> {
+    params: BallbotParams<T, W>,
     cache: [T; gen::CACHE_LEN],
+    /// Wheel axles `a_i` (B components).
+    axles: [[T; 3]; W],
+    /// Whether the set is balanced, so the shorter generated path applies.
+    balanced: bool,
 }
 
 /// A ballbot state in named halves; [`Dynamics`] works on its flat form
 /// `[x, y, psi_x, psi_y, psi_z, x_dot, y_dot, psi_x_dot, psi_y_dot, psi_z_dot]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BallbotState<T> {
-    /// `q = (x, y, psi_x, psi_y, psi_z)` (m, m, rad, rad, rad).
-    pub q: [T; 5],
+    /// `q = (x, y, psi_x, psi_y, psi_z)` (m, m, rad, rad, rad), indices in [`q`].
+    pub q: [T; DOF],
     /// `q_dot` (m/s, m/s, rad/s, rad/s, rad/s).
-    pub q_dot: [T; 5],
+    pub q_dot: [T; DOF],
 }
 
 impl<T: Real> BallbotState<T> {
     /// At rest, upright, at the origin, heading 0.
     pub fn upright() -> Self {
-        Self { q: [T::zero(); 5], q_dot: [T::zero(); 5] }
+        Self { q: [T::zero(); DOF], q_dot: [T::zero(); DOF] }
     }
 
     /// At rest with the body tilted by `psi_x` and `psi_y` (rad).
     pub fn tilted(psi_x: T, psi_y: T) -> Self {
         let mut s = Self::upright();
-        s.q[2] = psi_x;
-        s.q[3] = psi_y;
+        s.q[q::PSI_X] = psi_x;
+        s.q[q::PSI_Y] = psi_y;
         s
     }
 
     /// From the flat state vector.
     #[inline(always)]
     pub fn from_array(x: &[T; STATES]) -> Self {
-        Self { q: core::array::from_fn(|i| x[i]), q_dot: core::array::from_fn(|i| x[5 + i]) }
+        Self { q: core::array::from_fn(|i| x[i]), q_dot: core::array::from_fn(|i| x[rate(i)]) }
     }
 
     /// The flat state vector.
     #[inline(always)]
     pub fn to_array(&self) -> [T; STATES] {
-        core::array::from_fn(|i| if i < 5 { self.q[i] } else { self.q_dot[i - 5] })
+        core::array::from_fn(|i| if i < DOF { self.q[i] } else { self.q_dot[i - DOF] })
     }
 }
 
 /// Splits a flat state into `(q, q_dot)`.
 #[inline(always)]
-pub fn split_state<T: Real>(x: &[T; STATES]) -> ([T; 5], [T; 5]) {
+pub fn split_state<T: Real>(x: &[T; STATES]) -> ([T; DOF], [T; DOF]) {
     let s = BallbotState::from_array(x);
     (s.q, s.q_dot)
 }
 
-impl<T: Real> Ballbot<T> {
+impl<T: Real, const W: usize> Ballbot<T, W> {
     /// Validates `params` and precomputes every parameter-only term;
     /// rejects a set whose model is not finite at rest (terms that overflow
     /// or underflow).
-    pub fn new(params: BallbotParams<T>) -> Result<Self, ParamError> {
+    pub fn new(params: BallbotParams<T, W>) -> Result<Self, ParamError> {
         params.validate()?;
-        let model = Self { params, cache: gen::cache(&params.to_array()) };
-        super::finite_at_rest(model, &BallbotParams::<T>::NAMES, &params.to_array())
+        let moments = params.moments();
+        let (st, ct) = (params.contact_zenith.sin(), params.contact_zenith.cos());
+        let axles = params.wheel_azimuths.map(|b| [ct * b.cos(), ct * b.sin(), -st]);
+        // Balanced when the moments are within rounding of (n, 0, 0, n/2, 0):
+        // the terms the balanced path leaves out are then below the
+        // arithmetic's own rounding.
+        let n = T::lit(W as f64);
+        let deviation = [moments[1], moments[2], moments[3] - n * T::lit(0.5), moments[4]]
+            .iter()
+            .fold(T::zero(), |m, v| m.max(v.abs()));
+        let balanced = deviation <= T::lit(64.0) * T::epsilon() * n;
+        if !balanced && cfg!(not(feature = "irregular-wheels")) {
+            return Err(ParamError {
+                field: "wheel_azimuths",
+                wheel: None,
+                value: deviation.to_f64(),
+                reason: "are not equally spaced (value: their moments' largest deviation), and this build \
+                         has the dynamics of balanced wheel sets only: enable ballbot-core's \
+                         `irregular-wheels` feature",
+            });
+        }
+        let model = Self { params, cache: gen::cache(&params.to_array(), &moments), axles, balanced };
+        super::finite_at_rest(model, &BallbotParams::<T, W>::NAMES, &params.to_array())
     }
 
     /// The parameters the model was built with.
-    pub fn params(&self) -> &BallbotParams<T> {
+    pub fn params(&self) -> &BallbotParams<T, W> {
         &self.params
+    }
+
+    /// The wheel axles `a_i = cos(theta_c) e_r(beta_i) - sin(theta_c) e_z`
+    /// (unit vectors, B components).
+    pub fn axles(&self) -> &[[T; 3]; W] {
+        &self.axles
+    }
+
+    /// Whether the wheel set is balanced (`sum e_r = 0`, `sum e_r e_r^T =
+    /// (n/2) I` to rounding), which the dynamics exploit.
+    pub fn is_balanced(&self) -> bool {
+        self.balanced
+    }
+
+    /// The summed torque axis `w = sum_i tau_i a_i` (N m, B components): the
+    /// motors' net torque on the body is `-w`.
+    #[inline]
+    pub fn torque_axis(&self, tau: &[T; W]) -> [T; 3] {
+        let mut w = [T::zero(); 3];
+        for (t, a) in tau.iter().zip(&self.axles) {
+            for (wk, ak) in w.iter_mut().zip(a) {
+                *wk += *t * *ak;
+            }
+        }
+        w
     }
 
     /// Mass matrix `M(q)` and forcing `F(q, q_dot, tau)` of `M q_ddot = F`.
     #[inline]
     pub fn mass_matrix_and_forcing(
         &self,
-        q: &[T; 5],
-        q_dot: &[T; 5],
-        tau: &[T; INPUTS],
-    ) -> ([[T; 5]; 5], [T; 5]) {
-        gen::mass_matrix_and_forcing(&self.cache, q, q_dot, tau)
+        q: &[T; DOF],
+        q_dot: &[T; DOF],
+        tau: &[T; W],
+    ) -> ([[T; DOF]; DOF], [T; DOF]) {
+        let w = self.torque_axis(tau);
+        by_layout!(
+            self,
+            gen::mass_matrix_and_forcing_balanced,
+            gen::mass_matrix_and_forcing,
+            (&self.cache, q, q_dot, &w)
+        )
     }
 
     /// Generalised accelerations `q_ddot = M^-1 F` (static Cholesky solve).
     #[inline]
-    pub fn accelerations(&self, q: &[T; 5], q_dot: &[T; 5], tau: &[T; INPUTS]) -> [T; 5] {
+    pub fn accelerations(&self, q: &[T; DOF], q_dot: &[T; DOF], tau: &[T; W]) -> [T; DOF] {
         let (m, f) = self.mass_matrix_and_forcing(q, q_dot, tau);
         cholesky_solve(&m, &f)
     }
@@ -363,11 +635,11 @@ impl<T: Real> Ballbot<T> {
     #[inline]
     pub fn accelerations_with_force(
         &self,
-        q: &[T; 5],
-        q_dot: &[T; 5],
-        tau: &[T; INPUTS],
-        q_ext: &[T; 5],
-    ) -> [T; 5] {
+        q: &[T; DOF],
+        q_dot: &[T; DOF],
+        tau: &[T; W],
+        q_ext: &[T; DOF],
+    ) -> [T; DOF] {
         let (m, mut f) = self.mass_matrix_and_forcing(q, q_dot, tau);
         for (fi, ei) in f.iter_mut().zip(q_ext) {
             *fi += *ei;
@@ -378,29 +650,30 @@ impl<T: Real> Ballbot<T> {
     /// The generalised force of a world-frame force `force` (N) applied at
     /// the body's centre of mass: `J(q)^T f` (also turns an impulse in N s
     /// into a generalised impulse).
-    pub fn generalised_force_at_com(&self, q: &[T; 5], force: &[T; 3]) -> [T; 5] {
+    pub fn generalised_force_at_com(&self, q: &[T; DOF], force: &[T; 3]) -> [T; DOF] {
         let j = gen::body_com_jacobian(&self.cache, q);
         core::array::from_fn(|k| (0..3).fold(T::zero(), |s, i| s + j[i][k] * force[i]))
     }
 
     /// The jump in `q_dot` caused by an impulse `impulse` (N s, world frame)
     /// at the body's centre of mass: `M^-1 J^T p`.
-    pub fn velocity_jump_at_com(&self, x: &[T; STATES], impulse: &[T; 3]) -> [T; 5] {
+    pub fn velocity_jump_at_com(&self, x: &[T; STATES], impulse: &[T; 3]) -> [T; DOF] {
         let (q, q_dot) = split_state(x);
-        let (m, _) = self.mass_matrix_and_forcing(&q, &q_dot, &[T::zero(); INPUTS]);
+        let (m, _) = self.mass_matrix_and_forcing(&q, &q_dot, &[T::zero(); W]);
         cholesky_solve(&m, &self.generalised_force_at_com(&q, impulse))
     }
 
     /// Kinetic and potential energy `(T, V)` (J) of a state.
     pub fn energy(&self, x: &[T; STATES]) -> (T, T) {
         let (q, q_dot) = split_state(x);
-        gen::energy(&self.cache, &q, &q_dot)
+        by_layout!(self, gen::energy_balanced, gen::energy, (&self.cache, &q, &q_dot))
     }
 
-    /// Spin rates of wheels 1 to 4 relative to the body (rad/s).
-    pub fn wheel_speeds(&self, x: &[T; STATES]) -> [T; INPUTS] {
+    /// Spin rates of the wheels relative to the body (rad/s), in wheel order.
+    pub fn wheel_speeds(&self, x: &[T; STATES]) -> [T; W] {
         let (q, q_dot) = split_state(x);
-        gen::wheel_speeds(&self.cache, &q, &q_dot)
+        let s = gen::drive_rate(&self.cache, &q, &q_dot);
+        self.axles.map(|a| a[0] * s[0] + a[1] * s[1] + a[2] * s[2])
     }
 
     /// Angular velocity of the ball in the world frame (rad/s).
@@ -409,45 +682,85 @@ impl<T: Real> Ballbot<T> {
         gen::ball_angular_velocity(&self.cache, &q_dot)
     }
 
-    /// The input matrix `B(q) = dF/dtau` (5 x 4): the generalised force of
+    /// The input matrix `B(q) = dF/dtau` (5 x W): the generalised force of
     /// unit wheel torques.
-    pub fn input_matrix(&self, q: &[T; 5]) -> [[T; INPUTS]; 5] {
-        gen::input_matrix(&self.cache, q)
+    pub fn input_matrix(&self, q: &[T; DOF]) -> [[T; W]; DOF] {
+        let g = gen::torque_map(&self.cache, q);
+        g.map(|row| self.axles.map(|a| row[0] * a[0] + row[1] * a[1] + row[2] * a[2]))
+    }
+
+    /// The rest state at `heading` (rad) that zero torques hold: upright for
+    /// a balanced wheel set ([`Self::is_balanced`]); otherwise tilted so
+    /// that the centre of mass of body and wheels is straight above the
+    /// ball centre (computed exactly, in f64). Linearise an irregular robot
+    /// here, not at the upright, which is then no equilibrium.
+    pub fn trim(&self, heading: T) -> BallbotState<T> {
+        let mut state = BallbotState::upright();
+        state.q[q::PSI_Z] = heading;
+        if self.balanced {
+            // The model leaves out the off-axis terms: upright exactly.
+            return state;
+        }
+        let p = &self.params;
+        let f = |v: T| v.to_f64();
+        let m = self.params.moments().map(f);
+        let (st, ct) = (libm::sin(f(p.contact_zenith)), libm::cos(f(p.contact_zenith)));
+        let wheel_lever = f(p.wheel_mass) * (f(p.ball_radius) + f(p.wheel_radius));
+        // First mass moment of body and wheels about the ball centre (B).
+        let h = [
+            wheel_lever * st * m[1],
+            wheel_lever * st * m[2],
+            f(p.body_mass) * f(p.body_com_height) + wheel_lever * ct * m[0],
+        ];
+        let up = if h[2] < 0.0 { -1.0 } else { 1.0 };
+        let (sz, cz) = (libm::sin(f(heading)), libm::cos(f(heading)));
+        // h turned by the heading, then the tilts that bring it to the vertical.
+        let (hx, hy, hz) = (up * (cz * h[0] - sz * h[1]), up * (sz * h[0] + cz * h[1]), up * h[2]);
+        state.q[q::PSI_X] = T::lit(libm::atan2(hy, libm::sqrt(hx * hx + hz * hz)));
+        state.q[q::PSI_Y] = T::lit(libm::atan2(-hx, hz));
+        state
     }
 }
 
-impl<T: Real> BodyTilt<T, STATES> for Ballbot<T> {
+impl<T: Real, const W: usize> BodyTilt<T, STATES> for Ballbot<T, W> {
     /// `acos(cos psi_x cos psi_y)`: the angle between the body's z axis and
     /// the vertical (rad).
     #[inline]
     fn tilt(&self, x: &[T; STATES]) -> T {
-        (x[2].cos() * x[3].cos()).acos()
+        (x[q::PSI_X].cos() * x[q::PSI_Y].cos()).acos()
     }
 }
 
-impl<T: Real> Linearize<T, STATES, INPUTS> for Ballbot<T> {
+impl<T: Real, const W: usize> Linearize<T, STATES, W> for Ballbot<T, W> {
     /// Exact Jacobians from the generated `dM/dq`, `dF/dq`, `dF/dq_dot` and `B(q)`.
-    fn jacobians(
-        &self,
-        x: &[T; STATES],
-        tau: &[T; INPUTS],
-    ) -> ([[T; STATES]; STATES], [[T; INPUTS]; STATES]) {
+    fn jacobians(&self, x: &[T; STATES], tau: &[T; W]) -> ([[T; STATES]; STATES], [[T; W]; STATES]) {
         let (q, q_dot) = split_state(x);
         let (m, f) = self.mass_matrix_and_forcing(&q, &q_dot, tau);
         let q_ddot = cholesky_solve(&m, &f);
-        let dm = gen::mass_matrix_jacobian(&self.cache, &q);
-        let (df_dq, df_dqd) = gen::forcing_jacobian(&self.cache, &q, &q_dot, tau);
-        let b_in = gen::input_matrix(&self.cache, &q);
+        let dm = by_layout!(
+            self,
+            gen::mass_matrix_jacobian_balanced,
+            gen::mass_matrix_jacobian,
+            (&self.cache, &q)
+        );
+        let w = self.torque_axis(tau);
+        let (df_dq, df_dqd) = by_layout!(
+            self,
+            gen::forcing_jacobian_balanced,
+            gen::forcing_jacobian,
+            (&self.cache, &q, &q_dot, &w)
+        );
+        let b_in = self.input_matrix(&q);
         let mut a = [[T::zero(); STATES]; STATES];
-        let mut b = [[T::zero(); INPUTS]; STATES];
-        for i in 0..5 {
-            a[i][5 + i] = T::one();
+        let mut b = [[T::zero(); W]; STATES];
+        for i in 0..DOF {
+            a[i][rate(i)] = T::one();
         }
         // d q_ddot / d q_j = M^-1 (dF/dq_j - dM/dq_j q_ddot), likewise for q_dot.
-        for j in 0..5 {
-            let mut rhs_q = [T::zero(); 5];
-            let mut rhs_qd = [T::zero(); 5];
-            for i in 0..5 {
+        for j in 0..DOF {
+            let mut rhs_q = [T::zero(); DOF];
+            let mut rhs_qd = [T::zero(); DOF];
+            for i in 0..DOF {
                 let mut dmq = T::zero();
                 for (dm_ik, qdd_k) in dm[j][i].iter().zip(&q_ddot) {
                     dmq += *dm_ik * *qdd_k;
@@ -457,15 +770,15 @@ impl<T: Real> Linearize<T, STATES, INPUTS> for Ballbot<T> {
             }
             let col_q = cholesky_solve(&m, &rhs_q);
             let col_qd = cholesky_solve(&m, &rhs_qd);
-            for i in 0..5 {
-                a[5 + i][j] = col_q[i];
-                a[5 + i][5 + j] = col_qd[i];
+            for i in 0..DOF {
+                a[rate(i)][j] = col_q[i];
+                a[rate(i)][rate(j)] = col_qd[i];
             }
         }
-        for j in 0..INPUTS {
+        for j in 0..W {
             let col = cholesky_solve(&m, &core::array::from_fn(|i| b_in[i][j]));
-            for i in 0..5 {
-                b[5 + i][j] = col[i];
+            for i in 0..DOF {
+                b[rate(i)][j] = col[i];
             }
         }
         (a, b)
@@ -475,16 +788,16 @@ impl<T: Real> Linearize<T, STATES, INPUTS> for Ballbot<T> {
 /// The ballbot with a constant world-frame force (N) on the body's centre
 /// of mass: a push.
 #[derive(Clone, Copy, Debug)]
-pub struct Pushed<'a, T> {
+pub struct Pushed<'a, T, const W: usize = DEFAULT_WHEELS> {
     /// The robot.
-    pub model: &'a Ballbot<T>,
+    pub model: &'a Ballbot<T, W>,
     /// The force (N, world frame).
     pub force: [T; 3],
 }
 
-impl<T: Real> Dynamics<T, STATES, INPUTS> for Pushed<'_, T> {
+impl<T: Real, const W: usize> Dynamics<T, STATES, W> for Pushed<'_, T, W> {
     #[inline]
-    fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; INPUTS]) -> [T; STATES] {
+    fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; W]) -> [T; STATES] {
         let (q, q_dot) = split_state(x);
         let q_ext = self.model.generalised_force_at_com(&q, &self.force);
         let q_ddot = self.model.accelerations_with_force(&q, &q_dot, tau, &q_ext);
@@ -492,18 +805,18 @@ impl<T: Real> Dynamics<T, STATES, INPUTS> for Pushed<'_, T> {
     }
 }
 
-impl<T: Real> BodyTilt<T, STATES> for Pushed<'_, T> {
+impl<T: Real, const W: usize> BodyTilt<T, STATES> for Pushed<'_, T, W> {
     #[inline]
     fn tilt(&self, x: &[T; STATES]) -> T {
         self.model.tilt(x)
     }
 }
 
-impl<T: Real> Dynamics<T, STATES, INPUTS> for Ballbot<T> {
+impl<T: Real, const W: usize> Dynamics<T, STATES, W> for Ballbot<T, W> {
     /// `(q_dot, q_ddot)`; non-finite if the mass matrix stops being positive
     /// definite (it cannot for valid parameters) or the state is not finite.
     #[inline]
-    fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; INPUTS]) -> [T; STATES] {
+    fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; W]) -> [T; STATES] {
         let (q, q_dot) = split_state(x);
         let q_ddot = self.accelerations(&q, &q_dot, tau);
         BallbotState { q: q_dot, q_dot: q_ddot }.to_array()

@@ -21,13 +21,11 @@
 //!
 //! The equations are derived in `codegen/` (see `docs/cart-model.md`).
 
-use crate::control::Linearize;
 use crate::generated::cart as gen;
 use crate::linalg::cholesky_solve;
 use crate::models::ballbot::ParamError;
 use crate::real::Real;
-use crate::sim::BodyTilt;
-use crate::system::Dynamics;
+use crate::system::{BodyTilt, Dynamics, Linearize};
 
 /// Number of states: `(q, q_dot)`.
 pub const STATES: usize = 6;
@@ -115,7 +113,7 @@ impl<T: Real> CartParams<T> {
     /// between them) whose centre of mass lies outside the wheel track tips
     /// over a wheel, which this planar model cannot represent.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let err = |field, v: T, reason| ParamError { field, value: v.to_f64(), reason };
+        let err = |field, v: T, reason| ParamError { field, wheel: None, value: v.to_f64(), reason };
         for (name, v) in Self::NAMES.iter().zip(self.to_array()) {
             if !v.is_finite() {
                 return Err(err(name, v, "must be finite"));

@@ -45,6 +45,7 @@ where
     }
     Err(ParamError {
         field: names[worst],
+        wheel: None,
         value: values[worst].to_f64(),
         reason: "must not be so large or so small that the model's terms overflow or underflow \
                  (its derivative at rest is not finite)",

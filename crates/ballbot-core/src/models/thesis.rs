@@ -17,13 +17,11 @@
 //! `A(q) pi_ddot = b(q, pi_dot, tau)`, solved here by LU with partial
 //! pivoting, because the thesis's `A` is not positive definite in general.
 
-use crate::control::Linearize;
 use crate::generated::thesis as gen;
 use crate::linalg::{lu_solve, Mat};
 use crate::models::ballbot::{split_state, BallbotState, ParamError, INPUTS, STATES};
 use crate::real::Real;
-use crate::sim::BodyTilt;
-use crate::system::Dynamics;
+use crate::system::{BodyTilt, Dynamics, Linearize};
 
 /// Parameters of the thesis model (section 1.4), SI units, one value for
 /// all four wheels, with the thesis's symbols.
@@ -164,7 +162,7 @@ impl<T: Real> ThesisParams<T> {
     /// promise a regular model: the thesis's `A(q)` is indefinite in general
     /// and may be singular at some states, where the derivative is NaN.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let err = |field, v: T, reason| ParamError { field, value: v.to_f64(), reason };
+        let err = |field, v: T, reason| ParamError { field, wheel: None, value: v.to_f64(), reason };
         for (name, v) in Self::NAMES.iter().zip(self.to_array()) {
             if !v.is_finite() {
                 return Err(err(name, v, "must be finite"));

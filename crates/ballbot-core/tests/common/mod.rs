@@ -9,7 +9,7 @@ mod proptest_config;
 pub use proptest_config::config;
 
 use ballbot_core::generated::ballbot as gen;
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::{DOF, INPUTS, STATES};
 use ballbot_core::{BallbotParams, BallbotState};
 use proptest::array::uniform;
 use proptest::prelude::*;
@@ -49,13 +49,60 @@ impl Fixture {
 
     /// The parameters of set `i`, in the generated code's order.
     pub fn params(&self, i: usize) -> BallbotParams<f64> {
-        let set = &self.parameter_sets[i];
-        let mut a = [0.0; 14];
-        assert_eq!(self.parameter_order.len(), a.len());
-        for (slot, name) in a.iter_mut().zip(&self.parameter_order) {
-            *slot = set.params[name];
-        }
-        BallbotParams::from_array(&a)
+        BallbotParams::from_array(&scalar_params(&self.parameter_order, &self.parameter_sets[i]))
+    }
+}
+
+/// The scalar parameters of `set`, named in `order`, in the generated code's order.
+pub fn scalar_params(order: &[String], set: &ParamSet) -> [f64; gen::PARAM_LEN] {
+    let mut a = [0.0; gen::PARAM_LEN];
+    assert_eq!(order.len(), a.len());
+    for (slot, name) in a.iter_mut().zip(order) {
+        *slot = set.params[name];
+    }
+    a
+}
+
+/// One wheel set of `tests/fixtures/ballbot_wheels_dynamics.json`.
+#[derive(Deserialize)]
+pub struct WheelSet {
+    pub name: String,
+    /// Azimuths (rad), the exact values the fixture was evaluated at.
+    pub azimuths: Vec<f64>,
+}
+
+/// One evaluated state of the wheel-set fixture: `tau` has one torque per wheel.
+#[derive(Deserialize)]
+pub struct WheelsCase {
+    pub set: usize,
+    pub wheels: usize,
+    pub q: [f64; DOF],
+    pub q_dot: [f64; DOF],
+    pub tau: Vec<f64>,
+    pub q_ddot: [f64; DOF],
+}
+
+/// The SymPy fixture of other wheel sets written by `codegen/`.
+#[derive(Deserialize)]
+pub struct WheelsFixture {
+    pub parameter_order: Vec<String>,
+    pub parameter_sets: Vec<ParamSet>,
+    pub wheel_sets: Vec<WheelSet>,
+    pub cases: Vec<WheelsCase>,
+}
+
+impl WheelsFixture {
+    pub fn load() -> Self {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/ballbot_wheels_dynamics.json");
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        serde_json::from_str(&text).expect("fixture parses")
+    }
+
+    /// The parameters of a case, with its wheel set of `W` wheels.
+    pub fn params<const W: usize>(&self, case: &WheelsCase) -> BallbotParams<f64, W> {
+        let scalars = scalar_params(&self.parameter_order, &self.parameter_sets[case.set]);
+        let azimuths = &self.wheel_sets[case.wheels].azimuths;
+        BallbotParams::from_parts(&scalars, core::array::from_fn(|i| azimuths[i]))
     }
 }
 
