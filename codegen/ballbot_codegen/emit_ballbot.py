@@ -181,6 +181,9 @@ def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
     q, qd, w = _arguments()
     layout_doc = "\n\n" + layout_doc
     return [
+        # The integration hot path: inlined into each model's derivative
+        # even when several wheel counts share it (LLVM keeps a big function
+        # with several callers out of line, at a quarter more time a step).
         Function(
             "mass_matrix_and_forcing" + suffix,
             "Mass matrix `M(q)` (SI units of each row's equation) and forcing\n"
@@ -189,6 +192,7 @@ def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
             [q, qd, w],
             [Output("`M`, symmetric positive definite", (DOF, DOF), ex(mass)),
              Output("`F`: gravity, motor torques and velocity-product terms", (DOF,), ex(forcing))],
+            inline="#[inline(always)]",
         ),
         Function(
             "mass_matrix_jacobian" + suffix,

@@ -157,6 +157,8 @@ class Function:
     extra_names: dict = field(default_factory=dict)
     #: Named values computed from the arguments before the body: (symbol, expression).
     derived: list = field(default_factory=list)
+    #: The inlining attribute.
+    inline: str = "#[inline]"
 
     def render(self) -> str:
         names = dict(self.extra_names)
@@ -207,7 +209,7 @@ class Function:
         doc = "\n".join(f"/// {line}".rstrip() for line in doc_lines)
         return (
             f"{doc}\n///\n/// Operations: {ops} ({len(replacements)} intermediate terms).\n"
-            f"#[inline]\npub fn {self.name}<T: Real>({arg_list}) -> {ret_type} {{\n"
+            f"{self.inline}\npub fn {self.name}<T: Real>({arg_list}) -> {ret_type} {{\n"
             + "".join(line + "\n" for line in prelude + body)
             + f"    {result}\n}}\n"
         )

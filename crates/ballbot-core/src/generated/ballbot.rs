@@ -188,7 +188,7 @@ pub fn cache<T: Real>(p: &[T; PARAM_LEN], m: &[T; MOMENT_LEN]) -> [T; CACHE_LEN]
 /// - `F`: gravity, motor torques and velocity-product terms
 ///
 /// Operations: 770 (145 intermediate terms).
-#[inline]
+#[inline(always)]
 pub fn mass_matrix_and_forcing<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w: &[T; 3]) -> ([[T; 5]; 5], [T; 5]) {
     let k_0 = k[0];
     let k_1 = k[1];
@@ -1187,7 +1187,7 @@ pub fn energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> (T, T)
 /// - `F`: gravity, motor torques and velocity-product terms
 ///
 /// Operations: 230 (60 intermediate terms).
-#[inline]
+#[inline(always)]
 pub fn mass_matrix_and_forcing_balanced<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w: &[T; 3]) -> ([[T; 5]; 5], [T; 5]) {
     let k_4 = k[4];
     let k_5 = k[5];

@@ -56,14 +56,24 @@ use crate::system::{BodyTilt, Dynamics, Linearize};
 /// Calls the balanced version of a generated function for a balanced wheel
 /// set, else the general one (which exists with the `irregular-wheels`
 /// feature; without it [`Ballbot::new`] admits balanced sets only).
+///
+/// The general call stays out of line, so that the balanced path, the common
+/// one, is inlined into its caller as if it were the only one.
 macro_rules! by_layout {
     ($model:expr, $balanced:path, $general:path, ($($arg:expr),*)) => {{
         #[cfg(feature = "irregular-wheels")]
-        let value = if $model.balanced { $balanced($($arg),*) } else { $general($($arg),*) };
+        let value = if $model.balanced { $balanced($($arg),*) } else { out_of_line(|| $general($($arg),*)) };
         #[cfg(not(feature = "irregular-wheels"))]
         let value = $balanced($($arg),*);
         value
     }};
+}
+
+/// Calls `f` in a function of its own (see `by_layout`).
+#[cfg(feature = "irregular-wheels")]
+#[inline(never)]
+fn out_of_line<R>(f: impl FnOnce() -> R) -> R {
+    f()
 }
 
 /// Degrees of freedom: `q = (x, y, psi_x, psi_y, psi_z)`.
