@@ -47,8 +47,9 @@ fn bench_scalar<T: Real>(c: &mut Criterion, name: &str, rtol: f64) {
 
 fn benches(c: &mut Criterion) {
     bench_scalar::<f64>(c, "f64", 1e-8);
-    // rtol 1e-8 is below f32's resolution (1.2e-7): f32 runs at 1e-5.
-    bench_scalar::<f32>(c, "f32", 1e-5);
+    // rtol 1e-8 is below f32's resolution (1.2e-7), and Dopri5 accepts no
+    // rtol under 100 epsilon (1.2e-5 in f32): f32 runs at 1e-4.
+    bench_scalar::<f32>(c, "f32", 1e-4);
 }
 
 criterion_group!(core, benches);
