@@ -4,7 +4,7 @@
 use super::linearize::{linearize, Linearize};
 use super::mixer::WheelMixer;
 use super::Controller;
-use crate::models::ballbot::{INPUTS, STATES};
+use crate::models::ballbot::{q, rate, DEFAULT_WHEELS, STATES};
 use crate::real::Real;
 
 /// Gains and limits of one PID axis.
@@ -122,30 +122,36 @@ struct AxisPlant<T> {
     lean_acceleration: [T; 2],
 }
 
+/// The mixer's axes, in order: `psi_x`, `psi_y`, `psi_z`.
+const TILT_X: usize = 0;
+const TILT_Y: usize = 1;
+const HEADING: usize = 2;
+
 impl<T: Real> AxisPlant<T> {
-    fn of<S: Linearize<T, STATES, INPUTS> + ?Sized>(model: &S, mixer: &WheelMixer<T>) -> Self {
-        let lin = linearize(model, &[T::zero(); STATES], &[T::zero(); INPUTS]);
+    fn of<S: Linearize<T, STATES, W> + ?Sized, const W: usize>(model: &S, mixer: &WheelMixer<T, W>) -> Self {
+        let lin = linearize(model, &[T::zero(); STATES], &[T::zero(); W]);
         // Response of state derivative `row` to a unit torque on `axis`.
         let per_axis = |row: usize, axis: usize| {
-            (0..INPUTS).fold(T::zero(), |s, w| s + lin.b[row][w] * mixer.matrix[w][axis])
+            (0..W).fold(T::zero(), |s, w| s + lin.b[row][w] * mixer.matrix[w][axis])
         };
-        let stiffness = [lin.a[7][2], lin.a[8][3], lin.a[9][4]];
-        let gain = [per_axis(7, 0), per_axis(8, 1), per_axis(9, 2)];
+        let stiffness = q::ANGLES.map(|angle| lin.a[rate(angle)][angle]);
+        let gain = [TILT_X, TILT_Y, HEADING].map(|axis| per_axis(rate(q::ANGLES[axis]), axis));
         // Holding psi needs u = -a psi / b; the ball then accelerates by
         // dx_ddot/dpsi + (dx_ddot/du) u.
-        let lean = |ball_row: usize, psi: usize, axis: usize| {
-            lin.a[ball_row][psi] - per_axis(ball_row, axis) * stiffness[axis] / gain[axis]
+        let lean = |ball: usize, axis: usize| {
+            lin.a[rate(ball)][q::ANGLES[axis]] - per_axis(rate(ball), axis) * stiffness[axis] / gain[axis]
         };
-        Self { stiffness, gain, lean_acceleration: [lean(5, 3, 1), lean(6, 2, 0)] }
+        // x leans on psi_y, y on psi_x.
+        Self { stiffness, gain, lean_acceleration: [lean(q::X, TILT_Y), lean(q::Y, TILT_X)] }
     }
 }
 
 /// The thesis's balance controller: a PID per body angle, its output mixed
-/// to the four wheels, optionally below a position loop.
+/// to the `W` wheels, optionally below a position loop.
 ///
 /// The derivative terms use the measured angle rates from the state.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BallbotPid<T> {
+pub struct BallbotPid<T, const W: usize = DEFAULT_WHEELS> {
     /// On `psi_x` (output: the torque of the wheels it drives, N m).
     pub tilt_x: Pid<T>,
     /// On `psi_y` (output: the torque of the wheels it drives, N m).
@@ -157,16 +163,16 @@ pub struct BallbotPid<T> {
     /// Optional position loop giving the tilt set-points (else upright).
     pub position: Option<PositionLoop<T>>,
     /// Axis torques to wheel torques.
-    pub mixer: WheelMixer<T>,
+    pub mixer: WheelMixer<T, W>,
 }
 
-impl<T: Real> BallbotPid<T> {
+impl<T: Real, const W: usize> BallbotPid<T, W> {
     /// Tilt and heading loops with the given gains, no position loop.
-    pub fn new(tilt: PidGains<T>, heading: PidGains<T>, mixer: WheelMixer<T>) -> Self {
+    pub fn new(tilt: PidGains<T>, heading: PidGains<T>, mixer: WheelMixer<T, W>) -> Self {
         Self::axes(tilt, tilt, heading, mixer)
     }
 
-    fn axes(tilt_x: PidGains<T>, tilt_y: PidGains<T>, heading: PidGains<T>, mixer: WheelMixer<T>) -> Self {
+    fn axes(tilt_x: PidGains<T>, tilt_y: PidGains<T>, heading: PidGains<T>, mixer: WheelMixer<T, W>) -> Self {
         Self {
             tilt_x: Pid::new(tilt_x),
             tilt_y: Pid::new(tilt_y),
@@ -189,7 +195,7 @@ impl<T: Real> BallbotPid<T> {
     /// `tilt_bandwidth` and `heading_bandwidth` are those `w` (rad/s); the
     /// tilt one should exceed the unstable eigenvalue. No position loop: the
     /// ball drifts. `None` if the mixer cannot be formed.
-    pub fn pole_placement<S: Linearize<T, STATES, INPUTS> + ?Sized>(
+    pub fn pole_placement<S: Linearize<T, STATES, W> + ?Sized>(
         model: &S,
         tilt_bandwidth: T,
         heading_bandwidth: T,
@@ -201,7 +207,12 @@ impl<T: Real> BallbotPid<T> {
             let (a, b) = (plant.stiffness[axis], plant.gain[axis]);
             PidGains::new((three * w * w + a) / b, w * w * w / b, three * w / b)
         };
-        Some(Self::axes(pid(0, tilt_bandwidth), pid(1, tilt_bandwidth), pid(2, heading_bandwidth), mixer))
+        Some(Self::axes(
+            pid(TILT_X, tilt_bandwidth),
+            pid(TILT_Y, tilt_bandwidth),
+            pid(HEADING, heading_bandwidth),
+            mixer,
+        ))
     }
 
     /// Position-holding gains by pole placement: PD tilt loops at a double
@@ -221,7 +232,7 @@ impl<T: Real> BallbotPid<T> {
     /// `position_bandwidth` low: on the default robot the cascade settles
     /// up to 0.7 rad/s with `tilt_bandwidth` 8 rad/s (oscillating from
     /// 1 rad/s), but only up to about 0.2 rad/s with 20 rad/s.
-    pub fn position_hold<S: Linearize<T, STATES, INPUTS> + ?Sized>(
+    pub fn position_hold<S: Linearize<T, STATES, W> + ?Sized>(
         model: &S,
         tilt_bandwidth: T,
         heading_bandwidth: T,
@@ -248,11 +259,11 @@ impl<T: Real> BallbotPid<T> {
                 output_limit: max_lean,
             }
         };
-        pid.tilt_x = Pid::new(pd(0));
-        pid.tilt_y = Pid::new(pd(1));
+        pid.tilt_x = Pid::new(pd(TILT_X));
+        pid.tilt_y = Pid::new(pd(TILT_Y));
         pid.position = Some(PositionLoop {
-            x: Pid::new(outer(1, plant.lean_acceleration[0])),
-            y: Pid::new(outer(0, plant.lean_acceleration[1])),
+            x: Pid::new(outer(TILT_Y, plant.lean_acceleration[0])),
+            y: Pid::new(outer(TILT_X, plant.lean_acceleration[1])),
             target: [T::zero(); 2],
         });
         Some(pid)
@@ -265,19 +276,24 @@ impl<T: Real> BallbotPid<T> {
     }
 }
 
-impl<T: Real> Controller<T, STATES, INPUTS> for BallbotPid<T> {
-    fn update(&mut self, _t: T, dt: T, x: &[T; STATES]) -> [T; INPUTS] {
+impl<T: Real, const W: usize> Controller<T, STATES, W> for BallbotPid<T, W> {
+    fn update(&mut self, _t: T, dt: T, x: &[T; STATES]) -> [T; W] {
+        let along = |i: usize| (x[i], x[rate(i)]);
         let (psi_y_target, psi_x_target) = match &mut self.position {
-            Some(pos) => (
-                pos.x.update_with_rate(pos.target[0], x[0], x[5], dt),
-                pos.y.update_with_rate(pos.target[1], x[1], x[6], dt),
-            ),
+            Some(pos) => {
+                let ((px, vx), (py, vy)) = (along(q::X), along(q::Y));
+                (
+                    pos.x.update_with_rate(pos.target[0], px, vx, dt),
+                    pos.y.update_with_rate(pos.target[1], py, vy, dt),
+                )
+            }
             None => (T::zero(), T::zero()),
         };
+        let ((tx, wx), (ty, wy), (hz, wz)) = (along(q::PSI_X), along(q::PSI_Y), along(q::PSI_Z));
         let axes = [
-            self.tilt_x.update_with_rate(psi_x_target, x[2], x[7], dt),
-            self.tilt_y.update_with_rate(psi_y_target, x[3], x[8], dt),
-            self.heading.update_with_rate(self.heading_target, x[4], x[9], dt),
+            self.tilt_x.update_with_rate(psi_x_target, tx, wx, dt),
+            self.tilt_y.update_with_rate(psi_y_target, ty, wy, dt),
+            self.heading.update_with_rate(self.heading_target, hz, wz, dt),
         ];
         self.mixer.mix(&axes)
     }

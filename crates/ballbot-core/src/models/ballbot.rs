@@ -86,8 +86,54 @@ pub const DEFAULT_WHEELS: usize = 4;
 pub const INPUTS: usize = DEFAULT_WHEELS;
 /// The fewest wheels that can drive both tilts and the heading.
 pub const MIN_WHEELS: usize = 3;
+/// The most wheels [`with_wheel_count!`](crate::with_wheel_count) turns
+/// into a type: the wheel counts a robot chosen at run time may have.
+pub const MAX_WHEELS: usize = 6;
 /// The thesis's wheel azimuths (deg): wheel 1 on +y, 2 on +x, 3 on -y, 4 on -x.
 pub const THESIS_AZIMUTHS_DEG: [f64; DEFAULT_WHEELS] = [90.0, 0.0, 270.0, 180.0];
+
+/// Runs `$body` with `$W` a `const usize` equal to the wheel count `$n`
+/// known only at run time, for every count from [`MIN_WHEELS`] to
+/// [`MAX_WHEELS`]; any other count runs `$other`.
+///
+/// ```
+/// use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
+/// let azimuths = [90.0, 210.0, 330.0];
+/// let rank = with_wheel_count!(azimuths.len(), W => {
+///     let degrees: [f64; W] = core::array::from_fn(|i| azimuths[i]);
+///     let robot: Ballbot<f64, W> =
+///         Ballbot::new(BallbotParams::default().with_wheel_azimuths_deg(degrees)).unwrap();
+///     robot.params().wheel_azimuths.len()
+/// }, else 0);
+/// assert_eq!(rank, 3);
+/// ```
+#[macro_export]
+macro_rules! with_wheel_count {
+    ($n:expr, $W:ident => $body:expr, else $other:expr) => {
+        match $n {
+            3 => {
+                const $W: usize = 3;
+                $body
+            }
+            4 => {
+                const $W: usize = 4;
+                $body
+            }
+            5 => {
+                const $W: usize = 5;
+                $body
+            }
+            6 => {
+                const $W: usize = 6;
+                $body
+            }
+            _ => $other,
+        }
+    };
+}
+
+// The macro's arms are the counts from MIN_WHEELS to MAX_WHEELS.
+const _: () = assert!(MIN_WHEELS == 3 && MAX_WHEELS == 6);
 
 /// Indices of the generalised coordinates in `q` (and in the state `x`).
 pub mod q {
