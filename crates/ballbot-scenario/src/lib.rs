@@ -17,10 +17,12 @@ pub mod error;
 pub mod log;
 pub mod model;
 pub mod output;
+pub mod robot;
 pub mod run;
 pub mod scene;
 pub mod spec;
 
 pub use error::{Location, RunError, ScenarioError};
+pub use robot::{Robot, RobotError};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};
 pub use spec::{design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, Scenario, Weights};
