@@ -36,8 +36,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ballbot_core::control::Linearize;
-use ballbot_core::{Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
+use ballbot_core::models::ballbot::STATES;
+use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
 use ballbot_scenario::output::check_output;
+use ballbot_scenario::robot::{self, Robot};
+use ballbot_scenario::spec::TILT_HEADING;
 use ballbot_scenario::{
     design_lqr, run, LqrStates, RunError, RunOptions, RunOutcome, RunSummary, Scenario, Weights,
 };
@@ -58,7 +61,8 @@ Exit codes:
   130  interrupted by SIGINT       } complete up to that point
   143  interrupted by SIGTERM      }";
 
-/// Simulate a four-omniwheel ballbot from scenario files.
+/// Simulate omniwheel ballbots (the robots of `ballbot robots`, or your own
+/// robot file) from scenario files.
 ///
 /// With no command, runs the default scenario (scenarios/lqr.toml).
 #[derive(Parser)]
@@ -87,6 +91,12 @@ enum Command {
     },
     /// Print the ballbot's LQR gain for weights Q and R.
     Lqr(LqrArgs),
+    /// List the shipped robots: wheels, azimuths, unstable tilt eigenvalue.
+    Robots {
+        /// Print the list as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Plot a log's coordinates and wheel torques over time (SVG or PNG).
     Plot {
         /// An MCAP log written by `ballbot run`.
@@ -133,6 +143,10 @@ struct LqrArgs {
     /// The model to design for.
     #[arg(long, value_enum, default_value = "ballbot")]
     model: ModelArg,
+    /// The ballbot's robot: a shipped name (`ballbot robots`) or the path of
+    /// a robot file (default: thesis).
+    #[arg(long)]
+    robot: Option<String>,
     /// Which states the regulator weighs.
     #[arg(long, value_enum, default_value = "tilt-heading")]
     states: StatesArg,
@@ -223,6 +237,7 @@ fn main() -> ExitCode {
         Some(Command::List { dir }) => list(&dir.unwrap_or_else(scenario_dir)),
         Some(Command::Check { files }) => check(&files),
         Some(Command::Lqr(args)) => lqr_command(&args),
+        Some(Command::Robots { json }) => robots_command(json),
         Some(Command::Plot { log, output }) => match plot::plot(&log, &output) {
             Ok(()) => {
                 outln!("wrote {}", output.display());
@@ -390,50 +405,120 @@ fn overrides(names: &[&str], values: &mut [f64], params: &[(String, f64)]) -> Re
     Ok(())
 }
 
-fn lqr_command(args: &LqrArgs) -> ExitCode {
-    let built: Result<Box<dyn Linearize<f64, 10, 4>>, String> = match args.model {
-        ModelArg::Ballbot => {
-            let mut v = BallbotParams::<f64>::default().to_array();
-            overrides(&BallbotParams::<f64>::NAMES, &mut v, &args.params).and_then(|()| {
-                Ballbot::new(BallbotParams::from_array(&v))
-                    .map(|m| Box::new(m) as _)
-                    .map_err(|e| e.to_string())
-            })
-        }
-        ModelArg::Thesis => {
-            let mut v = ThesisParams::<f64>::default().to_array();
-            overrides(&ThesisParams::<f64>::NAMES, &mut v, &args.params).and_then(|()| {
-                ThesisBallbot::new(ThesisParams::from_array(&v))
-                    .map(|m| Box::new(m) as _)
-                    .map_err(|e| e.to_string())
-            })
-        }
+/// `ballbot robots`: every shipped robot in an aligned table, or as JSON.
+fn robots_command(json: bool) -> ExitCode {
+    let robots = robot::shipped();
+    let azimuths = |r: &Robot| {
+        let deg: Vec<String> = r.azimuths_deg().iter().map(|d| format!("{d}")).collect();
+        deg.join(", ")
     };
-    let model = match built {
-        Ok(m) => m,
-        Err(e) => return fail(exit::USAGE, e),
+    if json {
+        let list: Vec<_> = robots
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "name": r.name,
+                    "wheels": r.wheels(),
+                    "azimuths_deg": r.azimuths_deg(),
+                    "zenith_deg": r.zenith_deg(),
+                    "unstable_eigenvalue": r.unstable_eigenvalue(),
+                    "torque_limit": r.torque_limit,
+                    "description": r.description,
+                    "source": r.source,
+                })
+            })
+            .collect();
+        outln!("{}", serde_json::Value::Array(list));
+        return ExitCode::SUCCESS;
+    }
+    let header = ["name", "wheels", "azimuths (deg)", "unstable (rad/s)", "description"];
+    let rows: Vec<[String; 5]> = robots
+        .iter()
+        .map(|r| {
+            [
+                r.name.clone(),
+                r.wheels().to_string(),
+                azimuths(r),
+                format!("{:.4}", r.unstable_eigenvalue()),
+                r.description.clone(),
+            ]
+        })
+        .collect();
+    let width =
+        |i: usize| rows.iter().map(|r| r[i].chars().count()).chain([header[i].len()]).max().unwrap_or(0);
+    let widths: Vec<usize> = (0..header.len() - 1).map(width).collect();
+    let line = |cells: [&str; 5]| {
+        let mut text = String::new();
+        for (cell, w) in cells.iter().zip(&widths) {
+            text.push_str(&format!("{cell:<w$}  "));
+        }
+        text.push_str(cells[4]);
+        outln!("{text}");
     };
+    line(header);
+    for r in &rows {
+        line([&r[0], &r[1], &r[2], &r[3], &r[4]]);
+    }
+    ExitCode::SUCCESS
+}
+
+/// The LQR gain (one row per wheel) of `model` for the command's weights.
+fn design<const W: usize>(
+    model: &dyn Linearize<f64, STATES, W>,
+    args: &LqrArgs,
+) -> Result<Vec<[f64; STATES]>, String> {
     let (states, n) = match args.states {
-        StatesArg::Full => (LqrStates::Full, 10),
-        StatesArg::TiltHeading => (LqrStates::TiltHeading, 6),
+        StatesArg::Full => (LqrStates::Full, STATES),
+        StatesArg::TiltHeading => (LqrStates::TiltHeading, TILT_HEADING.len()),
     };
     let q = Weights::Diagonal(args.q.clone().unwrap_or_else(|| vec![1.0; n]));
-    let r = Weights::Diagonal(args.r.clone().unwrap_or_else(|| vec![1.0; 4]));
+    let r = Weights::Diagonal(args.r.clone().unwrap_or_else(|| vec![1.0; W]));
     let period = match args.rate {
         Some(hz) if hz.is_finite() && hz > 0.0 => Some(1.0 / hz),
-        Some(hz) => return fail(exit::USAGE, format!("--rate {hz}: expected a positive rate in Hz")),
+        Some(hz) => return Err(format!("--rate {hz}: expected a positive rate in Hz")),
         None => None,
     };
-    let gain = match design_lqr(&*model, states, &q, &r, &[0.0; 10], period) {
+    design_lqr(model, states, &q, &r, &[0.0; STATES], period).map(|k| k.to_vec()).map_err(|e| e.to_string())
+}
+
+/// The gain for the command's model: the robot (with overrides) or the thesis's model.
+fn lqr_gain(args: &LqrArgs) -> Result<Vec<[f64; STATES]>, String> {
+    match args.model {
+        ModelArg::Ballbot => {
+            let mut robot = robot::load(args.robot.as_deref().unwrap_or(robot::DEFAULT), Path::new(""))
+                .map_err(|e| format!("--robot: {e}"))?;
+            overrides(&BallbotParams::<f64>::NAMES, &mut robot.scalars, &args.params)?;
+            with_wheel_count!(robot.wheels(), W => {
+                let model = robot.params::<W>().map_err(|e| e.message).and_then(|p| Ballbot::new(p).map_err(|e| e.to_string()))?;
+                design(&model, args)
+            }, else Err(format!("the robot has {} wheels", robot.wheels())))
+        }
+        ModelArg::Thesis => {
+            if args.robot.is_some() {
+                return Err(
+                    "--robot chooses the ballbot's robot; --model thesis has its own parameters".into()
+                );
+            }
+            let mut v = ThesisParams::<f64>::default().to_array();
+            overrides(&ThesisParams::<f64>::NAMES, &mut v, &args.params)?;
+            let model = ThesisBallbot::new(ThesisParams::from_array(&v)).map_err(|e| e.to_string())?;
+            design(&model, args)
+        }
+    }
+}
+
+fn lqr_command(args: &LqrArgs) -> ExitCode {
+    let gain = match lqr_gain(args) {
         Ok(k) => k,
         Err(e) => return fail(exit::USAGE, e),
     };
     let names =
         ["x", "y", "psi_x", "psi_y", "psi_z", "x_dot", "y_dot", "psi_x_dot", "psi_y_dot", "psi_z_dot"];
     if args.json {
+        let inputs: Vec<String> = (1..=gain.len()).map(|i| format!("tau_{i}")).collect();
         let doc = serde_json::json!({
             "states": names,
-            "inputs": ["tau_1", "tau_2", "tau_3", "tau_4"],
+            "inputs": inputs,
             "gain": gain,
             "law": "u = -K x",
             "discrete_rate_hz": args.rate,

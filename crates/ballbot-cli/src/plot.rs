@@ -62,7 +62,8 @@ fn read(log: &Path) -> Result<[Panel; 3], PlotError> {
     let bad = |what: String| PlotError::BadInput(format!("{}: {what}", log.display()));
     let mut position = Panel::new("ball position", "m", &["x", "y"]);
     let mut angles = Panel::new("body angles", "rad", &["psi_x", "psi_y", "psi_z"]);
-    let mut torques = Panel::new("wheel torques", "N m", &["tau_1", "tau_2", "tau_3", "tau_4"]);
+    // One series per wheel, as many as the log's robot has.
+    let mut torques = Panel::new("wheel torques", "N m", &[]);
     for message in Messages::new(&bytes) {
         let message = message.map_err(|e| bad(format!("corrupt or truncated MCAP log: {e}")))?;
         let topic = message.channel.topic.as_str();
@@ -82,6 +83,17 @@ fn read(log: &Path) -> Result<[Panel; 3], PlotError> {
                 s.points.push((t, num(&v["q"][&s.label])?));
             }
         } else {
+            let wheels = v["applied"].as_array().map_or(0, Vec::len);
+            if torques.series.is_empty() {
+                torques.series =
+                    (1..=wheels).map(|i| Series { label: format!("tau_{i}"), points: vec![] }).collect();
+            }
+            if wheels == 0 || wheels != torques.series.len() {
+                return Err(bad(format!(
+                    "corrupt log: a {topic} message has {wheels} applied torques, the first had {}",
+                    torques.series.len()
+                )));
+            }
             for (i, s) in torques.series.iter_mut().enumerate() {
                 s.points.push((t, num(&v["applied"][i])?));
             }
@@ -124,8 +136,14 @@ where
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
-    let colors =
-        [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(23, 190, 207),
+    ];
     for (area, panel) in root.split_evenly((3, 1)).iter().zip(panels) {
         let ((t0, t1), (y0, y1)) = panel.axes;
         let mut chart = ChartBuilder::on(area)

@@ -2,7 +2,7 @@
 //! when it counts as settled, and the disturbances it can take.
 
 use ballbot_core::control::Controller;
-use ballbot_core::models::ballbot::{Pushed, INPUTS, STATES};
+use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES};
 use ballbot_core::models::cart::{self, Cart, CartState};
 use ballbot_core::sim::{BodyTilt, Outcome, Sample, Simulation};
 use ballbot_core::{Ballbot, Dynamics, ThesisBallbot};
@@ -18,7 +18,7 @@ pub const SETTLED: f64 = 1e-3;
 /// `M` inputs.
 pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + BodyTilt<f64, N> {
     /// The state channel's topic, schema name and JSON Schema.
-    fn state_channel(&self) -> (&'static str, &'static str, &'static str);
+    fn state_channel(&self) -> (&'static str, &'static str, String);
     /// The state message at time `t` (s).
     fn state_message(&self, t: f64, x: &[f64; N]) -> Value;
     /// The display state for the 3-D scene, at rest.
@@ -57,43 +57,47 @@ pub fn named(names: &[&str], v: &[f64]) -> Value {
     names.iter().zip(v).map(|(n, x)| ((*n).to_owned(), json!(x))).collect::<serde_json::Map<_, _>>().into()
 }
 
-const BALLBOT_Q: [&str; 5] = ["x", "y", "psi_x", "psi_y", "psi_z"];
+const BALLBOT_Q: [&str; DOF] = ["x", "y", "psi_x", "psi_y", "psi_z"];
 
 /// Settled when both tilts are within [`SETTLED`] of zero and the heading
 /// of its target.
 pub fn balanced(x: &[f64; STATES], heading: f64) -> bool {
-    x[2].abs() < SETTLED && x[3].abs() < SETTLED && (x[4] - heading).abs() < SETTLED
+    x[q::PSI_X].abs() < SETTLED && x[q::PSI_Y].abs() < SETTLED && (x[q::PSI_Z] - heading).abs() < SETTLED
 }
 
-const BALLBOT_STATE: (&str, &str, &str) =
-    ("/ballbot/state", "ballbot.State", include_str!("../schemas/ballbot.State.json"));
+/// The `ballbot.State` channel of a robot with `wheels` wheels: its schema
+/// holds `wheel_speeds` to that length.
+fn ballbot_state_channel(wheels: usize) -> (&'static str, &'static str, String) {
+    let mut schema: Value = serde_json::from_str(include_str!("../schemas/ballbot.State.json"))
+        .expect("the ballbot.State schema is JSON");
+    let speeds = &mut schema["properties"]["wheel_speeds"];
+    speeds["minItems"] = json!(wheels);
+    speeds["maxItems"] = json!(wheels);
+    speeds["description"] =
+        json!(format!("Wheel spin rates relative to the body, wheels 1 to {wheels} (rad/s)"));
+    ("/ballbot/state", "ballbot.State", schema.to_string())
+}
 
 /// The `ballbot.State` message, shared by the physical and the thesis model.
-fn ballbot_state(
-    t: f64,
-    x: &[f64; STATES],
-    tilt: f64,
-    wheel_speeds: [f64; INPUTS],
-    energy: (f64, f64),
-) -> Value {
+fn ballbot_state(t: f64, x: &[f64; STATES], tilt: f64, wheel_speeds: &[f64], energy: (f64, f64)) -> Value {
     let (kinetic, potential) = energy;
     json!({
         "t": t,
-        "q": named(&BALLBOT_Q, &x[..5]),
-        "q_dot": named(&BALLBOT_Q, &x[5..]),
+        "q": named(&BALLBOT_Q, &x[..DOF]),
+        "q_dot": named(&BALLBOT_Q, &x[rate(0)..]),
         "tilt_deg": tilt.to_degrees(),
         "wheel_speeds": wheel_speeds,
         "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
     })
 }
 
-impl LoggedModel<STATES, INPUTS> for Ballbot<f64> {
-    fn state_channel(&self) -> (&'static str, &'static str, &'static str) {
-        BALLBOT_STATE
+impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
+    fn state_channel(&self) -> (&'static str, &'static str, String) {
+        ballbot_state_channel(W)
     }
 
     fn state_message(&self, t: f64, x: &[f64; STATES]) -> Value {
-        ballbot_state(t, x, self.tilt(x), self.wheel_speeds(x), self.energy(x))
+        ballbot_state(t, x, self.tilt(x), &self.wheel_speeds(x), self.energy(x))
     }
 
     fn scene(&self) -> Box<dyn Scene<STATES> + '_> {
@@ -105,12 +109,12 @@ impl LoggedModel<STATES, INPUTS> for Ballbot<f64> {
     }
 
     fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
-        [x[0], x[1]]
+        [x[q::X], x[q::Y]]
     }
 
     fn apply_impulse(&self, x: &mut [f64; STATES], impulse: &[f64; 3]) -> bool {
         let jump = self.velocity_jump_at_com(x, impulse);
-        for (v, j) in x[5..].iter_mut().zip(jump) {
+        for (v, j) in x[rate(0)..].iter_mut().zip(jump) {
             *v += j;
         }
         true
@@ -118,23 +122,23 @@ impl LoggedModel<STATES, INPUTS> for Ballbot<f64> {
 
     fn step_pushed(
         &self,
-        sim: &mut Simulation<f64, STATES, INPUTS>,
-        controller: &mut dyn Controller<f64, STATES, INPUTS>,
+        sim: &mut Simulation<f64, STATES, W>,
+        controller: &mut dyn Controller<f64, STATES, W>,
         force: [f64; 3],
         stop: &mut dyn FnMut() -> bool,
-    ) -> Result<Option<Sample<f64, STATES, INPUTS>>, Outcome<f64>> {
+    ) -> Result<Option<Sample<f64, STATES, W>>, Outcome<f64>> {
         sim.step_or_stop(&Pushed { model: self, force }, controller, stop)
     }
 }
 
 impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
-    fn state_channel(&self) -> (&'static str, &'static str, &'static str) {
-        BALLBOT_STATE
+    fn state_channel(&self) -> (&'static str, &'static str, String) {
+        ballbot_state_channel(INPUTS)
     }
 
     /// Energy as the thesis's model defines it (its `H_i` and its gravity term).
     fn state_message(&self, t: f64, x: &[f64; STATES]) -> Value {
-        ballbot_state(t, x, self.tilt(x), self.wheel_speeds(x), self.energy(x))
+        ballbot_state(t, x, self.tilt(x), &self.wheel_speeds(x), self.energy(x))
     }
 
     fn scene(&self) -> Box<dyn Scene<STATES> + '_> {
@@ -146,15 +150,15 @@ impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
     }
 
     fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
-        [x[0], x[1]]
+        [x[q::X], x[q::Y]]
     }
 }
 
 const CART_Q: [&str; 3] = ["alpha", "x", "y"];
 
 impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
-    fn state_channel(&self) -> (&'static str, &'static str, &'static str) {
-        ("/cart/state", "cart.State", include_str!("../schemas/cart.State.json"))
+    fn state_channel(&self) -> (&'static str, &'static str, String) {
+        ("/cart/state", "cart.State", include_str!("../schemas/cart.State.json").to_owned())
     }
 
     fn state_message(&self, t: f64, x: &[f64; cart::STATES]) -> Value {

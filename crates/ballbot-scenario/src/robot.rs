@@ -35,6 +35,10 @@ use crate::error::{short_numbers, Location};
 
 include!(concat!(env!("OUT_DIR"), "/robots.rs"));
 
+/// The robot of a scenario that names none: the thesis's four-wheel robot
+/// (`BallbotParams::default`).
+pub const DEFAULT: &str = "thesis";
+
 /// The parameter that a robot file gives as `[wheels].zenith_deg` (degrees)
 /// rather than under `[params]`.
 const ZENITH: &str = "contact_zenith";
@@ -258,7 +262,7 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
         azimuths: azimuths_deg.iter().map(|d| d.get_ref().to_radians()).collect(),
         torque_limit: torque,
     };
-    robot.model_check().map_err(|e| {
+    robot.check().map_err(|e| {
         let (span, message) = match (e.field, e.wheel) {
             ("wheel_azimuths", Some(i)) => (
                 azimuths_deg.get(i - 1).map(Spanned::span),
@@ -303,8 +307,10 @@ impl Robot {
         Ok(p)
     }
 
-    /// Builds the model: validated parameters whose model is finite at rest.
-    fn model_check(&self) -> Result<(), ParamError> {
+    /// Checks that the robot builds a model: valid parameters
+    /// ([`BallbotParams::validate`]) whose model is finite at rest; the
+    /// error names the parameter (and the wheel).
+    pub fn check(&self) -> Result<(), ParamError> {
         with_wheel_count!(self.wheels(), W => {
             let azimuths: [f64; W] = core::array::from_fn(|i| self.azimuths[i]);
             Ballbot::new(BallbotParams::from_parts(&self.scalars, azimuths)).map(|_| ())
@@ -334,9 +340,16 @@ impl Robot {
         }, else f64::NAN)
     }
 
-    /// The wheel azimuths in degrees.
+    /// The contact zenith `theta_c` (deg).
+    pub fn zenith_deg(&self) -> f64 {
+        let i = BallbotParams::<f64>::NAMES.iter().position(|n| *n == ZENITH);
+        i.map_or(f64::NAN, |i| self.scalars[i].to_degrees())
+    }
+
+    /// The wheel azimuths in degrees, rounded to 1e-9 deg (which undoes the
+    /// rounding of the conversion to radians: 120, not 119.99999999999999).
     pub fn azimuths_deg(&self) -> Vec<f64> {
-        self.azimuths.iter().map(|a| a.to_degrees()).collect()
+        self.azimuths.iter().map(|a| (a.to_degrees() * 1e9).round() / 1e9).collect()
     }
 }
 

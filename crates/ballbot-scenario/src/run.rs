@@ -7,10 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use ballbot_core::control::{Controller, StateFeedback};
 use ballbot_core::display::Num;
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::STATES;
 use ballbot_core::models::cart::{self, Cart};
 use ballbot_core::sim::{Outcome, Sample, Simulation};
-use ballbot_core::{Ballbot, ThesisBallbot};
+use ballbot_core::{with_wheel_count, Ballbot, ThesisBallbot};
 use serde_json::{json, Value};
 
 use crate::error::RunError;
@@ -126,7 +126,7 @@ impl<const N: usize, const M: usize> Logged<N, M> for Schedule<M> {
     }
 }
 
-impl Logged<STATES, INPUTS> for ballbot_core::control::BallbotPid<f64> {
+impl<const W: usize> Logged<STATES, W> for ballbot_core::control::BallbotPid<f64, W> {
     fn terms(&self, _x: &[f64; STATES]) -> Value {
         let [tx, ty, h] = self.axis_terms();
         json!({ "psi_x_pid": tx, "psi_y_pid": ty, "psi_z_pid": h })
@@ -164,11 +164,13 @@ fn open_loop<const N: usize, const M: usize>(
     Ok(Box::new(Schedule(steps)))
 }
 
-fn ballbot_controller(spec: &ControllerSpec) -> Result<Box<dyn Logged<STATES, INPUTS>>, RunError> {
+fn ballbot_controller<const W: usize>(spec: &ControllerSpec) -> Result<Box<dyn Logged<STATES, W>>, RunError> {
+    let rows = |n: usize| RunError::Invalid(format!("the controller drives {n} wheels: expected {W}"));
     match spec {
-        ControllerSpec::Pid(p) => Ok(p.clone()),
+        ControllerSpec::Pid(p) => Ok(Box::new(p.build::<W>().ok_or_else(|| rows(p.mixer.len()))?)),
         ControllerSpec::Lqr { gain, target } => {
-            Ok(Box::new(StateFeedback::new(**gain).with_reference(*target)))
+            let gain = <[[f64; STATES]; W]>::try_from(gain.as_slice()).map_err(|_| rows(gain.len()))?;
+            Ok(Box::new(StateFeedback::new(gain).with_reference(*target)))
         }
         ControllerSpec::None | ControllerSpec::TorqueSchedule(_) => open_loop(spec),
     }
@@ -266,6 +268,8 @@ fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
         ("description".to_owned(), sc.description.clone()),
         ("model".to_owned(), format!("{:?}", sc.model.kind()).to_lowercase()),
         ("parameters".to_owned(), Value::Object(params).to_string()),
+        ("robot".to_owned(), robot_name(&sc.model)),
+        ("wheel_azimuths_deg".to_owned(), wheel_azimuths_deg(&sc.model).to_string()),
         ("ballbot_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
         (
             "time".to_owned(),
@@ -274,22 +278,40 @@ fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
     ])
 }
 
+/// The robot a log's metadata names: the ballbot's robot, else the model kind.
+fn robot_name(model: &ModelSpec) -> String {
+    match model {
+        ModelSpec::Ballbot(robot) => robot.name.clone(),
+        ModelSpec::Thesis(_) | ModelSpec::Cart(..) => format!("{:?}", model.kind()).to_lowercase(),
+    }
+}
+
+/// The wheel azimuths (deg) of a ballbot, from +x toward +y; `[]` for the cart.
+fn wheel_azimuths_deg(model: &ModelSpec) -> Value {
+    match model {
+        ModelSpec::Ballbot(robot) => json!(robot.azimuths_deg()),
+        ModelSpec::Thesis(_) => json!(ballbot_core::models::ballbot::THESIS_AZIMUTHS_DEG),
+        ModelSpec::Cart(..) => json!([]),
+    }
+}
+
 /// Runs `scenario`. Errors when the log cannot be written, or when the
 /// scenario was changed after reading into settings that cannot run
 /// (nothing is written then); how the simulation ended is in the summary.
 pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunSummary, RunError> {
     let invalid = |e: ballbot_core::ParamError| RunError::Invalid(e.to_string());
-    match scenario.model {
-        ModelSpec::Ballbot(p) => {
-            let model = Ballbot::new(p).map_err(invalid)?;
-            run_model(&model, ballbot_controller(&scenario.controller)?, scenario, options)
-        }
+    match &scenario.model {
+        ModelSpec::Ballbot(robot) => with_wheel_count!(robot.wheels(), W => {
+            let params = robot.params::<W>().map_err(|e| RunError::Invalid(e.to_string()))?;
+            let model = Ballbot::new(params).map_err(invalid)?;
+            run_model(&model, ballbot_controller::<W>(&scenario.controller)?, scenario, options)
+        }, else Err(RunError::Invalid(format!("the robot has {} wheels: expected 3 to 6", robot.wheels())))),
         ModelSpec::Thesis(p) => {
-            let model = ThesisBallbot::new(p).map_err(invalid)?;
+            let model = ThesisBallbot::new(*p).map_err(invalid)?;
             run_model(&model, ballbot_controller(&scenario.controller)?, scenario, options)
         }
         ModelSpec::Cart(p, contact) => {
-            let model = Cart::new(p, contact).map_err(invalid)?;
+            let model = Cart::new(*p, *contact).map_err(invalid)?;
             let ctrl = open_loop::<{ cart::STATES }, { cart::INPUTS }>(&scenario.controller)?;
             run_model(&model, ctrl, scenario, options)
         }
@@ -309,7 +331,8 @@ fn run_model<P: LoggedModel<N, M>, const N: usize, const M: usize>(
         Simulation::new(scenario.closed_loop::<M>(), x0).map_err(|e| RunError::Invalid(e.to_string()))?;
     let log = match options.log {
         Some(path) => {
-            Some(Log::create(path, model.state_channel(), metadata(scenario), options.fail_log_after)?)
+            let (topic, name, schema) = model.state_channel();
+            Some(Log::create(path, (topic, name, &schema), metadata(scenario), options.fail_log_after)?)
         }
         None => None,
     };

@@ -2,12 +2,13 @@
 //!
 //! Ballbot frames: `world` (floor, z up) -> `ball` (ball centre, turning
 //! with the ball) and `world` -> `body` (ball centre, body orientation) ->
-//! `wheel_1..4` (wheel centre, z along the axle, turning with the wheel).
+//! `wheel_1..W` (wheel centre, z along the axle, turning with the wheel),
+//! one per wheel of the robot at its azimuth and contact zenith.
 //! Cart frames: `world` -> `cart` (axle centre, heading) -> `wheel_1`
 //! (right), `wheel_2` (left). The ball's orientation and the wheel angles do
 //! not enter the dynamics; the scenes integrate them from their rates.
 
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::{q, rate, INPUTS, STATES, THESIS_AZIMUTHS_DEG};
 use ballbot_core::models::cart::{self, Cart, CartParams};
 use ballbot_core::{Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
 use serde_json::{json, Value};
@@ -51,20 +52,16 @@ pub fn axis_angle(axis: [f64; 3], angle: f64) -> Quat {
 
 /// The body orientation `R = Rx(psi_x) Ry(psi_y) Rz(psi_z)`.
 pub fn body_orientation(x: &[f64; STATES]) -> Quat {
-    let qx = axis_angle([1.0, 0.0, 0.0], x[2]);
-    let qy = axis_angle([0.0, 1.0, 0.0], x[3]);
-    let qz = axis_angle([0.0, 0.0, 1.0], x[4]);
+    let qx = axis_angle([1.0, 0.0, 0.0], x[q::PSI_X]);
+    let qy = axis_angle([0.0, 1.0, 0.0], x[q::PSI_Y]);
+    let qz = axis_angle([0.0, 0.0, 1.0], x[q::PSI_Z]);
     quat_mul(&quat_mul(&qx, &qy), &qz)
 }
 
-/// Wheel azimuths in the body frame (rad): wheel 1 on +y, 2 on +x, 3 on -y, 4 on -x.
-const AZIMUTHS: [f64; INPUTS] =
-    [core::f64::consts::FRAC_PI_2, 0.0, 3.0 * core::f64::consts::FRAC_PI_2, core::f64::consts::PI];
-
-/// Wheel centre `c_i` and axle `a_i` in the body frame.
-fn wheel_geometry(g: &BallbotGeometry, i: usize) -> ([f64; 3], [f64; 3]) {
+/// Wheel centre `c_i` and axle `a_i` of wheel `i` (from 0) in the body frame.
+fn wheel_geometry<const W: usize>(g: &BallbotGeometry<W>, i: usize) -> ([f64; 3], [f64; 3]) {
     let (s, c) = g.contact_zenith.sin_cos();
-    let (sb, cb) = AZIMUTHS[i].sin_cos();
+    let (sb, cb) = g.wheel_azimuths[i].sin_cos();
     let d = g.ball_radius + g.wheel_radius;
     ([d * s * cb, d * s * sb, d * c], [c * cb, c * sb, -s])
 }
@@ -89,9 +86,11 @@ fn turn(w: [f64; 3], dt: f64) -> Quat {
 }
 
 /// What the scene draws of a ballbot (m, rad): the body as a cylinder,
-/// the wheels as discs.
+/// its `W` wheels as discs.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BallbotGeometry {
+pub struct BallbotGeometry<const W: usize> {
+    /// Wheel azimuths in the body's x-y plane, from +x toward +y.
+    pub wheel_azimuths: [f64; W],
     /// Ball radius.
     pub ball_radius: f64,
     /// Omniwheel radius.
@@ -108,15 +107,16 @@ pub struct BallbotGeometry {
     pub body_length: f64,
 }
 
-impl BallbotGeometry {
+impl<const W: usize> BallbotGeometry<W> {
     /// The physical model's shapes, from its inertias: the solid cylinder
     /// (`I_z = m r^2 / 2`, `I_x = m (3 r^2 + L^2) / 12`) and discs
     /// (`J_wt = m (3 r^2 + w^2) / 12`) that have them.
-    pub fn of(p: &BallbotParams<f64>) -> Self {
+    pub fn of(p: &BallbotParams<f64, W>) -> Self {
         let r2 = 2.0 * p.body_inertia_z / p.body_mass;
         let l2 = 12.0 * p.body_inertia_x / p.body_mass - 3.0 * r2;
         let w2 = 12.0 * p.wheel_transverse_inertia / p.wheel_mass - 3.0 * p.wheel_radius * p.wheel_radius;
         Self {
+            wheel_azimuths: p.wheel_azimuths,
             ball_radius: p.ball_radius,
             wheel_radius: p.wheel_radius,
             wheel_width: w2.max((0.2 * p.wheel_radius).powi(2)).sqrt(),
@@ -126,11 +126,15 @@ impl BallbotGeometry {
             body_length: l2.max((0.2 * p.body_com_height).powi(2)).sqrt(),
         }
     }
+}
 
+impl BallbotGeometry<INPUTS> {
     /// The thesis model's shapes, from its own dimensions (motor tilt
-    /// `alpha` puts the wheels at the zenith `alpha - 90 deg`).
+    /// `alpha` puts the wheels at the zenith `alpha - 90 deg`), its wheels
+    /// at the thesis's azimuths.
     pub fn of_thesis(p: &ThesisParams<f64>) -> Self {
         Self {
+            wheel_azimuths: THESIS_AZIMUTHS_DEG.map(f64::to_radians),
             ball_radius: p.ball_radius,
             wheel_radius: p.wheel_radius,
             wheel_width: p.wheel_width,
@@ -142,29 +146,29 @@ impl BallbotGeometry {
     }
 }
 
-/// The rates a ballbot scene integrates.
-pub trait BallbotKinematics {
+/// The rates a ballbot scene with `W` wheels integrates.
+pub trait BallbotKinematics<const W: usize> {
     /// Ball angular velocity in the world frame (rad/s).
     fn ball_angular_velocity(&self, x: &[f64; STATES]) -> [f64; 3];
     /// Wheel spin rates relative to the body (rad/s).
-    fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; INPUTS];
+    fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; W];
 }
 
-impl BallbotKinematics for Ballbot<f64> {
+impl<const W: usize> BallbotKinematics<W> for Ballbot<f64, W> {
     fn ball_angular_velocity(&self, x: &[f64; STATES]) -> [f64; 3] {
         Ballbot::ball_angular_velocity(self, x)
     }
-    fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; INPUTS] {
+    fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; W] {
         Ballbot::wheel_speeds(self, x)
     }
 }
 
-impl BallbotKinematics for ThesisBallbot<f64> {
+impl BallbotKinematics<INPUTS> for ThesisBallbot<f64> {
     /// Rolling without slip or spin (the thesis's own reading swaps the
     /// axes, which moves nothing in its equations; the display rolls right).
     fn ball_angular_velocity(&self, x: &[f64; STATES]) -> [f64; 3] {
         let r = self.params().ball_radius;
-        [-x[6] / r, x[5] / r, 0.0]
+        [-x[rate(q::Y)] / r, x[rate(q::X)] / r, 0.0]
     }
     fn wheel_speeds(&self, x: &[f64; STATES]) -> [f64; INPUTS] {
         ThesisBallbot::wheel_speeds(self, x)
@@ -218,12 +222,12 @@ fn entity(
     })
 }
 
-/// A ballbot's display state: ball orientation and wheel angles.
-pub struct BallbotScene<'a> {
-    model: &'a dyn BallbotKinematics,
-    geometry: BallbotGeometry,
+/// A ballbot's display state: ball orientation and the angles of its `W` wheels.
+pub struct BallbotScene<'a, const W: usize> {
+    model: &'a dyn BallbotKinematics<W>,
+    geometry: BallbotGeometry<W>,
     ball: Quat,
-    wheel_angles: [f64; INPUTS],
+    wheel_angles: [f64; W],
 }
 
 /// Adds the mean of two rates times `dt` to each angle, modulo a turn.
@@ -233,14 +237,14 @@ fn integrate_angles<const K: usize>(angles: &mut [f64; K], r0: &[f64; K], r1: &[
     }
 }
 
-impl<'a> BallbotScene<'a> {
+impl<'a, const W: usize> BallbotScene<'a, W> {
     /// At rest: ball and wheels unturned.
-    pub fn new(model: &'a dyn BallbotKinematics, geometry: BallbotGeometry) -> Self {
-        Self { model, geometry, ball: IDENTITY, wheel_angles: [0.0; INPUTS] }
+    pub fn new(model: &'a dyn BallbotKinematics<W>, geometry: BallbotGeometry<W>) -> Self {
+        Self { model, geometry, ball: IDENTITY, wheel_angles: [0.0; W] }
     }
 }
 
-impl Scene<STATES> for BallbotScene<'_> {
+impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
     fn advance(&mut self, x0: &[f64; STATES], x1: &[f64; STATES], dt: f64) {
         let (w0, w1) = (self.model.ball_angular_velocity(x0), self.model.ball_angular_velocity(x1));
         let w = core::array::from_fn(|i| 0.5 * (w0[i] + w1[i]));
@@ -258,12 +262,12 @@ impl Scene<STATES> for BallbotScene<'_> {
     }
 
     fn transforms(&self, t: f64, x: &[f64; STATES]) -> Vec<Value> {
-        let centre = [x[0], x[1], self.geometry.ball_radius];
+        let centre = [x[q::X], x[q::Y], self.geometry.ball_radius];
         let mut out = vec![
             transform(t, "world", "ball", centre, self.ball),
             transform(t, "world", "body", centre, body_orientation(x)),
         ];
-        for i in 0..INPUTS {
+        for i in 0..W {
             let (c, a) = wheel_geometry(&self.geometry, i);
             let spin = axis_angle([0.0, 0.0, 1.0], self.wheel_angles[i]);
             out.push(transform(t, "body", &format!("wheel_{}", i + 1), c, quat_mul(&z_to(a), &spin)));
@@ -302,7 +306,7 @@ impl Scene<STATES> for BallbotScene<'_> {
                 vec![],
             ),
         ];
-        for i in 0..INPUTS {
+        for i in 0..W {
             let frame = format!("wheel_{}", i + 1);
             entities.push(entity(
                 t,

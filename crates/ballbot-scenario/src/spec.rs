@@ -18,18 +18,20 @@ use ballbot_core::control::{
 use ballbot_core::display::Num;
 use ballbot_core::integrate::Dopri5Options;
 use ballbot_core::linalg::Mat;
-use ballbot_core::models::ballbot::{ParamError, INPUTS, STATES};
+use ballbot_core::models::ballbot::{q as coord, rate, ParamError, DOF, INPUTS, STATES};
 use ballbot_core::models::cart::{self, CartParams, CartState, ContactModel};
 use ballbot_core::sim::BodyTilt;
 use ballbot_core::sim::{ClosedLoop, PlantIntegrator, SettingsError, MAX_SUBSTEPS};
-use ballbot_core::{Ballbot, BallbotParams, BallbotState, ThesisBallbot, ThesisParams};
+use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, BallbotState, ThesisBallbot, ThesisParams};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::error::{short_numbers, RunError, ScenarioError, Source};
+use crate::error::{short_numbers, Location, RunError, ScenarioError, Source};
+use crate::robot::{self, Robot};
 
 /// The thesis's tilt/heading states `(psi, psi_dot)` of the 10-state model.
-pub const TILT_HEADING: [usize; 6] = [2, 3, 4, 7, 8, 9];
+pub const TILT_HEADING: [usize; 6] =
+    [coord::PSI_X, coord::PSI_Y, coord::PSI_Z, rate(coord::PSI_X), rate(coord::PSI_Y), rate(coord::PSI_Z)];
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -51,7 +53,8 @@ struct RawScenario {
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum ModelKind {
-    /// The physical four-omniwheel ballbot (`shared/spec/ballbot-model.md`).
+    /// The physical omniwheel ballbot (`shared/spec/ballbot-model.md`),
+    /// one of the robots of `robots/` or a robot file.
     Ballbot,
     /// The thesis's own model, its printed equations reproduced
     /// (`shared/spec/thesis-notes.md`).
@@ -71,6 +74,7 @@ enum RawContact {
 #[serde(deny_unknown_fields)]
 struct RawModel {
     kind: Spanned<ModelKind>,
+    robot: Option<Spanned<String>>,
     #[serde(default)]
     params: BTreeMap<Spanned<String>, Spanned<f64>>,
     contact: Option<Spanned<RawContact>>,
@@ -84,10 +88,12 @@ struct RawInitial {
 }
 
 /// A model with its validated parameters.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ModelSpec {
-    /// The physical ballbot.
-    Ballbot(BallbotParams<f64>),
+    /// The physical ballbot: the scenario's robot (default
+    /// [`robot::DEFAULT`]) with the file's parameter overrides applied to
+    /// its [`Robot::scalars`].
+    Ballbot(Robot),
     /// The thesis's model.
     Thesis(ThesisParams<f64>),
     /// The cart and how its wheels meet the floor.
@@ -107,9 +113,18 @@ impl ModelSpec {
     /// Parameter names and values, in the model's order.
     pub fn parameters(&self) -> Vec<(&'static str, f64)> {
         match self {
-            Self::Ballbot(p) => BallbotParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
+            Self::Ballbot(r) => BallbotParams::<f64>::NAMES.iter().copied().zip(r.scalars).collect(),
             Self::Thesis(p) => ThesisParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
             Self::Cart(p, _) => CartParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
+        }
+    }
+
+    /// The number of inputs: the robot's wheel count, or the cart's wheels.
+    pub fn inputs(&self) -> usize {
+        match self {
+            Self::Ballbot(r) => r.wheels(),
+            Self::Thesis(_) => INPUTS,
+            Self::Cart(..) => cart::INPUTS,
         }
     }
 }
@@ -122,8 +137,8 @@ trait ParamTable: Sized {
     fn build(values: &[f64]) -> Result<Self, ParamError>;
 }
 
-/// The three parameter structs share one shape: names, defaults, an array
-/// round trip and `validate`.
+/// The thesis's and the cart's parameter structs share one shape: names,
+/// defaults, an array round trip and `validate`.
 macro_rules! param_table {
     ($($p:ident),*) => {$(
         impl ParamTable for $p<f64> {
@@ -139,7 +154,7 @@ macro_rules! param_table {
     )*};
 }
 
-param_table!(BallbotParams, ThesisParams, CartParams);
+param_table!(ThesisParams, CartParams);
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -305,24 +320,26 @@ fn weights<const N: usize>(w: &Weights, what: &str) -> Result<Mat<f64, N, N>, St
     Ok(out)
 }
 
-/// The LQR gain `K` (on all 10 states) of `model` linearised at `target`,
-/// for weights on `states`; discrete-time for the sample period
-/// `discrete_period` (s) if given, else continuous-time.
-pub fn design_lqr(
-    model: &dyn Linearize<f64, STATES, INPUTS>,
+/// The LQR gain `K` (on all 10 states) of `model` with `W` wheels
+/// linearised at `target`, for weights on `states` (`r`: `W` x `W`);
+/// discrete-time for the sample period `discrete_period` (s) if given, else
+/// continuous-time.
+pub fn design_lqr<const W: usize>(
+    model: &dyn Linearize<f64, STATES, W>,
     states: LqrStates,
     q: &Weights,
     r: &Weights,
     target: &[f64; STATES],
     discrete_period: Option<f64>,
-) -> Result<Mat<f64, INPUTS, STATES>, DesignError> {
-    let rm = weights::<INPUTS>(r, "r").map_err(DesignError::R)?;
-    let lin = linearize(model, target, &[0.0; INPUTS]);
+) -> Result<Mat<f64, W, STATES>, DesignError> {
+    let rm = weights::<W>(r, "r").map_err(DesignError::R)?;
+    let lin = linearize(model, target, &[0.0; W]);
     let (a, b) = match discrete_period {
         Some(dt) => discretize_zoh(&lin.a, &lin.b, dt),
         None => (lin.a, lin.b),
     };
-    let solve = |a: &Mat<f64, 6, 6>, b: &Mat<f64, 6, INPUTS>, q: &Mat<f64, 6, 6>| match discrete_period {
+    const N6: usize = TILT_HEADING.len();
+    let solve = |a: &Mat<f64, N6, N6>, b: &Mat<f64, N6, W>, q: &Mat<f64, N6, N6>| match discrete_period {
         Some(_) => dlqr(a, b, q, &rm, None),
         None => lqr(a, b, q, &rm, None),
     };
@@ -337,7 +354,7 @@ pub fn design_lqr(
             .map_err(DesignError::Riccati)
         }
         LqrStates::TiltHeading => {
-            let q6 = weights::<6>(q, "q").map_err(DesignError::Q)?;
+            let q6 = weights::<N6>(q, "q").map_err(DesignError::Q)?;
             let (a6, b6) = (select_states(&a, &TILT_HEADING), select_inputs(&b, &TILT_HEADING));
             let k6 = solve(&a6, &b6, &q6).map_err(DesignError::Riccati)?.k;
             Ok(expand_gain(&k6, &TILT_HEADING))
@@ -379,11 +396,11 @@ pub enum ControllerSpec {
     /// per wheel).
     TorqueSchedule(Vec<(f64, Vec<f64>)>),
     /// The PID loops.
-    Pid(Box<BallbotPid<f64>>),
+    Pid(Box<PidSpec>),
     /// `u = -K (x - x_ref)`.
     Lqr {
-        /// The gain `K` on all 10 states.
-        gain: Box<Mat<f64, INPUTS, STATES>>,
+        /// The gain `K` on all 10 states: one row per wheel.
+        gain: Vec<[f64; STATES]>,
         /// The reference state (position and heading).
         target: [f64; STATES],
     },
@@ -394,9 +411,55 @@ impl ControllerSpec {
     pub fn heading_target(&self) -> f64 {
         match self {
             Self::Pid(p) => p.heading_target,
-            Self::Lqr { target, .. } => target[4],
+            Self::Lqr { target, .. } => target[coord::PSI_Z],
             Self::None | Self::TorqueSchedule(_) => 0.0,
         }
+    }
+}
+
+/// A [`BallbotPid`] for any wheel count: its loops, and its mixer as one
+/// row per wheel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PidSpec {
+    /// On `psi_x`.
+    pub tilt_x: Pid<f64>,
+    /// On `psi_y`.
+    pub tilt_y: Pid<f64>,
+    /// On `psi_z`.
+    pub heading: Pid<f64>,
+    /// Heading set-point (rad).
+    pub heading_target: f64,
+    /// Optional position loop giving the tilt set-points.
+    pub position: Option<PositionLoop<f64>>,
+    /// The wheel mixer: the torques of each wheel (N m) per unit axis
+    /// torque about `(psi_x, psi_y, psi_z)`, one row per wheel.
+    pub mixer: Vec<[f64; 3]>,
+}
+
+impl PidSpec {
+    /// The loops and mixer of `pid`.
+    pub fn of<const W: usize>(pid: &BallbotPid<f64, W>) -> Self {
+        Self {
+            tilt_x: pid.tilt_x,
+            tilt_y: pid.tilt_y,
+            heading: pid.heading,
+            heading_target: pid.heading_target,
+            position: pid.position,
+            mixer: pid.mixer.matrix.to_vec(),
+        }
+    }
+
+    /// The controller for `W` wheels; `None` if the mixer has not `W` rows.
+    pub fn build<const W: usize>(&self) -> Option<BallbotPid<f64, W>> {
+        let matrix = <[[f64; 3]; W]>::try_from(self.mixer.as_slice()).ok()?;
+        Some(BallbotPid {
+            tilt_x: self.tilt_x,
+            tilt_y: self.tilt_y,
+            heading: self.heading,
+            heading_target: self.heading_target,
+            position: self.position,
+            mixer: WheelMixer { matrix },
+        })
     }
 }
 
@@ -550,7 +613,9 @@ impl Scenario {
             ScenarioError::at(&src, e.span(), short_numbers(e.message().trim_end()))
         })?;
         let c = Checker { src };
-        let model = model_spec(&c, &raw.model)?;
+        // A robot file is found relative to the scenario's folder.
+        let base = origin.and_then(Path::parent).unwrap_or(Path::new(""));
+        let model = model_spec(&c, &raw.model, base)?;
         let x0 = initial_state(&c, raw.initial.as_ref(), &model)?;
         let sim = &raw.simulation;
         let duration = c.number(&sim.duration, "duration", |x| x > 0.0, "a positive time in seconds")?;
@@ -582,7 +647,11 @@ impl Scenario {
         let integrator = plant_integrator(&c, &sim.integrator, control_period)?;
         let torque_limit = match raw_ctrl.and_then(|r| r.get_ref().torque_limit.as_ref()) {
             Some(v) => c.positive(v, "torque_limit (N m)")?,
-            None => f64::INFINITY,
+            // A robot's torque limit holds unless the file says otherwise.
+            None => match &model {
+                ModelSpec::Ballbot(robot) => robot.torque_limit,
+                ModelSpec::Thesis(_) | ModelSpec::Cart(..) => f64::INFINITY,
+            },
         };
         // The run's own settings, checked by the core as the run will be.
         let settings = ClosedLoop::<f64, 1> {
@@ -634,14 +703,9 @@ impl Scenario {
                 format!("disturbances act on the physical ballbot's body; {which} takes none"),
             ));
         }
-        let upright = match &model {
-            ModelSpec::Ballbot(p) => {
-                Some(Ballbot::new(*p).map_err(|e| c.error(sim.duration.span(), e.to_string()))?)
-            }
-            ModelSpec::Thesis(_) | ModelSpec::Cart(..) => None,
-        };
-        let tipping = |impulse: &[f64; 3]| {
-            upright.as_ref().is_some_and(|m| tips_over(m, impulse, control_period, max_tilt))
+        let tipping = |impulse: &[f64; 3]| match &model {
+            ModelSpec::Ballbot(robot) => tips_over(robot, impulse, control_period, max_tilt),
+            ModelSpec::Thesis(_) | ModelSpec::Cart(..) => false,
         };
         let disturbances = raw
             .disturbances
@@ -692,26 +756,69 @@ impl Scenario {
     }
 }
 
-fn overridden<P: ParamTable>(c: &Checker<'_>, m: &RawModel) -> Result<P, ScenarioError> {
-    let mut values = P::defaults();
+/// `values` (in the order of `names`) with the file's `[model.params]`
+/// overrides applied.
+fn with_overrides(
+    c: &Checker<'_>,
+    m: &RawModel,
+    names: &[&str],
+    mut values: Vec<f64>,
+) -> Result<Vec<f64>, ScenarioError> {
     for (key, value) in &m.params {
-        let Some(i) = P::NAMES.iter().position(|n| n == key.get_ref()) else {
+        let Some(i) = names.iter().position(|n| n == key.get_ref()) else {
             return Err(c.error(
                 key.span(),
-                format!("unknown parameter `{}`: expected one of {}", key.get_ref(), P::NAMES.join(", ")),
+                format!("unknown parameter `{}`: expected one of {}", key.get_ref(), names.join(", ")),
             ));
         };
         values[i] = *value.get_ref();
     }
-    P::build(&values).map_err(|e| {
-        let span = m.params.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span());
-        ScenarioError::at(&c.src, span, format!("model: {e}"))
-    })
+    Ok(values)
 }
 
-fn model_spec(c: &Checker<'_>, m: &RawModel) -> Result<ModelSpec, ScenarioError> {
+/// A parameter error at the override that caused it, if the file has one.
+fn param_error(c: &Checker<'_>, m: &RawModel, e: &ParamError) -> ScenarioError {
+    let span = m.params.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span());
+    ScenarioError::at(&c.src, span, format!("model: {e}"))
+}
+
+fn overridden<P: ParamTable>(c: &Checker<'_>, m: &RawModel) -> Result<P, ScenarioError> {
+    let values = with_overrides(c, m, P::NAMES, P::defaults())?;
+    P::build(&values).map_err(|e| param_error(c, m, &e))
+}
+
+/// The scenario's robot (a shipped name or a path relative to `base`),
+/// with the file's overrides.
+fn robot_spec(c: &Checker<'_>, m: &RawModel, base: &Path) -> Result<Robot, ScenarioError> {
+    let mut robot = match &m.robot {
+        Some(name) => {
+            robot::load(name.get_ref(), base).map_err(|e| c.error(name.span(), format!("robot: {e}")))?
+        }
+        None => {
+            robot::load(robot::DEFAULT, base).map_err(|e| c.error(m.kind.span(), format!("robot: {e}")))?
+        }
+    };
+    let values = with_overrides(c, m, &BallbotParams::<f64>::NAMES, robot.scalars.to_vec())?;
+    robot.scalars.copy_from_slice(&values);
+    robot.check().map_err(|e| {
+        let mut error = param_error(c, m, &e);
+        if error.location.is_none() {
+            error.location = m.robot.as_ref().map(|r| Location::of(c.src.text, r.span().start));
+        }
+        error
+    })?;
+    Ok(robot)
+}
+
+fn model_spec(c: &Checker<'_>, m: &RawModel, base: &Path) -> Result<ModelSpec, ScenarioError> {
+    if let (ModelKind::Thesis | ModelKind::Cart, Some(r)) = (m.kind.get_ref(), &m.robot) {
+        return Err(c.error(
+            r.span(),
+            "`robot` chooses the robot of kind `ballbot`; the thesis model and the cart have their own parameters",
+        ));
+    }
     match (*m.kind.get_ref(), &m.contact) {
-        (ModelKind::Ballbot, None) => Ok(ModelSpec::Ballbot(overridden(c, m)?)),
+        (ModelKind::Ballbot, None) => Ok(ModelSpec::Ballbot(robot_spec(c, m, base)?)),
         (ModelKind::Thesis, None) => Ok(ModelSpec::Thesis(overridden(c, m)?)),
         (ModelKind::Ballbot | ModelKind::Thesis, Some(contact)) => {
             Err(c.error(contact.span(), "`contact` is a cart setting; the ballbot's contacts are fixed"))
@@ -740,7 +847,7 @@ fn initial_state(
     model: &ModelSpec,
 ) -> Result<Vec<f64>, ScenarioError> {
     let n = match model {
-        ModelSpec::Ballbot(_) | ModelSpec::Thesis(_) => STATES / 2,
+        ModelSpec::Ballbot(_) | ModelSpec::Thesis(_) => DOF,
         ModelSpec::Cart(..) => cart::STATES / 2,
     };
     let half = |v: Option<&Spanned<Vec<f64>>>, what: &str| -> Result<Vec<f64>, ScenarioError> {
@@ -847,9 +954,9 @@ fn target_state(t: Option<&Spanned<RawTarget>>) -> [f64; STATES] {
     let t = t.map(|t| t.get_ref());
     let mut x = [0.0; STATES];
     if let Some(t) = t {
-        x[0] = t.x;
-        x[1] = t.y;
-        x[4] = t.heading;
+        x[coord::X] = t.x;
+        x[coord::Y] = t.y;
+        x[coord::PSI_Z] = t.heading;
     }
     x
 }
@@ -864,10 +971,7 @@ fn controller(
 ) -> Result<ControllerSpec, ScenarioError> {
     let r = raw.get_ref();
     let kind = *r.kind.get_ref();
-    let inputs = match model {
-        ModelSpec::Ballbot(_) | ModelSpec::Thesis(_) => INPUTS,
-        ModelSpec::Cart(..) => cart::INPUTS,
-    };
+    let inputs = model.inputs();
     let name = match kind {
         ControllerKind::None => "none",
         ControllerKind::TorqueSchedule => "torque_schedule",
@@ -930,17 +1034,13 @@ fn controller(
             Ok(ControllerSpec::TorqueSchedule(steps))
         }
         ControllerKind::Pid | ControllerKind::Lqr => {
-            let build = |robot: &dyn Linearize<f64, STATES, INPUTS>| {
-                if kind == ControllerKind::Pid {
-                    pid(c, raw, robot)
-                } else {
-                    lqr_controller(c, raw, robot, period)
-                }
-            };
             let invalid = |e: ParamError| c.error(r.kind.span(), e.to_string());
             match model {
-                ModelSpec::Ballbot(p) => build(&Ballbot::new(*p).map_err(invalid)?),
-                ModelSpec::Thesis(p) => build(&ThesisBallbot::new(*p).map_err(invalid)?),
+                ModelSpec::Ballbot(robot) => with_wheel_count!(robot.wheels(), W => {
+                    let params = robot.params::<W>().map_err(|e| c.error(r.kind.span(), e.message))?;
+                    balancing(c, raw, &Ballbot::new(params).map_err(invalid)?, period)
+                }, else Err(c.error(r.kind.span(), format!("the robot has {} wheels", robot.wheels())))),
+                ModelSpec::Thesis(p) => balancing(c, raw, &ThesisBallbot::new(*p).map_err(invalid)?, period),
                 ModelSpec::Cart(..) => Err(c.error(
                     r.kind.span(),
                     format!("controller kind `{name}` balances a ballbot; the cart takes `none` or `torque_schedule`"),
@@ -950,10 +1050,24 @@ fn controller(
     }
 }
 
-fn pid(
+/// The `pid` or `lqr` controller of `raw` for `model`, with `W` wheels.
+fn balancing<const W: usize>(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
-    model: &dyn Linearize<f64, STATES, INPUTS>,
+    model: &dyn Linearize<f64, STATES, W>,
+    period: f64,
+) -> Result<ControllerSpec, ScenarioError> {
+    if *raw.get_ref().kind.get_ref() == ControllerKind::Pid {
+        pid(c, raw, model)
+    } else {
+        lqr_controller(c, raw, model, period)
+    }
+}
+
+fn pid<const W: usize>(
+    c: &Checker<'_>,
+    raw: &Spanned<RawController>,
+    model: &dyn Linearize<f64, STATES, W>,
 ) -> Result<ControllerSpec, ScenarioError> {
     let r = raw.get_ref();
     let mut pid = match (&r.tuning, &r.tilt, &r.heading) {
@@ -1009,21 +1123,21 @@ fn pid(
         c.unused(&r.position, "position (use tuning.position_bandwidth)", "pid with tuning")?;
     }
     let target = target_state(r.target.as_ref());
-    pid.heading_target = target[4];
+    pid.heading_target = target[coord::PSI_Z];
     match (&mut pid.position, &r.target) {
-        (Some(pos), _) => pos.target = [target[0], target[1]],
-        (None, Some(t)) if target[0] != 0.0 || target[1] != 0.0 => {
+        (Some(pos), _) => pos.target = [target[coord::X], target[coord::Y]],
+        (None, Some(t)) if target[coord::X] != 0.0 || target[coord::Y] != 0.0 => {
             return Err(c.error(t.span(), "a position target needs a position loop"));
         }
         _ => {}
     }
-    Ok(ControllerSpec::Pid(Box::new(pid)))
+    Ok(ControllerSpec::Pid(Box::new(PidSpec::of(&pid))))
 }
 
-fn lqr_controller(
+fn lqr_controller<const W: usize>(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
-    model: &dyn Linearize<f64, STATES, INPUTS>,
+    model: &dyn Linearize<f64, STATES, W>,
     period: f64,
 ) -> Result<ControllerSpec, ScenarioError> {
     let r = raw.get_ref();
@@ -1037,19 +1151,20 @@ fn lqr_controller(
         }
         let cols = if states == LqrStates::Full { STATES } else { TILT_HEADING.len() };
         let rows = k.get_ref();
-        if rows.len() != INPUTS || rows.iter().any(|row| row.len() != cols) {
-            return Err(
-                c.error(k.span(), format!("gain has the wrong size: expected {INPUTS} rows of {cols}"))
-            );
+        if rows.len() != W || rows.iter().any(|row| row.len() != cols) {
+            return Err(c.error(
+                k.span(),
+                format!("gain has the wrong size: expected {W} rows (one per wheel) of {cols}"),
+            ));
         }
         c.finite_all(&rows.iter().flatten().copied().collect::<Vec<_>>(), k.span(), "gain")?;
-        let mut gain = [[0.0; STATES]; INPUTS];
+        let mut gain = vec![[0.0; STATES]; W];
         for (g, row) in gain.iter_mut().zip(rows) {
             for (j, v) in row.iter().enumerate() {
                 g[if states == LqrStates::Full { j } else { TILT_HEADING[j] }] = *v;
             }
         }
-        return Ok(ControllerSpec::Lqr { gain: Box::new(gain), target });
+        return Ok(ControllerSpec::Lqr { gain, target });
     }
     let (Some(q), Some(rw)) = (&r.q, &r.r) else {
         return Err(c.error(r.kind.span(), "lqr needs weights `q` and `r`, or an explicit `gain`"));
@@ -1060,7 +1175,7 @@ fn lqr_controller(
             DesignError::R(_) => c.error(rw.span(), e.to_string()),
             DesignError::Q(_) | DesignError::Riccati(_) => c.error(q.span(), e.to_string()),
         })?;
-    Ok(ControllerSpec::Lqr { gain: Box::new(gain), target })
+    Ok(ControllerSpec::Lqr { gain: gain.to_vec(), target })
 }
 
 /// Standard gravity (m/s^2), for the cart, whose parameters have none.
@@ -1076,8 +1191,10 @@ pub const MAX_FRICTION_COEFFICIENT: f64 = 2.0;
 /// wheel radius.
 pub fn traction_torque(model: &ModelSpec) -> f64 {
     let (mass, gravity, wheel_radius) = match model {
-        ModelSpec::Ballbot(p) => {
-            (p.ball_mass + p.body_mass + INPUTS as f64 * p.wheel_mass, p.gravity, p.wheel_radius)
+        ModelSpec::Ballbot(robot) => {
+            // The scalars only: the wheel set is the robot's.
+            let p = BallbotParams::<f64>::from_array(&robot.scalars);
+            (p.ball_mass + p.body_mass + robot.wheels() as f64 * p.wheel_mass, p.gravity, p.wheel_radius)
         }
         ModelSpec::Thesis(p) => {
             (p.ball_mass + p.body_mass + INPUTS as f64 * p.wheel_mass, p.gravity, p.wheel_radius)
@@ -1112,10 +1229,23 @@ impl TorqueBound {
     }
 }
 
-/// True if `impulse` (N s) on the upright robot at rest turns its body
+/// True if `impulse` (N s) on the upright `robot` at rest turns its body
 /// fast enough to pass `max_tilt` (rad) within one control `period` (s):
-/// past the fall threshold before the controller can answer.
-fn tips_over(model: &Ballbot<f64>, impulse: &[f64; 3], period: f64, max_tilt: f64) -> bool {
+/// past the fall threshold before the controller can answer. (A robot
+/// whose numbers build no model tips over: validation has refused it before.)
+fn tips_over(robot: &Robot, impulse: &[f64; 3], period: f64, max_tilt: f64) -> bool {
+    with_wheel_count!(robot.wheels(), W => match robot.params::<W>().ok().and_then(|p| Ballbot::new(p).ok()) {
+        Some(model) => tips_over_model(&model, impulse, period, max_tilt),
+        None => true,
+    }, else true)
+}
+
+fn tips_over_model<const W: usize>(
+    model: &Ballbot<f64, W>,
+    impulse: &[f64; 3],
+    period: f64,
+    max_tilt: f64,
+) -> bool {
     let jump = model.velocity_jump_at_com(&BallbotState::upright().to_array(), impulse);
     // The tilt rate: the model's tilt after a small step along the jumped
     // rates (the largest moving 1e-6 rad or m), over that step.

@@ -161,13 +161,14 @@ fn a_run_whose_numbers_overflow_stops_as_diverged_and_logs_only_finite_samples()
     // overflows. It used to be logged as `"kinetic": null` at t = 0.
     let spinning =
         edited("lqr.toml", "q_dot = [0.0, 0.0, 0.0, 0.0, 0.0]", "q_dot = [0.0, 0.0, 0.0, 0.0, 1e155]");
-    // An explicit gain of 1e150 without a torque limit: a finite command
-    // that makes the state non-finite within one period (its /tf used to be
-    // logged with that state, as nulls, at t = 0).
+    // An explicit gain of 1e150 with a torque limit far above it (a file
+    // without one gets the robot's): a finite command that makes the state
+    // non-finite within one period (its /tf used to be logged with that
+    // state, as nulls, at t = 0).
     let row = format!("[{}]", ["1e150"; TILT_HEADING.len()].join(", "));
     let gain = format!("gain = [{}]", vec![row; INPUTS].join(", "));
     let strong = edited("lqr.toml", "q = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\nr = [1.0, 1.0, 1.0, 1.0]", &gain)
-        .replace("torque_limit = 10.0\n", "");
+        .replace("torque_limit = 10.0\n", "torque_limit = 1e300\n");
     for (text, name, diverged_at) in [(spinning, "spinning.mcap", 0.0), (strong, "strong.mcap", 1e-3)] {
         let (outcome, msgs) = run_logged(&text, name);
         assert_eq!(outcome, RunOutcome::Diverged { t: diverged_at }, "{name}");
