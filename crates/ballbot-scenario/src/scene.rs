@@ -462,6 +462,31 @@ mod tests {
     }
 
     #[test]
+    fn wheels_are_drawn_at_the_robots_azimuths_and_zenith() {
+        let azimuths = [10.0, 130.0, 250.0];
+        let p = BallbotParams::<f64>::default().with_wheel_azimuths_deg(azimuths);
+        let model = Ballbot::new(p).unwrap();
+        let scene = BallbotScene::new(&model, BallbotGeometry::of(&p));
+        let tf = scene.transforms(0.0, &[0.0; STATES]);
+        let wheels: Vec<&Value> = tf.iter().filter(|t| t["parent_frame_id"] == "body").collect();
+        assert_eq!(wheels.len(), azimuths.len());
+        let d = p.ball_radius + p.wheel_radius;
+        let (s, c) = p.contact_zenith.sin_cos();
+        for (i, (t, beta)) in wheels.iter().zip(azimuths.map(f64::to_radians)).enumerate() {
+            assert_eq!(t["child_frame_id"], format!("wheel_{}", i + 1));
+            let at = ["x", "y", "z"].map(|k| t["translation"][k].as_f64().unwrap());
+            let want = [d * s * beta.cos(), d * s * beta.sin(), d * c];
+            for (a, b) in at.iter().zip(&want) {
+                assert!((a - b).abs() < 1e-15, "wheel {}: {at:?} vs {want:?}", i + 1);
+            }
+        }
+        let update = scene.update(0.0);
+        let frames: Vec<&str> =
+            update["entities"].as_array().unwrap().iter().map(|e| e["frame_id"].as_str().unwrap()).collect();
+        assert_eq!(frames, ["world", "ball", "body", "wheel_1", "wheel_2", "wheel_3"]);
+    }
+
+    #[test]
     fn shapes_recover_the_thesis_cylinder_and_disc() {
         let s = BallbotGeometry::of(&BallbotParams::default());
         assert!((s.body_radius - 0.15).abs() < 1e-6 && (s.body_length - 0.5).abs() < 1e-6);
