@@ -248,7 +248,7 @@ fn scenario_robot_errors_name_the_scenario_key_and_the_robot_file() {
     assert!(e.contains("tau has 4 entries: expected 3 wheel torques"), "{e}");
     let gain = format!(
         "kind = \"lqr\"\ngain = [{}]",
-        vec![format!("[{}]", vec!["0.0"; STATES].join(", ")); 4].join(", ")
+        vec![format!("[{}]", ["0.0"; STATES].join(", ")); 4].join(", ")
     );
     let e = Scenario::parse("s.toml", "s", &from_tilt("kugle", &gain)).unwrap_err().to_string();
     assert!(e.contains("expected 3 rows (one per wheel) of 10"), "{e}");
