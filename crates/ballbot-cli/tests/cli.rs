@@ -371,3 +371,150 @@ fn lqr_command_prints_scipys_gain() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("q has the wrong size: expected 10"));
 }
+
+/// The tilt (rad) of a run's final state.
+fn final_tilt(s: &serde_json::Value) -> f64 {
+    let x = q(s);
+    (x[2].cos() * x[3].cos()).acos()
+}
+
+#[test]
+fn every_robot_ships_scenarios_that_balance_it_within_its_torque_limit() {
+    for robot in ballbot_scenario::robot::shipped() {
+        for kind in ["lqr", "pid"] {
+            let name = format!("robot-{}-{kind}.toml", robot.name);
+            let (out, s) = run_json(&name);
+            assert_eq!(out.status.code(), Some(0), "{name}: {s}");
+            assert_eq!(s["outcome"], "completed", "{name}");
+            assert!(s["settling_time"].is_number(), "{name} did not settle: {s}");
+            assert!(final_tilt(&s) < 1e-3, "{name}: {s}");
+            assert!(s["peak_torque"].as_f64().unwrap() <= robot.torque_limit, "{name}: {s}");
+        }
+    }
+}
+
+#[test]
+fn robots_lists_every_shipped_robot_as_a_table_and_as_json() {
+    let robots = ballbot_scenario::robot::shipped();
+    let out = bin().arg("robots").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), robots.len() + 1, "{text}");
+    assert!(lines[0].starts_with("name") && lines[0].contains("unstable (rad/s)"), "{text}");
+    // Aligned: every column starts where its heading does.
+    let column = |heading: &str| lines[0].find(heading).unwrap();
+    for (line, r) in lines[1..].iter().zip(&robots) {
+        assert!(line.starts_with(&r.name), "{line}");
+        let wheels = &line[column("wheels")..];
+        assert!(wheels.starts_with(&r.wheels().to_string()), "{line}");
+        let eigenvalue = &line[column("unstable")..];
+        assert!(eigenvalue.starts_with(&format!("{:.4}", r.unstable_eigenvalue())), "{line}");
+        assert!(line[column("description")..].starts_with(&r.description), "{line}");
+    }
+    let out = bin().args(["robots", "--json"]).output().unwrap();
+    assert!(out.status.success());
+    let list: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let list = list.as_array().unwrap();
+    assert_eq!(list.len(), robots.len());
+    for (v, r) in list.iter().zip(&robots) {
+        assert_eq!(v["name"], r.name.as_str());
+        assert_eq!(v["wheels"], r.wheels());
+        assert_eq!(v["azimuths_deg"], serde_json::json!(r.azimuths_deg()));
+        assert_eq!(v["unstable_eigenvalue"].as_f64().unwrap(), r.unstable_eigenvalue());
+        assert_eq!(v["torque_limit"].as_f64().unwrap(), r.torque_limit);
+    }
+}
+
+/// `ballbot lqr ARGS --json`: the exit code and the document (if any).
+fn lqr_json(args: &[&str]) -> (Option<i32>, serde_json::Value, String) {
+    let out = bin().arg("lqr").args(args).arg("--json").output().unwrap();
+    let doc = serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
+    (out.status.code(), doc, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn lqr_designs_for_every_robot_with_overrides() {
+    for robot in ballbot_scenario::robot::shipped() {
+        let (code, doc, err) = lqr_json(&["--robot", &robot.name, "--states", "full"]);
+        assert_eq!(code, Some(0), "{err}");
+        assert_eq!(doc["gain"].as_array().unwrap().len(), robot.wheels(), "{doc}");
+        assert_eq!(doc["inputs"].as_array().unwrap().len(), robot.wheels());
+        let (_, heavier, _) =
+            lqr_json(&["--robot", &robot.name, "--states", "full", "--param", "body_mass=30"]);
+        assert_ne!(doc["gain"], heavier["gain"], "{}: the override changes the design", robot.name);
+    }
+    // The default robot is the thesis's; an unknown one is bad input.
+    let (_, default, _) = lqr_json(&[]);
+    let (_, thesis, _) = lqr_json(&["--robot", "thesis"]);
+    assert_eq!(default, thesis);
+    let (code, _, err) = lqr_json(&["--robot", "nosuch"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("no robot `nosuch`"), "{err}");
+    let (code, _, err) = lqr_json(&["--robot", "kugle", "--r", "1,1,1,1"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("r has the wrong size: expected 3"), "{err}");
+    let (code, _, err) = lqr_json(&["--model", "thesis", "--robot", "kugle"]);
+    assert_eq!(code, Some(2), "{err}");
+}
+
+/// The thesis robot's file on five wheels, named `pentagon`.
+fn pentagon() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/thesis.toml"))
+        .unwrap()
+        .replace("name = \"thesis\"", "name = \"pentagon\"")
+        .replace("[90.0, 0.0, 270.0, 180.0]", "[0.0, 72.0, 144.0, 216.0, 288.0]")
+        .replace("torque = 10.0", "torque = 5.0")
+}
+
+#[test]
+fn a_fourth_robot_file_runs_checks_plots_and_designs_with_no_code_change() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("pentagon.toml"), pentagon()).unwrap();
+    let text = std::fs::read_to_string(scenarios().join("robot-thesis-lqr.toml"))
+        .unwrap()
+        .replace("robot = \"thesis\"", "robot = \"pentagon.toml\"")
+        .replace("r = [1.0, 1.0, 1.0, 1.0]", "r = [1.0, 1.0, 1.0, 1.0, 1.0]");
+    let scenario = dir.path().join("pentagon-lqr.toml");
+    std::fs::write(&scenario, text).unwrap();
+    // Run from another folder: the robot is found beside the scenario.
+    let out = bin().arg("check").arg(&scenario).current_dir(std::env::temp_dir()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = dir.path().join("pentagon.mcap");
+    let out = bin().args(["run", "--json", "-o"]).arg(&log).arg(&scenario).output().unwrap();
+    let s = summary(&out);
+    assert_eq!(out.status.code(), Some(0), "{s}");
+    assert!(s["settling_time"].is_number() && final_tilt(&s) < 1e-3, "{s}");
+    assert!(s["peak_torque"].as_f64().unwrap() <= 5.0, "{s}");
+    let msgs = read_log(&log);
+    let state = msgs.iter().find(|(t, _, _)| t == "/ballbot/state").unwrap();
+    assert_eq!(state.2["wheel_speeds"].as_array().unwrap().len(), 5);
+    let plot = dir.path().join("pentagon.svg");
+    assert!(bin().arg("plot").arg(&log).arg("-o").arg(&plot).status().unwrap().success());
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.contains("tau_5") && !svg.contains("tau_6"));
+    let path = dir.path().join("pentagon.toml");
+    let (code, doc, err) = lqr_json(&["--robot", path.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(doc["gain"].as_array().unwrap().len(), 5);
+}
+
+#[test]
+fn a_broken_robot_file_is_bad_input_naming_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let broken = pentagon().replace("ball_mass = 1.5", "ball_mass = \"heavy\"");
+    std::fs::write(dir.path().join("broken.toml"), &broken).unwrap();
+    let text = std::fs::read_to_string(scenarios().join("robot-kugle-pid.toml"))
+        .unwrap()
+        .replace("robot = \"kugle\"", "robot = \"broken.toml\"");
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, text).unwrap();
+    for command in ["check", "run"] {
+        let out = bin().args([command]).arg(&scenario).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{command}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        let line = broken.lines().position(|l| l.starts_with("ball_mass")).unwrap() + 1;
+        assert!(err.contains(&format!("broken.toml:{line}:13: invalid type: string \"heavy\"")), "{err}");
+        assert!(err.contains("s.toml:5:9: robot: "), "{err}");
+    }
+}
