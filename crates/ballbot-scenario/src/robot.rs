@@ -43,6 +43,10 @@ pub const DEFAULT: &str = "thesis";
 /// rather than under `[params]`.
 const ZENITH: &str = "contact_zenith";
 
+/// Most QR sweeps of the eigenvalue computation ([`Robot::unstable_eigenvalue`]):
+/// a 10 x 10 matrix converges in a few dozen.
+const SCHUR_ITERATIONS: usize = 10_000;
+
 /// The largest robot file read (bytes): far above any real one, and a guard
 /// against reading a device or a huge file by mistake.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
@@ -326,14 +330,19 @@ impl Robot {
     /// at its rest state ([`Ballbot::trim`]: the upright for an equally
     /// spaced wheel set), rad/s: the rate at which the upright robot falls.
     /// NaN if the robot's numbers build no model (possible only after its
-    /// fields were changed by hand: [`load`] validates them).
+    /// fields were changed by hand: [`load`] validates them) or the
+    /// eigenvalue iteration does not converge.
     pub fn unstable_eigenvalue(&self) -> f64 {
         with_wheel_count!(self.wheels(), W => {
             match self.params::<W>().ok().and_then(|p| Ballbot::new(p).ok()) {
                 Some(model) => {
                     let (a, _) = model.jacobians(&model.trim(0.0).to_array(), &[0.0; W]);
                     let m = nalgebra::SMatrix::<f64, STATES, STATES>::from_fn(|i, j| a[i][j]);
-                    m.complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
+                    // A bounded number of QR sweeps: a matrix that does not
+                    // converge (hostile numbers) gives NaN, never a hang.
+                    nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_ITERATIONS).map_or(f64::NAN, |schur| {
+                        schur.complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
+                    })
                 }
                 None => f64::NAN,
             }
