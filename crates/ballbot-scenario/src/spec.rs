@@ -516,7 +516,9 @@ pub struct Scenario {
     pub integrator: PlantIntegrator<f64>,
     /// Fall threshold (rad).
     pub max_tilt: f64,
-    /// Per-wheel torque limit (N m; infinite for none).
+    /// Per-wheel torque limit (N m; infinite for none): the file's
+    /// `torque_limit`, else the robot's `[limits].torque` for the ballbot,
+    /// else none.
     pub torque_limit: f64,
     /// The controller.
     pub controller: ControllerSpec,
@@ -596,7 +598,9 @@ impl Scenario {
         Self::parse_from(&name, &stem, &text, Some(path))
     }
 
-    /// Validates scenario text; `file` names it in messages, `name` is its short name.
+    /// Validates scenario text; `file` names it in messages, `name` is its
+    /// short name. A robot file it names by path is taken relative to the
+    /// current folder (a file read by [`Self::from_path`]: to its folder).
     pub fn parse(file: &str, name: &str, text: &str) -> Result<Self, ScenarioError> {
         Self::parse_from(file, name, text, None)
     }
