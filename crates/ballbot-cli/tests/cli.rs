@@ -374,8 +374,9 @@ fn lqr_command_prints_scipys_gain() {
 
 /// The tilt (rad) of a run's final state.
 fn final_tilt(s: &serde_json::Value) -> f64 {
+    use ballbot_core::models::ballbot::q::{PSI_X, PSI_Y};
     let x = q(s);
-    (x[2].cos() * x[3].cos()).acos()
+    (x[PSI_X].cos() * x[PSI_Y].cos()).acos()
 }
 
 #[test]

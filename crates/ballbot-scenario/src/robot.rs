@@ -365,6 +365,7 @@ impl Robot {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ballbot_core::models::ballbot::DEFAULT_WHEELS;
 
     const GOOD: &str = r#"
 name = "five"
@@ -407,8 +408,9 @@ torque = 2.0
 
     #[test]
     fn thesis_file_is_the_default_parameters() {
-        let thesis = load("thesis", Path::new("/nonexistent")).unwrap();
-        assert_eq!(thesis.params::<4>().unwrap(), BallbotParams::<f64>::default());
+        let thesis = load(DEFAULT, Path::new("/nonexistent")).unwrap();
+        assert_eq!(thesis.name, "thesis");
+        assert_eq!(thesis.params::<DEFAULT_WHEELS>().unwrap(), BallbotParams::<f64>::default());
         assert_eq!(thesis.scalars, BallbotParams::<f64>::default().to_array());
     }
 

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use ballbot_core::control::Linearize;
-use ballbot_core::models::ballbot::{q, rate, STATES};
+use ballbot_core::models::ballbot::{q, rate, DEFAULT_WHEELS, STATES};
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
 use ballbot_scenario::log::Messages;
 use ballbot_scenario::robot::{self, Robot};
@@ -257,10 +257,10 @@ fn scenario_robot_errors_name_the_scenario_key_and_the_robot_file() {
     let e = Scenario::parse("s.toml", "s", &text).unwrap_err().to_string();
     assert!(e.contains("`robot` chooses the robot of kind `ballbot`"), "{e}");
     // Without `robot`: the thesis robot, today's default parameters.
-    let text = from_tilt("x", &lqr(4)).replace("robot = \"x\"\n", "");
+    let text = from_tilt("x", &lqr(DEFAULT_WHEELS)).replace("robot = \"x\"\n", "");
     let s = Scenario::parse("s.toml", "s", &text).unwrap();
     let ballbot_scenario::ModelSpec::Ballbot(r) = &s.model else { panic!() };
     assert_eq!(r.name, robot::DEFAULT);
-    assert_eq!(r.params::<4>().unwrap(), BallbotParams::<f64>::default());
+    assert_eq!(r.params::<DEFAULT_WHEELS>().unwrap(), BallbotParams::<f64>::default());
     assert_eq!(s.torque_limit, r.torque_limit);
 }
