@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 use ballbot_core::control::Linearize;
 use ballbot_core::control::{
-    discretize_zoh, dlqr, expand_gain, linearize, lqr, select_inputs, select_states, BallbotPid, Pid,
-    PidGains, PositionLoop, RiccatiError, WheelMixer,
+    discretize_zoh, dlqr, expand_gain, linearize_at_equilibrium, lqr, select_inputs, select_states,
+    BallbotPid, NotEquilibrium, Pid, PidGains, PositionLoop, RiccatiError, WheelMixer,
 };
 use ballbot_core::display::Num;
 use ballbot_core::integrate::Dopri5Options;
@@ -282,6 +282,8 @@ pub enum DesignError {
     R(String),
     /// The Riccati equation has no usable solution.
     Riccati(RiccatiError),
+    /// The target is no equilibrium at zero torque (an irregular wheel set).
+    NotEquilibrium(NotEquilibrium),
 }
 
 impl std::fmt::Display for DesignError {
@@ -289,6 +291,7 @@ impl std::fmt::Display for DesignError {
         match self {
             Self::Q(m) | Self::R(m) => f.write_str(m),
             Self::Riccati(e) => write!(f, "LQR design failed: {e}"),
+            Self::NotEquilibrium(e) => write!(f, "LQR design refused: {e}"),
         }
     }
 }
@@ -333,7 +336,7 @@ pub fn design_lqr<const W: usize>(
     discrete_period: Option<f64>,
 ) -> Result<Mat<f64, W, STATES>, DesignError> {
     let rm = weights::<W>(r, "r").map_err(DesignError::R)?;
-    let lin = linearize(model, target, &[0.0; W]);
+    let lin = linearize_at_equilibrium(model, target, &[0.0; W]).map_err(DesignError::NotEquilibrium)?;
     let (a, b) = match discrete_period {
         Some(dt) => discretize_zoh(&lin.a, &lin.b, dt),
         None => (lin.a, lin.b),
@@ -1178,6 +1181,7 @@ fn lqr_controller<const W: usize>(
         .map_err(|e| match &e {
             DesignError::R(_) => c.error(rw.span(), e.to_string()),
             DesignError::Q(_) | DesignError::Riccati(_) => c.error(q.span(), e.to_string()),
+            DesignError::NotEquilibrium(_) => c.error(r.kind.span(), e.to_string()),
         })?;
     Ok(ControllerSpec::Lqr { gain: gain.to_vec(), target })
 }

@@ -264,3 +264,18 @@ fn scenario_robot_errors_name_the_scenario_key_and_the_robot_file() {
     assert_eq!(r.params::<DEFAULT_WHEELS>().unwrap(), BallbotParams::<f64>::default());
     assert_eq!(s.torque_limit, r.torque_limit);
 }
+
+#[test]
+fn an_lqr_on_an_irregular_wheel_set_is_refused_with_the_reason() {
+    // Three wheels bunched on one side: their weight tilts the upright body,
+    // which at zero torque is no equilibrium to design a regulator about.
+    let dir = tempfile::tempdir().unwrap();
+    let irregular = five_wheels()
+        .replace("name = \"pentagon\"", "name = \"lopsided\"")
+        .replace("[10.0, 82.0, 154.0, 226.0, 298.0]", "[80.0, 200.0, 325.0]");
+    std::fs::write(dir.path().join("lopsided.toml"), irregular).unwrap();
+    let file = dir.path().join("s.toml");
+    std::fs::write(&file, from_tilt("lopsided.toml", &lqr(3))).unwrap();
+    let e = Scenario::from_path(&file).unwrap_err().to_string();
+    assert!(e.contains("not an equilibrium") && e.contains("trim"), "{e}");
+}
