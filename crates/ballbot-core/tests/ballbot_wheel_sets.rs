@@ -1,7 +1,7 @@
 //! The ballbot with other wheel sets than the thesis's four: the SymPy
 //! fixture of three-, four- and five-wheel sets, the balanced path against
-//! the general one, the physics for three-wheel robots, validation of a
-//! wheel set and the trim of an irregular one.
+//! the general one, validation of a wheel set and the trim of an irregular
+//! one (the physical laws for every wheel set are in `wheel_set_physics.rs`).
 
 mod common;
 
@@ -9,7 +9,6 @@ use ballbot_core::control::{linearize_at_equilibrium, Linearize};
 use ballbot_core::generated::ballbot as gen;
 use ballbot_core::models::ballbot::{q, rate, split_state, DOF, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics};
-use common::dual::Dual;
 use common::{ballbot_params, ballbot_state, config, rel_err, WheelsCase, WheelsFixture};
 use proptest::array::uniform;
 use proptest::prelude::*;
@@ -122,63 +121,6 @@ fn equally_spaced_sets_are_balanced_and_irregular_ones_are_not() {
     assert!(!robot(IRREGULAR_FIVE).is_balanced());
     // Centred but anisotropic: still the general path.
     assert!(!robot([0.0, 60.0, 180.0, 240.0]).is_balanced());
-}
-
-/// Three wheels at random azimuths that span the plane.
-fn three_wheel_params() -> impl Strategy<Value = BallbotParams<f64, 3>> {
-    (ballbot_params(), uniform::<_, 3>(0.0..std::f64::consts::TAU))
-        .prop_map(|(p, b)| p.with_wheel_azimuths(b))
-        .prop_filter("wheels that span the plane", |p| p.validate().is_ok())
-}
-
-proptest! {
-    #![proptest_config(config(200))]
-
-    #[test]
-    fn three_wheel_mass_matrix_is_symmetric_positive_definite(p in three_wheel_params(), x in ballbot_state()) {
-        let model = Ballbot::new(p).unwrap();
-        let (qv, qd) = split_state(&x);
-        let (m, _) = model.mass_matrix_and_forcing(&qv, &qd, &[0.0; THREE.len()]);
-        let mat = nalgebra::SMatrix::<f64, DOF, DOF>::from_fn(|i, j| m[i][j]);
-        prop_assert_eq!(mat, mat.transpose());
-        prop_assert!(mat.symmetric_eigenvalues().min() > 0.0);
-        // T = 1/2 q_dot^T M q_dot.
-        let (t, _) = model.energy(&x);
-        let form: f64 = (0..DOF).map(|i| (0..DOF).map(|j| qd[i] * m[i][j] * qd[j]).sum::<f64>()).sum::<f64>() / 2.0;
-        prop_assert!((t - form).abs() <= 1e-10 * t.abs().max(1e-12), "T {} vs {}", t, form);
-    }
-
-    /// d(T + V)/dt = sum_i tau_i theta_i_dot, exactly on dual numbers.
-    #[test]
-    fn three_wheel_power_balance_holds(
-        p in three_wheel_params(),
-        x in ballbot_state(),
-        tau in uniform::<_, 3>(-1.0..1.0),
-    ) {
-        let model = Ballbot::new(p).unwrap();
-        let x_dot = model.derivative(0.0, &x, &tau);
-        let power: f64 = model.wheel_speeds(&x).iter().zip(&tau).map(|(w, t)| w * t).sum();
-        let dual = Ballbot::new(p.map(|v| Dual::new(v, 0.0))).unwrap();
-        let xd: [Dual; STATES] = core::array::from_fn(|i| Dual::new(x[i], x_dot[i]));
-        let (t, v) = dual.energy(&xd);
-        let (_, v_rate) = (t.d, v.d);
-        let scale = v_rate.abs().max(power.abs()).max(1.0);
-        prop_assert!(((t + v).d - power).abs() < 1e-9 * scale, "dE/dt {} vs power {}", (t + v).d, power);
-    }
-}
-
-#[test]
-fn three_wheel_energy_is_conserved_without_torque() {
-    for model in [robot(THREE), robot(IRREGULAR_THREE)] {
-        let x0: [f64; STATES] = [0.1, -0.2, 0.15, -0.1, 0.3, 0.4, -0.3, 0.8, -0.5, 1.2];
-        let opts = ballbot_core::integrate::Dopri5Options { rtol: 1e-11, atol: 1e-13, ..Default::default() };
-        let (x1, _) = opts.integrate(&model, 0.0, &x0, &[0.0; THREE.len()], 1.0).unwrap();
-        let e = |x: &[f64; STATES]| {
-            let (t, v) = model.energy(x);
-            t + v
-        };
-        assert!((e(&x1) - e(&x0)).abs() < 1e-8 * e(&x0).abs().max(1.0), "{} vs {}", e(&x1), e(&x0));
-    }
 }
 
 /// Unstable tilt eigenvalues (the positive real parts, sorted) at `x0`.
