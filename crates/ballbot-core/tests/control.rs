@@ -10,7 +10,7 @@ use ballbot_core::control::{
 use ballbot_core::control::{Pid, RiccatiSolution};
 use ballbot_core::linalg::Mat;
 use ballbot_core::models::ballbot::{BallbotState, INPUTS, STATES};
-use ballbot_core::sim::{simulate, ClosedLoop, Outcome, PlantIntegrator, Sample};
+use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Outcome, PlantIntegrator, Sample};
 use ballbot_core::{Ballbot, BallbotParams};
 use common::{config, rel_err};
 use nalgebra::DMatrix;
@@ -570,4 +570,85 @@ fn invalid_settings_and_divergence_are_outcomes() {
     }
     let (outcome, _) = simulate(&model(), &mut Off, settings(5.0), pi_0(), |_| {});
     assert!(matches!(outcome, Outcome::Fell { t, .. } if t > 0.1 && t < 2.0), "{outcome}");
+}
+
+/// How a balance run from [`TENTH_RADIAN`] went: the last time the tilt
+/// was above 1e-3 rad (s) and the peak applied torque (N m).
+struct Balanced {
+    settled: f64,
+    peak: f64,
+}
+
+/// The initial tilts of the wheel-count runs: 0.1 rad from the vertical,
+/// leaning on both axes.
+const TENTH_RADIAN: (f64, f64) = (0.06, -0.08);
+
+/// Runs `ctrl` on `model` for 15 s from [`TENTH_RADIAN`] at rest, wheel
+/// torques clipped to `torque_limit`, and checks that it completed with
+/// the tilt below 1e-3 rad for the last third of the run.
+fn balance_run<const W: usize, C: Controller<f64, STATES, W>>(
+    what: &str,
+    model: &Ballbot<f64, W>,
+    ctrl: &mut C,
+    torque_limit: f64,
+) -> Balanced {
+    let settings = ClosedLoop {
+        control_period: 1e-3,
+        integrator: PlantIntegrator::Rk4 { substeps: 2 },
+        input_limit: [torque_limit; W],
+        max_tilt: 60f64.to_radians(),
+        duration: 15.0,
+    };
+    let x0 = BallbotState::tilted(TENTH_RADIAN.0, TENTH_RADIAN.1).to_array();
+    let (mut settled, mut peak) = (0.0, 0.0f64);
+    let (outcome, x) = simulate(model, ctrl, settings, x0, |s: &Sample<f64, STATES, W>| {
+        peak = s.applied.iter().fold(peak, |m, u| m.max(u.abs()));
+        if model.tilt(&s.x) >= 1e-3 {
+            settled = s.t;
+        }
+    });
+    eprintln!("{what}: {outcome}, tilt < 1e-3 rad from t = {settled:.3} s, peak torque {peak:.3} N m (limit {torque_limit})");
+    assert!(outcome.is_completed(), "{what}: {outcome}");
+    assert!(settled < 10.0, "{what}: tilt above 1e-3 rad at t = {settled} s; final {x:?}");
+    Balanced { settled, peak }
+}
+
+/// Full-state LQR (`Q = I`, `R = I`) and the pole-placement PID (tilt
+/// loops at 1.25 times the unstable eigenvalue, heading at 4 rad/s)
+/// balance the robot `p` from 0.1 rad within its torque limit (N m).
+fn lqr_and_pid_balance<const W: usize>(name: &str, p: BallbotParams<f64, W>, torque_limit: f64) {
+    let model = Ballbot::new(p).unwrap();
+    assert!(model.is_balanced(), "{name}");
+    let lin = linearize(&model, &[0.0; STATES], &[0.0; W]);
+    let eye_x: Mat<f64, STATES, STATES> = ballbot_core::linalg::identity();
+    let eye_u: Mat<f64, W, W> = ballbot_core::linalg::identity();
+    let k = lqr(&lin.a, &lin.b, &eye_x, &eye_u, None).unwrap().k;
+    let unstable = max_real_eigenvalue(&lin.a);
+    let lqr_run =
+        balance_run(&format!("{name}, {W} wheels, LQR"), &model, &mut StateFeedback::new(k), torque_limit);
+    let mut pid = BallbotPid::pole_placement(&model, 1.25 * unstable, 4.0).unwrap();
+    let pid_run = balance_run(&format!("{name}, {W} wheels, PID"), &model, &mut pid, torque_limit);
+    eprintln!(
+        "{name}: unstable eigenvalue {unstable:.4} rad/s; settled LQR {:.3} s, PID {:.3} s; peak LQR {:.3}, PID {:.3} N m",
+        lqr_run.settled, pid_run.settled, lqr_run.peak, pid_run.peak
+    );
+}
+
+#[test]
+fn lqr_and_pid_balance_three_four_and_five_wheel_robots_from_a_tenth_of_a_radian() {
+    use common::robots::{equally_spaced_deg, kugle, rezero, KUGLE_TORQUE, REZERO_TORQUE};
+    lqr_and_pid_balance("kugle", kugle(), KUGLE_TORQUE);
+    lqr_and_pid_balance("rezero", rezero(), REZERO_TORQUE);
+    let thesis = BallbotParams::<f64>::default();
+    lqr_and_pid_balance("thesis", thesis, TORQUE_LIMIT);
+    lqr_and_pid_balance(
+        "thesis",
+        thesis.with_wheel_azimuths_deg(equally_spaced_deg::<3>(90.0)),
+        TORQUE_LIMIT,
+    );
+    lqr_and_pid_balance(
+        "thesis",
+        thesis.with_wheel_azimuths_deg(equally_spaced_deg::<5>(-7.0)),
+        TORQUE_LIMIT,
+    );
 }
