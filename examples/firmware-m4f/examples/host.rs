@@ -6,8 +6,8 @@
 
 use std::process::ExitCode;
 
-use ballbot_core::{Ballbot, BallbotParams};
-use ballbot_firmware_m4f::{balanced, design_gain, write_report, BalanceLoop};
+use ballbot_core::Ballbot;
+use ballbot_firmware_m4f::{balanced, design_gain, params, write_report, BalanceLoop};
 
 fn main() -> ExitCode {
     let mut run = match BalanceLoop::<f32>::new() {
@@ -22,7 +22,7 @@ fn main() -> ExitCode {
     write_report(&mut report, &run, &outcome).expect("writing to a String cannot fail");
     print!("{report}");
 
-    let reference = Ballbot::new(BallbotParams::<f64>::default()).map(|m| design_gain(&m));
+    let reference = Ballbot::new(params::<f64>()).map(|m| design_gain(&m));
     match reference {
         Ok(Ok((k64, iterations))) => {
             let scale = k64.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
