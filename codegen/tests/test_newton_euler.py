@@ -175,12 +175,28 @@ def tilt_eigenvalues(p, x0=None):
     return np.linalg.eigvals(A)
 
 
+def turn_of_equal_spacing(beta):
+    """The angle (deg, in [0, 360/n)) by which an equally spaced set is turned
+    from a wheel on +x; None if the set is not equally spaced."""
+    n = len(beta)
+    step = 360.0 / n
+    ordered = np.sort(np.mod(np.degrees(beta), 360.0))
+    gaps = np.diff(np.append(ordered, ordered[0] + 360.0))
+    return float(np.mod(ordered[0], step)) if np.allclose(gaps, step, atol=1e-9) else None
+
+
 def test_agrees_with_symbolic_wheels_fixture():
     """Three (equal, rotated, irregular), four (rotated) and five (irregular)
-    wheels, random moving states: |a - b|_inf <= 1e-10 max(|b|_inf, 1)."""
+    wheels, random moving states: |a - b|_inf <= 1e-10 max(|b|_inf, 1).
+    The three- and four-wheel sets include one turned by an arbitrary angle
+    (not a multiple of 30 deg, unlike the thesis's and the reference sets)."""
     data = json.loads(WHEELS_FIXTURE.read_text())
     counts = {len(w["azimuths"]) for w in data["wheel_sets"]}
     assert {3, 4, 5} <= counts and data["cases"]
+    for n in (3, 4):
+        turns = [turn_of_equal_spacing(w["azimuths"]) for w in data["wheel_sets"] if len(w["azimuths"]) == n]
+        assert any(t is not None and min(t % 30.0, 30.0 - t % 30.0) > 1.0 for t in turns), (n, turns)
+    assert {case["wheels"] for case in data["cases"]} == set(range(len(data["wheel_sets"])))
     for n, case in enumerate(data["cases"]):
         p = with_wheels(data["parameter_sets"][case["set"]]["params"], data["wheel_sets"][case["wheels"]]["azimuths"])
         assert len(case["tau"]) == ne.n_wheels(p)
