@@ -5,9 +5,10 @@ mod common;
 use ballbot_core::control::Linearize;
 use ballbot_core::generated::ballbot as gen;
 use ballbot_core::integrate::Dopri5Options;
-use ballbot_core::models::ballbot::{split_state, INPUTS, STATES};
+use ballbot_core::models::ballbot::{split_state, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics};
 use common::dual::Dual;
+use common::laws::{energy_drift, mass_matrix_law};
 use common::{ballbot_params, ballbot_state, ballbot_torques, config, rel_err, Fixture};
 use proptest::prelude::*;
 
@@ -59,28 +60,11 @@ proptest! {
     #![proptest_config(config(200))]
 
     #[test]
-    fn mass_matrix_is_symmetric_positive_definite(p in ballbot_params(), x in ballbot_state()) {
-        let model = Ballbot::new(p).unwrap();
-        let (q, q_dot) = split_state(&x);
-        let (m, _) = model.mass_matrix_and_forcing(&q, &q_dot, &[0.0; 4]);
-        let mat = nalgebra::SMatrix::<f64, 5, 5>::from_fn(|i, j| m[i][j]);
-        prop_assert_eq!(mat, mat.transpose(), "M not symmetric at {:?}", q);
-        let min = mat.symmetric_eigenvalues().min();
-        prop_assert!(min > 0.0, "M not positive definite at {:?}: {}", q, min);
-    }
-}
-
-proptest! {
-    #![proptest_config(config(100))]
-
-    #[test]
-    fn kinetic_energy_is_the_mass_matrix_quadratic_form(p in ballbot_params(), x in ballbot_state()) {
-        let model = Ballbot::new(p).unwrap();
-        let (q, q_dot) = split_state(&x);
-        let (m, _) = model.mass_matrix_and_forcing(&q, &q_dot, &[0.0; 4]);
-        let quad: f64 = (0..5).map(|i| (0..5).map(|j| q_dot[i] * m[i][j] * q_dot[j]).sum::<f64>()).sum();
-        let (t, _) = model.energy(&x);
-        prop_assert!((t - quad / 2.0).abs() < 1e-12 * t, "{} vs {}", t, quad / 2.0);
+    fn mass_matrix_is_symmetric_positive_definite_and_gives_the_kinetic_energy(
+        p in ballbot_params(),
+        x in ballbot_state(),
+    ) {
+        mass_matrix_law(&Ballbot::new(p).unwrap(), &x)?;
     }
 }
 
@@ -129,38 +113,11 @@ proptest! {
     }
 }
 
-/// The largest relative drift of `T + V` over 2 s without torque from `x0`
-/// (Dopri5 at rtol 1e-10), the initial energy (J) and the final state.
-fn energy_drift(model: &Ballbot<f64>, x0: &[f64; STATES]) -> (f64, f64, [f64; STATES]) {
-    let (t0, v0) = model.energy(x0);
-    let e0 = t0 + v0;
-    let opts = Dopri5Options { rtol: 1e-10, atol: 1e-12, ..Dopri5Options::default() };
-    let mut stepper = ballbot_core::integrate::Dopri5::new(opts, 0.0, x0).unwrap();
-    let times: Vec<f64> = (1..=40).map(|i| i as f64 * 0.05).collect();
-    let mut worst: f64 = 0.0;
-    stepper
-        .advance(model, &[0.0; INPUTS], &times, |_, x| {
-            let (t, v) = model.energy(x);
-            worst = worst.max(((t + v) - e0).abs() / e0.abs());
-        })
-        .unwrap();
-    (worst, e0, *stepper.x())
-}
-
-#[test]
-fn energy_is_conserved_without_torque() {
-    let x0 = [0.1, -0.2, 0.15, -0.1, 0.3, 0.4, -0.3, 0.8, -0.5, 1.2];
-    let (worst, e0, x) = energy_drift(&default_model(), &x0);
-    eprintln!("energy drift over 2 s: {worst:e} relative (E0 = {e0} J)");
-    assert!(worst < 1e-8, "{worst:e}");
-    // The motion is not trivial: the robot fell noticeably.
-    assert!((x[2] - x0[2]).abs() > 0.1);
-}
-
 proptest! {
     #![proptest_config(config(12))]
 
-    /// The same over 2 s from random robots and states (falling or not).
+    /// `T + V` conserved over 2 s from random robots and states (falling
+    /// or not); `wheel_set_physics.rs` checks named robots.
     #[test]
     fn energy_is_conserved_without_torque_from_random_states(p in ballbot_params(), x0 in ballbot_state()) {
         let (worst, e0, _) = energy_drift(&Ballbot::new(p).unwrap(), &x0);

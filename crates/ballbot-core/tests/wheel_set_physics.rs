@@ -12,12 +12,12 @@
 
 mod common;
 
-use ballbot_core::integrate::{Dopri5, Dopri5Options};
-use ballbot_core::models::ballbot::{q, split_state, BallbotState, DOF, STATES};
+use ballbot_core::models::ballbot::{q, BallbotState, DOF, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics};
 #[cfg(feature = "irregular-wheels")]
 use common::ballbot_params;
 use common::dual::Dual;
+use common::laws::{energy_drift, mass_matrix_law};
 use common::robots::{each_robot, RobotCheck};
 use common::{ballbot_state, config, rel_err};
 use proptest::array::uniform;
@@ -45,20 +45,6 @@ fn torques<const W: usize>() -> impl Strategy<Value = [f64; W]> {
 
 fn model<const W: usize>(name: &str, p: &BallbotParams<f64, W>) -> Ballbot<f64, W> {
     Ballbot::new(*p).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
-/// `M` symmetric positive definite, `T = 1/2 q_dot^T M q_dot`, at `x`.
-fn mass_matrix_law<const W: usize>(model: &Ballbot<f64, W>, x: &[f64; STATES]) -> Result<(), TestCaseError> {
-    let (qv, qd) = split_state(x);
-    let (m, _) = model.mass_matrix_and_forcing(&qv, &qd, &[0.0; W]);
-    let mat = nalgebra::SMatrix::<f64, DOF, DOF>::from_fn(|i, j| m[i][j]);
-    prop_assert_eq!(mat, mat.transpose());
-    let min = mat.symmetric_eigenvalues().min();
-    prop_assert!(min > 0.0, "smallest eigenvalue {}", min);
-    let (t, _) = model.energy(x);
-    let form = (0..DOF).map(|i| (0..DOF).map(|j| qd[i] * m[i][j] * qd[j]).sum::<f64>()).sum::<f64>() / 2.0;
-    prop_assert!((t - form).abs() <= 1e-12 * t, "T {} vs 1/2 q_dot^T M q_dot {}", t, form);
-    Ok(())
 }
 
 /// `d(T + V)/dt = sum_i tau_i theta_i_dot` at `x`, `d/dt` exactly on dual
@@ -144,37 +130,19 @@ fn random_wheel_sets_of_three_four_and_five_wheels_obey_the_laws() {
     random_robots_obey_the_laws::<5>(100);
 }
 
-/// The largest relative drift of `T + V` over 2 s without torque from `x0`
-/// (Dopri5 at rtol 1e-10, sampled every 50 ms) and the final state.
-fn energy_drift<const W: usize>(model: &Ballbot<f64, W>, x0: &[f64; STATES]) -> (f64, [f64; STATES]) {
-    let energy = |x: &[f64; STATES]| {
-        let (t, v) = model.energy(x);
-        t + v
-    };
-    let e0 = energy(x0);
-    let opts = Dopri5Options { rtol: 1e-10, atol: 1e-12, ..Dopri5Options::default() };
-    let mut stepper = Dopri5::new(opts, 0.0, x0).unwrap();
-    let times: Vec<f64> = (1..=40).map(|i| f64::from(i) * 0.05).collect();
-    let mut worst: f64 = 0.0;
-    stepper
-        .advance(model, &[0.0; W], &times, |_, x| worst = worst.max((energy(x) - e0).abs() / e0.abs()))
-        .unwrap();
-    (worst, *stepper.x())
-}
-
 struct EnergyConservation;
 
 impl RobotCheck for EnergyConservation {
     fn check<const W: usize>(&self, name: &str, p: &BallbotParams<f64, W>) {
         let model = model(name, p);
         let x0 = [0.1, -0.2, 0.15, -0.1, 0.3, 0.4, -0.3, 0.8, -0.5, 1.2];
-        let (worst, x) = energy_drift(&model, &x0);
+        let (worst, _, x) = energy_drift(&model, &x0);
         eprintln!("{name}: energy drift over 2 s {worst:e} relative");
         assert!(worst < 1e-8, "{name}: drift {worst:e}");
         // The motion is not trivial: the robot fell noticeably.
         assert!((x[q::PSI_X] - x0[q::PSI_X]).abs() > 0.1, "{name}: {x:?}");
         for_cases(name, 3, ballbot_state(), |x0| {
-            let (worst, _) = energy_drift(&model, &x0);
+            let (worst, _, _) = energy_drift(&model, &x0);
             prop_assert!(worst < 1e-8, "drift {:e}", worst);
             Ok(())
         });

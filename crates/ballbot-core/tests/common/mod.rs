@@ -1,10 +1,11 @@
 //! Helpers shared by the integration tests: the ballbot's SymPy fixture,
 //! the configuration of the property tests and the strategies they draw
-//! ballbot states, torques and parameter sets from, and the explicit
-//! robots of the wheel-set tests.
+//! ballbot states, torques and parameter sets from, the laws checked at
+//! one state, and the explicit robots of the wheel-set tests.
 #![allow(dead_code)] // each test binary uses its own subset
 
 pub mod dual;
+pub mod laws;
 mod proptest_config;
 pub mod robots;
 
