@@ -88,6 +88,9 @@ fn read_robot(path: &Path, stem: Option<&str>) -> Robot {
         ["name", "description", "source", "wheels", "params", "limits"].into_iter(),
     );
     let name = string(&file, &doc, "name");
+    // Required as in the scenario crate's loader, though the firmware uses neither.
+    string(&file, &doc, "description");
+    string(&file, &doc, "source");
     if let Some(stem) = stem {
         if name != stem {
             fail(&format!("{file}: `name` = \"{name}\" must equal the file's stem \"{stem}\""));
