@@ -9,13 +9,12 @@ use ballbot_core::control::{linearize_at_equilibrium, Linearize};
 use ballbot_core::generated::ballbot as gen;
 use ballbot_core::models::ballbot::{q, rate, split_state, DOF, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics};
+use common::robots::{kugle, rezero, IRREGULAR_FIVE_DEG, IRREGULAR_THREE_DEG};
 use common::{ballbot_params, ballbot_state, config, rel_err, WheelsCase, WheelsFixture};
 use proptest::array::uniform;
 use proptest::prelude::*;
 
 const THREE: [f64; 3] = [90.0, 210.0, 330.0];
-const IRREGULAR_THREE: [f64; 3] = [80.0, 200.0, 325.0];
-const IRREGULAR_FIVE: [f64; 5] = [10.0, 75.0, 160.0, 220.0, 290.0];
 
 fn robot<const W: usize>(degrees: [f64; W]) -> Ballbot<f64, W> {
     Ballbot::new(BallbotParams::default().with_wheel_azimuths_deg(degrees)).unwrap()
@@ -117,8 +116,8 @@ fn equally_spaced_sets_are_balanced_and_irregular_ones_are_not() {
     // In f32 too: the azimuths' rounding is within the tolerance.
     let p32 = BallbotParams::<f32>::default().with_wheel_azimuths_deg(THREE);
     assert!(Ballbot::new(p32).unwrap().is_balanced());
-    assert!(!robot(IRREGULAR_THREE).is_balanced());
-    assert!(!robot(IRREGULAR_FIVE).is_balanced());
+    assert!(!robot(IRREGULAR_THREE_DEG).is_balanced());
+    assert!(!robot(IRREGULAR_FIVE_DEG).is_balanced());
     // Centred but anisotropic: still the general path.
     assert!(!robot([0.0, 60.0, 180.0, 240.0]).is_balanced());
 }
@@ -178,13 +177,13 @@ fn the_input_matrix_has_rank_three_on_the_angles_at_the_upright() {
         m.rank(1e-9 * m.norm())
     }
     assert_eq!(angle_rows_rank(&robot(THREE)), 3);
-    assert_eq!(angle_rows_rank(&robot(IRREGULAR_THREE)), 3);
-    assert_eq!(angle_rows_rank(&robot(IRREGULAR_FIVE)), 3);
+    assert_eq!(angle_rows_rank(&robot(IRREGULAR_THREE_DEG)), 3);
+    assert_eq!(angle_rows_rank(&robot(IRREGULAR_FIVE_DEG)), 3);
     assert_eq!(angle_rows_rank(&robot([0.0, 180.0, 182.0])), 3);
 }
 
-fn check_trim<const W: usize>(degrees: [f64; W]) {
-    let model = robot(degrees);
+fn check_trim<const W: usize>(p: BallbotParams<f64, W>) {
+    let model = Ballbot::new(p).unwrap();
     assert!(!model.is_balanced());
     // The wheels' weight tilts the upright robot at zero torque...
     let upright = [0.0; STATES];
@@ -213,12 +212,16 @@ fn check_trim<const W: usize>(degrees: [f64; W]) {
 
 #[test]
 fn an_irregular_three_wheel_set_is_linearised_at_its_trim() {
-    check_trim(IRREGULAR_THREE);
+    check_trim(BallbotParams::default().with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
+    // Heavier wheels and bodies: Kugle's and Rezero's numbers.
+    check_trim(kugle().with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
+    check_trim(rezero().with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
 }
 
 #[test]
 fn an_irregular_five_wheel_set_is_linearised_at_its_trim() {
-    check_trim(IRREGULAR_FIVE);
+    check_trim(BallbotParams::default().with_wheel_azimuths_deg(IRREGULAR_FIVE_DEG));
+    check_trim(kugle().with_wheel_azimuths_deg(IRREGULAR_FIVE_DEG));
 }
 
 #[test]
