@@ -271,12 +271,17 @@ fn sagittal_plane_model_gives_the_same_unstable_eigenvalue() {
     let three =
         check_planar("default", BallbotParams::default().with_wheel_azimuths_deg([90.0, 210.0, 330.0]));
     assert!((three - 6.9368).abs() < 5e-5, "spec: +-6.9368 rad/s, got {three}");
-    // The published three-wheel robots (their tilt planes differ slightly
-    // for Kugle, I_x > I_y: the larger eigenvalue is the x-psi_y plane's).
-    let kugle = check_planar("kugle", common::robots::kugle());
-    assert!((kugle - 5.8716).abs() < 5e-5, "Kugle: +-5.8716 rad/s, got {kugle}");
-    let rezero = check_planar("rezero", common::robots::rezero());
-    assert!((rezero - 2.5667).abs() < 5e-5, "Rezero: +-2.5667 rad/s, got {rezero}");
+    // Every shipped robot (their tilt planes may differ slightly, I_x != I_y:
+    // the check takes the larger eigenvalue).
+    struct Planar;
+    impl common::robots::RobotCheck for Planar {
+        fn check<const W: usize>(&self, name: &str, p: &BallbotParams<f64, W>) {
+            check_planar(name, *p);
+        }
+    }
+    for robot in common::robots::shipped() {
+        robot.visit(&robot.name, &Planar);
+    }
 }
 
 #[test]

@@ -9,7 +9,7 @@ use ballbot_core::control::{linearize_at_equilibrium, Linearize};
 use ballbot_core::generated::ballbot as gen;
 use ballbot_core::models::ballbot::{q, rate, split_state, DOF, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics};
-use common::robots::{kugle, rezero, IRREGULAR_FIVE_DEG, IRREGULAR_THREE_DEG};
+use common::robots::{shipped, IRREGULAR_FIVE_DEG, IRREGULAR_THREE_DEG};
 use common::{ballbot_params, ballbot_state, config, rel_err, WheelsCase, WheelsFixture};
 use proptest::array::uniform;
 use proptest::prelude::*;
@@ -213,15 +213,18 @@ fn check_trim<const W: usize>(p: BallbotParams<f64, W>) {
 #[test]
 fn an_irregular_three_wheel_set_is_linearised_at_its_trim() {
     check_trim(BallbotParams::default().with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
-    // Heavier wheels and bodies: Kugle's and Rezero's numbers.
-    check_trim(kugle().with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
-    check_trim(rezero().with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
+    // Every shipped robot's numbers (heavier wheels and bodies).
+    for robot in shipped() {
+        check_trim(robot.on_wheels(IRREGULAR_THREE_DEG));
+    }
 }
 
 #[test]
 fn an_irregular_five_wheel_set_is_linearised_at_its_trim() {
     check_trim(BallbotParams::default().with_wheel_azimuths_deg(IRREGULAR_FIVE_DEG));
-    check_trim(kugle().with_wheel_azimuths_deg(IRREGULAR_FIVE_DEG));
+    for robot in shipped() {
+        check_trim(robot.on_wheels(IRREGULAR_FIVE_DEG));
+    }
 }
 
 #[test]

@@ -636,19 +636,26 @@ fn lqr_and_pid_balance<const W: usize>(name: &str, p: BallbotParams<f64, W>, tor
 
 #[test]
 fn lqr_and_pid_balance_three_four_and_five_wheel_robots_from_a_tenth_of_a_radian() {
-    use common::robots::{equally_spaced_deg, kugle, rezero, KUGLE_TORQUE, REZERO_TORQUE};
-    lqr_and_pid_balance("kugle", kugle(), KUGLE_TORQUE);
-    lqr_and_pid_balance("rezero", rezero(), REZERO_TORQUE);
-    let thesis = BallbotParams::<f64>::default();
-    lqr_and_pid_balance("thesis", thesis, TORQUE_LIMIT);
+    use common::robots::{equally_spaced_deg, shipped, RobotCheck};
+    /// Balances a robot within `self.0` N m per wheel.
+    struct Balances(f64);
+    impl RobotCheck for Balances {
+        fn check<const W: usize>(&self, name: &str, p: &BallbotParams<f64, W>) {
+            lqr_and_pid_balance(name, *p, self.0);
+        }
+    }
+    for robot in shipped() {
+        robot.visit(&robot.name, &Balances(robot.torque));
+    }
+    let default = BallbotParams::<f64>::default();
     lqr_and_pid_balance(
-        "thesis",
-        thesis.with_wheel_azimuths_deg(equally_spaced_deg::<3>(90.0)),
+        "default",
+        default.with_wheel_azimuths_deg(equally_spaced_deg::<3>(90.0)),
         TORQUE_LIMIT,
     );
     lqr_and_pid_balance(
-        "thesis",
-        thesis.with_wheel_azimuths_deg(equally_spaced_deg::<5>(-7.0)),
+        "default",
+        default.with_wheel_azimuths_deg(equally_spaced_deg::<5>(-7.0)),
         TORQUE_LIMIT,
     );
 }

@@ -1,63 +1,86 @@
-//! Explicit robots for the core's tests: three-wheel sets with the numbers
-//! of two published ballbots, and the wheel sets every wheel-count test
-//! runs on. (The shipped `robots/*.toml` files are the scenario crate's;
-//! the core's tests spell their robots out so that they stay independent
-//! of the loader.)
+//! The robots of the core's tests: every shipped robot file
+//! (`robots/*.toml`, the one table of their numbers, which the scenario
+//! crate embeds), read here with `toml` so the core's tests need no loader,
+//! and the synthetic wheel sets every wheel-count test runs on.
 
+use std::path::Path;
+
+use ballbot_core::generated::ballbot::PARAM_LEN;
+use ballbot_core::with_wheel_count;
 use ballbot_core::BallbotParams;
 
-/// Kugle V1 (Jespersen, Aalborg University 2019): 16.2 kg, three wheels at
-/// (0, 120, 240) deg, contact zenith 45 deg, the wheels' mass split out of
-/// the lumped body (numbers of `robots/kugle.toml`).
-pub fn kugle() -> BallbotParams<f64, 3> {
-    BallbotParams {
-        ball_radius: 0.129,
-        ball_mass: 1.478,
-        ball_inertia_factor: 0.6259639845361856,
-        body_mass: 15.344,
-        body_com_height: 0.43680665396484114,
-        body_inertia_x: 1.2258619081655642,
-        body_inertia_y: 1.214111908165564,
-        body_inertia_z: 0.08724139499999999,
-        wheel_radius: 0.05,
-        wheel_mass: 0.270,
-        wheel_spin_inertia: 0.003194644444444444,
-        wheel_transverse_inertia: 0.00045,
-        contact_zenith: 45f64.to_radians(),
-        gravity: 9.82,
-        wheel_azimuths: [0.0, 120.0, 240.0].map(f64::to_radians),
+/// A shipped robot file's numbers.
+pub struct Shipped {
+    /// File stem.
+    pub name: String,
+    /// The scalar parameters in `BallbotParams::to_array` order (SI, rad).
+    pub scalars: [f64; PARAM_LEN],
+    /// Wheel azimuths (deg).
+    pub azimuths_deg: Vec<f64>,
+    /// Peak torque per wheel (N m).
+    pub torque: f64,
+}
+
+impl Shipped {
+    /// The robot's numbers on another wheel set (deg).
+    pub fn on_wheels<const W: usize>(&self, azimuths_deg: [f64; W]) -> BallbotParams<f64, W> {
+        BallbotParams::from_parts(&self.scalars, azimuths_deg.map(f64::to_radians))
+    }
+
+    /// Calls `c` with the robot's parameters on its own wheel set, `W` its
+    /// wheel count.
+    pub fn visit(&self, name: &str, c: &impl RobotCheck) {
+        let n = self.azimuths_deg.len();
+        with_wheel_count!(n, W => {
+            c.check(name, &self.on_wheels::<W>(core::array::from_fn(|i| self.azimuths_deg[i])))
+        }, else panic!("{}: {n} wheels", self.name))
     }
 }
 
-/// Peak wheel torque of Kugle (N m): 13/3 gearing of 15 A at 30.5 mN m/A.
-pub const KUGLE_TORQUE: f64 = 1.9825;
-
-/// Rezero (Fankhauser and Gwerder, ETH Zurich 2010): 14.5 kg, three wheels
-/// at (0, 120, 240) deg, contact zenith 45 deg, a tall body of large tilt
-/// inertia (numbers of `robots/rezero.toml`).
-pub fn rezero() -> BallbotParams<f64, 3> {
-    BallbotParams {
-        ball_radius: 0.125,
-        ball_mass: 2.29,
-        ball_inertia_factor: 2.0 / 3.0,
-        body_mass: 9.2,
-        body_com_height: 0.339,
-        body_inertia_x: 4.76,
-        body_inertia_y: 4.76,
-        body_inertia_z: 0.092,
-        wheel_radius: 0.06,
-        wheel_mass: 1.0,
-        wheel_spin_inertia: 0.00315,
-        wheel_transverse_inertia: 0.00045,
-        contact_zenith: 45f64.to_radians(),
-        gravity: 9.81,
-        wheel_azimuths: [0.0, 120.0, 240.0].map(f64::to_radians),
+fn number(table: &toml::Table, key: &str, file: &str) -> f64 {
+    match table.get(key) {
+        Some(toml::Value::Float(v)) => *v,
+        Some(toml::Value::Integer(v)) => *v as f64,
+        other => panic!("{file}: `{key}` is {other:?}, expected a number"),
     }
 }
 
-/// Rezero's wheel torque (N m): estimated from its published 3 m/s^2 (a
-/// lower bound, see `robots/rezero.toml`).
-pub const REZERO_TORQUE: f64 = 2.83;
+/// Every `robots/*.toml`, sorted by name.
+pub fn shipped() -> Vec<Shipped> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty(), "no robot files in {}", dir.display());
+    files
+        .iter()
+        .map(|path| {
+            let file = path.display().to_string();
+            let doc: toml::Table = std::fs::read_to_string(path).unwrap().parse().unwrap();
+            let section = |name: &str| doc[name].as_table().unwrap_or_else(|| panic!("{file}: [{name}]"));
+            let (wheels, params) = (section("wheels"), section("params"));
+            let scalars = BallbotParams::<f64>::NAMES.map(|key| match key {
+                "contact_zenith" => number(wheels, "zenith_deg", &file).to_radians(),
+                _ => number(params, key, &file),
+            });
+            let azimuths_deg = wheels["azimuths_deg"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)).unwrap())
+                .collect();
+            Shipped {
+                name: path.file_stem().unwrap().to_string_lossy().into_owned(),
+                scalars,
+                azimuths_deg,
+                torque: number(section("limits"), "torque", &file),
+            }
+        })
+        .collect()
+}
 
 /// `W` equally spaced wheels, the first at `first` (deg).
 pub fn equally_spaced_deg<const W: usize>(first: f64) -> [f64; W] {
@@ -77,23 +100,34 @@ pub trait RobotCheck {
     fn check<const W: usize>(&self, name: &str, p: &BallbotParams<f64, W>);
 }
 
-/// Runs `c` on: Kugle and Rezero (three wheels), Kugle's wheel set turned
-/// by an arbitrary angle, the thesis robot (four wheels), the thesis robot
-/// with three and with five equally spaced wheels, and (with the
-/// `irregular-wheels` feature) the thesis robot with irregular sets of
-/// three and five wheels.
+/// Turns a visitor's wheel set by a fixed angle before checking.
+struct Turned<'a, C>(&'a C, f64);
+
+impl<C: RobotCheck> RobotCheck for Turned<'_, C> {
+    fn check<const W: usize>(&self, name: &str, p: &BallbotParams<f64, W>) {
+        self.0.check(name, &p.with_wheel_azimuths(p.wheel_azimuths.map(|b| b + self.1.to_radians())))
+    }
+}
+
+/// Runs `c` on: every shipped robot, each with its wheel set also turned
+/// by an arbitrary angle; the default robot with three and with five
+/// equally spaced wheels; and (with the `irregular-wheels` feature) every
+/// shipped robot's numbers on irregular sets of three and five wheels.
 pub fn each_robot(c: &impl RobotCheck) {
-    let thesis = BallbotParams::<f64>::default();
-    c.check("kugle", &kugle());
-    c.check("rezero", &rezero());
-    c.check("kugle turned 37.9 deg", &kugle().with_wheel_azimuths_deg(equally_spaced_deg::<3>(37.9)));
-    c.check("thesis", &thesis);
-    c.check("thesis, 3 equal wheels", &thesis.with_wheel_azimuths_deg(equally_spaced_deg::<3>(90.0)));
-    c.check("thesis, 5 equal wheels turned", &thesis.with_wheel_azimuths_deg(equally_spaced_deg::<5>(-7.0)));
+    let robots = shipped();
+    for r in &robots {
+        r.visit(&r.name, c);
+        r.visit(&format!("{} turned 37.9 deg", r.name), &Turned(c, 37.9));
+    }
+    let default = BallbotParams::<f64>::default();
+    c.check("default, 3 equal wheels", &default.with_wheel_azimuths_deg(equally_spaced_deg::<3>(90.0)));
+    c.check(
+        "default, 5 equal wheels turned",
+        &default.with_wheel_azimuths_deg(equally_spaced_deg::<5>(-7.0)),
+    );
     #[cfg(feature = "irregular-wheels")]
-    {
-        c.check("thesis, 3 irregular wheels", &thesis.with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
-        c.check("kugle, 3 irregular wheels", &kugle().with_wheel_azimuths_deg(IRREGULAR_THREE_DEG));
-        c.check("thesis, 5 irregular wheels", &thesis.with_wheel_azimuths_deg(IRREGULAR_FIVE_DEG));
+    for r in &robots {
+        c.check(&format!("{}, 3 irregular wheels", r.name), &r.on_wheels(IRREGULAR_THREE_DEG));
+        c.check(&format!("{}, 5 irregular wheels", r.name), &r.on_wheels(IRREGULAR_FIVE_DEG));
     }
 }
