@@ -11,14 +11,34 @@ import difflib
 import sys
 from pathlib import Path
 
-from . import cart_fixture, emit_ballbot, emit_cart, emit_thesis, fixture, thesis_fixture
+from . import cart_fixture, emit_ballbot, emit_cart, emit_thesis, fixture, params, thesis_fixture
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def _spliced(rel: str, render) -> tuple[Path, str]:
+    """A hand-written file with its generated blocks rendered afresh."""
+    return Path(rel), render((ROOT / rel).read_text(), rel)
+
+
+def parameter_outputs() -> dict[Path, str]:
+    """The files made from the parameter tables (`params.py`)."""
+    out = {}
+    for t in params.TABLES:
+        out[Path(f"crates/ballbot-core/src/generated/{t.model}_params.rs")] = params.render_core(t)
+        rel, text = _spliced(f"crates/ballbot-py/src/{t.model}.rs", lambda s, r, t=t: params.py_source(t, s, r))
+        out[rel] = text
+    for rel, render in (("crates/ballbot-py/python/ballbot/_ballbot.pyi", params.stubs),
+                        ("scenarios/README.md", params.readme)):
+        path, text = _spliced(rel, render)
+        out[path] = text
+    return out
 
 
 def outputs() -> dict[Path, str]:
     """Every generated file, by path relative to the repository root."""
     return {
+        **parameter_outputs(),
         Path("crates/ballbot-core/src/generated/ballbot.rs"): emit_ballbot.render(),
         Path("tests/fixtures/ballbot_dynamics.json"): fixture.ballbot_fixture(),
         Path("tests/fixtures/ballbot_wheels_dynamics.json"): fixture.wheels_fixture(),

@@ -19,9 +19,10 @@ import mpmath
 import sympy as sp
 
 from .models import cart as model
+from .params import CART
 
-#: The default cart of the Rust `CartParams::default()` (SI units), no friction.
-DEFAULT_PARAMS = {"m": 2.0, "I": 0.02, "c_x": 0.03, "c_y": 0.0, "l": 0.1, "r": 0.035, "b_w": 0.0, "b_a": 0.0}
+#: The default cart of the parameter table (`CartParams::default()`, SI units), no friction.
+DEFAULT_PARAMS = CART.by_symbol()
 
 #: A second set: centre of mass behind and to the left of the axle centre, with friction.
 OTHER_PARAMS = {"m": 3.4, "I": 0.051, "c_x": -0.045, "c_y": 0.021, "l": 0.16, "r": 0.05,

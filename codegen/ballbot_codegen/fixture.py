@@ -15,17 +15,11 @@ import mpmath
 import sympy as sp
 
 from .models import ballbot as model
+from .params import BALLBOT
 
-#: Default parameters of shared/spec/ballbot-model.md, in SI units.
-DEFAULT_PARAMS = {
-    "r_b": 0.25, "m_b": 1.5, "k_b": 2 / 3,
-    "m_r": 10.0, "l": 0.75,
-    "I_rx": 10.0 * (3 * 0.15**2 + 0.5**2) / 12, "I_ry": 10.0 * (3 * 0.15**2 + 0.5**2) / 12,
-    "I_rz": 10.0 * 0.15**2 / 2,
-    "r_w": 0.035, "m_w": 0.06,
-    "J_ws": 0.06 * 0.035**2 / 2 + 2.7**2 * 2.38e-5, "J_wt": 0.06 * (3 * 0.035**2 + 0.03**2) / 12,
-    "theta_c": math.radians(38.8721), "g": 9.81,
-}
+#: Default parameters of shared/spec/ballbot-model.md, in SI units: the
+#: parameter table's defaults.
+DEFAULT_PARAMS = BALLBOT.by_symbol()
 
 #: A second, deliberately different set: solid ball, asymmetric body, steep wheels.
 OTHER_PARAMS = {

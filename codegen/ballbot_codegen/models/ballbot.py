@@ -30,8 +30,11 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-#: Parameter symbols, in the order of the Rust `BallbotParams::to_array`.
-PARAMS = sp.symbols("r_b m_b k_b m_r l I_rx I_ry I_rz r_w m_w J_ws J_wt theta_c g", real=True)
+from ..params import BALLBOT
+
+#: Parameter symbols, in the order of the parameter table (the Rust
+#: `BallbotParams::to_array`).
+PARAMS = tuple(sp.symbols(BALLBOT.symbols, real=True))
 (r_b, m_b, k_b, m_r, l, I_rx, I_ry, I_rz, r_w, m_w, J_ws, J_wt, theta_c, g) = PARAMS
 
 #: Generalised coordinates q = (x, y, psi_x, psi_y, psi_z) and speeds u = q_dot.

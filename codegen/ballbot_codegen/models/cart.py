@@ -30,12 +30,13 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..canonical import Generators, TrigPoly
+from ..params import CART
 
 #: Parameter symbols, in the order of the Rust `CartParams::to_array`:
 #: mass (kg), yaw inertia about the centre of mass (kg m^2), centre of mass
 #: in the cart frame (m), half track (m), wheel radius (m), viscous wheel
 #: friction (N m s/rad, per wheel), viscous yaw friction (N m s/rad).
-PARAMS = sp.symbols("m I c_x c_y l r b_w b_a", real=True)
+PARAMS = tuple(sp.symbols(CART.symbols, real=True))
 (m, I, c_x, c_y, l, r, b_w, b_a) = PARAMS
 
 #: Generalised coordinates q = (alpha, x, y) and speeds u = q_dot.

@@ -51,24 +51,17 @@ from sympy import QQ
 from sympy.polys.rings import ring
 
 from ..canonical import Generators, TrigPoly
+from ..params import THESIS
 
 #: Parameter symbols, in the order of the Rust `ThesisParams::to_array`
 #: (the thesis's names, section 1.4; one value for all four wheels).
-PARAMS = sp.symbols(
-    "r_ball d_torobot d_toengine alpha d_engine r_wheel m_ball m_robot l_robot r_robot d_cm "
-    "m_wheel l_wheel gear I_rot g",
-    real=True,
-)
+PARAMS = tuple(sp.symbols(THESIS.symbols, real=True))
 (r_ball, d_torobot, d_toengine, alpha, d_engine, r_wheel, m_ball, m_robot, l_robot, r_robot, d_cm,
  m_wheel, l_wheel, gear, I_rot, g) = PARAMS
 
 #: The thesis's parameters (section 1.4) with alpha in radians and g as in
-#: its Q2 (thesis-notes.md).
-THESIS_VALUES = {
-    "r_ball": 0.25, "d_torobot": 0.35, "d_toengine": 0.15, "alpha": 2.2492, "d_engine": 0.08,
-    "r_wheel": 0.035, "m_ball": 1.5, "m_robot": 10.0, "l_robot": 0.5, "r_robot": 0.15, "d_cm": 0.75,
-    "m_wheel": 0.06, "l_wheel": 0.03, "gear": 2.7, "I_rot": 2.38, "g": 9.806,
-}
+#: its Q2 (thesis-notes.md): the table's defaults.
+THESIS_VALUES = THESIS.by_symbol()
 
 #: Pseudo-coordinates pi = (x, y, psi_x, psi_y, psi_z), their rates and accelerations.
 PI = sp.symbols("x y psi_x psi_y psi_z", real=True)

@@ -1,5 +1,6 @@
 //! The physical four-omniwheel ballbot as a Python class.
 
+use ballbot_core::generated::ballbot::PARAM_LEN;
 use ballbot_core::models::ballbot::{INPUTS, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Real};
 use pyo3::exceptions::PyValueError;
@@ -27,40 +28,52 @@ crate::model_class! {
     ///
     /// Keyword parameters, SI units, defaulting to the spec's robot:
     ///
-    /// - ``ball_radius`` ``r_b`` = 0.25 m
-    /// - ``ball_mass`` ``m_b`` = 1.5 kg
-    /// - ``ball_inertia_factor`` ``k_b`` = 2/3 (``I_b = k_b m_b r_b^2``; 2/3 thin shell, 2/5 solid)
-    /// - ``body_mass`` ``m_r`` = 10 kg (wheels excluded)
-    /// - ``body_com_height`` ``l`` = 0.75 m (ball centre to the body's centre of mass)
-    /// - ``body_inertia_x``, ``body_inertia_y`` ``I_rx``, ``I_ry`` = 0.264583 kg m^2
-    /// - ``body_inertia_z`` ``I_rz`` = 0.1125 kg m^2
-    /// - ``wheel_radius`` ``r_w`` = 0.035 m
-    /// - ``wheel_mass`` ``m_w`` = 0.06 kg (each)
-    /// - ``wheel_spin_inertia`` ``J_ws`` = 0.000210252 kg m^2 (with the reflected rotor)
-    /// - ``wheel_transverse_inertia`` ``J_wt`` = 2.2875e-05 kg m^2
-    /// - ``contact_zenith`` ``theta_c`` = 0.678446 rad (38.8721 deg; in (0, pi/2))
-    /// - ``gravity`` ``g`` = 9.81 m/s^2
+    // BEGIN generated parameter list (codegen: ballbot_codegen/params.py)
+    /// - ``ball_radius`` = 0.25 m (> 0): Ball radius ``r_b``
+    /// - ``ball_mass`` = 1.5 kg (> 0): Ball mass ``m_b``
+    /// - ``ball_inertia_factor`` = 0.666667 (> 0, <= 2/3 (a thin shell)): Ball inertia factor ``k_b``:
+    ///   ``I_b = k_b m_b r_b^2`` (2/3 thin shell, 2/5 solid)
+    /// - ``body_mass`` = 10 kg (> 0): Body mass ``m_r``, the wheels and motors excluded
+    /// - ``body_com_height`` = 0.75 m: Distance ``l`` from the ball centre to the body's centre of
+    ///   mass
+    /// - ``body_inertia_x`` = 0.264583 kg m^2 (> 0): Body central inertia about its x axis ``I_rx``
+    /// - ``body_inertia_y`` = 0.264583 kg m^2 (> 0): Body central inertia about its y axis ``I_ry``
+    /// - ``body_inertia_z`` = 0.1125 kg m^2 (> 0): Body central inertia about its z axis ``I_rz``
+    /// - ``wheel_radius`` = 0.035 m (> 0): Omniwheel radius ``r_w``
+    /// - ``wheel_mass`` = 0.06 kg (> 0): Mass of one omniwheel ``m_w``, at its centre
+    /// - ``wheel_spin_inertia`` = 0.000210252 kg m^2 (> 0): Spin inertia of one wheel about its axle,
+    ///   with the reflected rotor, ``J_ws = m_w r_w^2 / 2 + gear^2 I_rot``
+    /// - ``wheel_transverse_inertia`` = 2.2875e-05 kg m^2 (> 0): Transverse inertia of one wheel about
+    ///   its centre ``J_wt``
+    /// - ``contact_zenith`` = 0.678446 rad (in (0, pi/2)): Contact zenith angle ``theta_c`` between
+    ///   the body's z axis and the line from the ball centre to a wheel contact
+    /// - ``gravity`` = 9.81 m/s^2 (>= 0): Gravitational acceleration ``g``
+    ///
+    /// Also: each body inertia at most the sum of the other two (the triangle inequality of a rigid
+    /// body); the wheel set: at least 3 wheels at distinct azimuths that span the plane.
+    // END generated parameter list
     ///
     /// The inertias are independent parameters: changing a mass does not
     /// rescale them. An unphysical value raises ``ValueError`` naming it.
     PyBallbot(Ballbot<f64>, STATES, INPUTS, "Ballbot") {
+        // BEGIN generated constructor (codegen: ballbot_codegen/params.py)
         #[new]
         #[pyo3(signature = (
             *,
-            ball_radius = defaults().ball_radius,
-            ball_mass = defaults().ball_mass,
-            ball_inertia_factor = defaults().ball_inertia_factor,
-            body_mass = defaults().body_mass,
-            body_com_height = defaults().body_com_height,
-            body_inertia_x = defaults().body_inertia_x,
-            body_inertia_y = defaults().body_inertia_y,
-            body_inertia_z = defaults().body_inertia_z,
-            wheel_radius = defaults().wheel_radius,
-            wheel_mass = defaults().wheel_mass,
-            wheel_spin_inertia = defaults().wheel_spin_inertia,
-            wheel_transverse_inertia = defaults().wheel_transverse_inertia,
-            contact_zenith = defaults().contact_zenith,
-            gravity = defaults().gravity,
+            ball_radius = 0.25,
+            ball_mass = 1.5,
+            ball_inertia_factor = 0.6666666666666666,
+            body_mass = 10.0,
+            body_com_height = 0.75,
+            body_inertia_x = 0.26458333333333334,
+            body_inertia_y = 0.26458333333333334,
+            body_inertia_z = 0.11249999999999999,
+            wheel_radius = 0.035,
+            wheel_mass = 0.06,
+            wheel_spin_inertia = 0.00021025200000000002,
+            wheel_transverse_inertia = 2.2875e-05,
+            contact_zenith = 0.6784461321644878,
+            gravity = 9.81,
         ))]
         #[allow(clippy::too_many_arguments)]
         fn new(
@@ -79,26 +92,26 @@ crate::model_class! {
             contact_zenith: f64,
             gravity: f64,
         ) -> PyResult<Self> {
-            let params = BallbotParams {
-                ball_radius,
-                ball_mass,
-                ball_inertia_factor,
-                body_mass,
-                body_com_height,
-                body_inertia_x,
-                body_inertia_y,
-                body_inertia_z,
-                wheel_radius,
-                wheel_mass,
-                wheel_spin_inertia,
-                wheel_transverse_inertia,
-                contact_zenith,
-                gravity,
-                wheel_azimuths: defaults().wheel_azimuths,
-            };
-            let model = Ballbot::new(params).map_err(|e| PyValueError::new_err(e.to_string()))?;
-            Ok(Self { model })
+            Self::build(
+                [
+                    ball_radius,
+                    ball_mass,
+                    ball_inertia_factor,
+                    body_mass,
+                    body_com_height,
+                    body_inertia_x,
+                    body_inertia_y,
+                    body_inertia_z,
+                    wheel_radius,
+                    wheel_mass,
+                    wheel_spin_inertia,
+                    wheel_transverse_inertia,
+                    contact_zenith,
+                    gravity,
+                ],
+            )
         }
+        // END generated constructor
 
         /// The parameters as a dict of keyword name to value (SI units).
         #[getter]
@@ -146,6 +159,14 @@ crate::model_class! {
 }
 
 impl PyBallbot {
+    /// The model of the scalar parameters (in `BallbotParams::to_array`
+    /// order) on the thesis's wheels.
+    fn build(scalars: [f64; PARAM_LEN]) -> PyResult<Self> {
+        let params = BallbotParams::from_parts(&scalars, defaults().wheel_azimuths);
+        let model = Ballbot::new(params).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(Self { model })
+    }
+
     /// The core model.
     pub fn core(&self) -> &Ballbot<f64> {
         &self.model

@@ -1,5 +1,6 @@
 //! The two-wheeled cart as a Python class.
 
+use ballbot_core::generated::cart::PARAM_LEN;
 use ballbot_core::models::cart::{INPUTS, STATES};
 use ballbot_core::{Cart, CartParams, CartState, ContactModel};
 use pyo3::exceptions::PyValueError;
@@ -9,7 +10,7 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
 use crate::model::Model;
-use crate::params::{as_dict, from_kwargs};
+use crate::params::as_dict;
 
 /// `(f, g)` of the affine form as numpy arrays.
 type Affine<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>);
@@ -32,30 +33,69 @@ crate::model_class! {
     /// from states with zero lateral speed, see ``rolling``) or ``"free"``
     /// (omniwheels: nothing resists sideways motion).
     ///
-    /// Keyword parameters (SI units): ``mass`` = 2 kg, ``inertia`` = 0.02
-    /// kg m^2 (about the centre of mass), ``com_x`` = 0.03 m, ``com_y`` = 0
-    /// (centre of mass in the cart frame), ``half_track`` = 0.1 m,
-    /// ``wheel_radius`` = 0.035 m, ``wheel_friction``, ``yaw_friction`` = 0
-    /// (N m s/rad). An unphysical value raises ``ValueError`` naming it.
+    /// Keyword parameters, SI units, defaulting to a small cart:
+    ///
+    // BEGIN generated parameter list (codegen: ballbot_codegen/params.py)
+    /// - ``mass`` = 2 kg (> 0): Total mass ``m``
+    /// - ``inertia`` = 0.02 kg m^2 (> 0): Moment of inertia about the vertical axis through the centre
+    ///   of mass ``I``
+    /// - ``com_x`` = 0.03 m: Centre of mass ahead of the axle centre, along the cart's x axis, ``c_x``
+    /// - ``com_y`` = 0 m: Centre of mass left of the axle centre, along the axle, ``c_y``
+    /// - ``half_track`` = 0.1 m (> 0): Distance from the axle centre to each wheel, half the track,
+    ///   ``l``
+    /// - ``wheel_radius`` = 0.035 m (> 0): Wheel radius ``r``
+    /// - ``wheel_friction`` = 0 N m s/rad (>= 0): Viscous friction of each wheel ``b_w``: a torque
+    ///   ``-b_w omega_i`` against its rolling rate
+    /// - ``yaw_friction`` = 0 N m s/rad (>= 0): Viscous yaw friction ``b_a``: a torque
+    ///   ``-b_a alpha_dot`` about the vertical
+    ///
+    /// Also: the centre of mass between the wheels, ``|com_y| < half_track`` (else the cart tips over
+    /// a wheel).
+    // END generated parameter list
+    ///
+    /// An unphysical value raises ``ValueError`` naming it.
     PyCart(Cart<f64>, STATES, INPUTS, "Cart") {
+        // BEGIN generated constructor (codegen: ballbot_codegen/params.py)
         #[new]
-        #[pyo3(signature = (*, contact = "no_slip", **params))]
-        fn new(contact: &str, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-            let contact = match contact {
-                "no_slip" => ContactModel::NoSlip,
-                "free" => ContactModel::Free,
-                other => {
-                    return Err(PyValueError::new_err(format!(
-                        "contact must be \"no_slip\" or \"free\", got {other:?}"
-                    )))
-                }
-            };
-            let defaults = CartParams::<f64>::default().to_array().to_vec();
-            let v = from_kwargs("Cart", &CartParams::<f64>::NAMES, defaults, params)?;
-            let p = CartParams::from_array(&core::array::from_fn(|i| v[i]));
-            let model = Cart::new(p, contact).map_err(|e| PyValueError::new_err(e.to_string()))?;
-            Ok(Self { model })
+        #[pyo3(signature = (
+            *,
+            contact = "no_slip",
+            mass = 2.0,
+            inertia = 0.02,
+            com_x = 0.03,
+            com_y = 0.0,
+            half_track = 0.1,
+            wheel_radius = 0.035,
+            wheel_friction = 0.0,
+            yaw_friction = 0.0,
+        ))]
+        #[allow(clippy::too_many_arguments)]
+        fn new(
+            contact: &str,
+            mass: f64,
+            inertia: f64,
+            com_x: f64,
+            com_y: f64,
+            half_track: f64,
+            wheel_radius: f64,
+            wheel_friction: f64,
+            yaw_friction: f64,
+        ) -> PyResult<Self> {
+            Self::build(
+                contact,
+                [
+                    mass,
+                    inertia,
+                    com_x,
+                    com_y,
+                    half_track,
+                    wheel_radius,
+                    wheel_friction,
+                    yaw_friction,
+                ],
+            )
         }
+        // END generated constructor
 
         /// The parameters as a dict of keyword name to value (SI units).
         #[getter]
@@ -116,6 +156,25 @@ crate::model_class! {
             kwargs.set_item("contact", self.contact())?;
             Ok((PyTuple::empty(py), kwargs))
         }
+    }
+}
+
+impl PyCart {
+    /// The cart of the contact model named `contact` and the parameters in
+    /// `CartParams::to_array` order.
+    fn build(contact: &str, scalars: [f64; PARAM_LEN]) -> PyResult<Self> {
+        let contact = match contact {
+            "no_slip" => ContactModel::NoSlip,
+            "free" => ContactModel::Free,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "contact must be \"no_slip\" or \"free\", got {other:?}"
+                )))
+            }
+        };
+        let model = Cart::new(CartParams::from_array(&scalars), contact)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(Self { model })
     }
 }
 

@@ -1,31 +1,7 @@
-//! Keyword parameters of the model classes built from `**kwargs`.
+//! The model classes' parameters as Python dicts.
 
-use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-
-/// `defaults` with the keyword arguments `kwargs` applied by name; an
-/// unknown name raises `TypeError` listing the known ones.
-pub(crate) fn from_kwargs(
-    class: &str,
-    names: &[&str],
-    mut values: Vec<f64>,
-    kwargs: Option<&Bound<'_, PyDict>>,
-) -> PyResult<Vec<f64>> {
-    if let Some(kwargs) = kwargs {
-        for (key, value) in kwargs.iter() {
-            let key: String = key.extract()?;
-            let Some(i) = names.iter().position(|n| *n == key) else {
-                return Err(PyTypeError::new_err(format!(
-                    "{class}() got an unexpected keyword argument '{key}'; parameters: {}",
-                    names.join(", ")
-                )));
-            };
-            values[i] = value.extract()?;
-        }
-    }
-    Ok(values)
-}
 
 /// The dict `{name: value}`.
 pub(crate) fn as_dict<'py>(py: Python<'py>, names: &[&str], values: &[f64]) -> PyResult<Bound<'py, PyDict>> {

@@ -1,4 +1,5 @@
-//! Equations of motion emitted by `codegen/`; never edited by hand.
+//! Equations of motion and parameter tables emitted by `codegen/`; never
+//! edited by hand.
 //!
 //! Each file is flat straight-line code (see its header for how it was
 //! made). It is exempt from formatting and lints because it is checked by
@@ -15,3 +16,18 @@ pub mod cart;
 #[rustfmt::skip]
 #[allow(non_snake_case, clippy::all, clippy::pedantic)]
 pub mod thesis;
+
+// The parameter tables (from `ballbot_codegen/params.py`), re-exported by
+// their models.
+
+#[rustfmt::skip]
+#[allow(clippy::all, clippy::pedantic)]
+pub mod ballbot_params;
+
+#[rustfmt::skip]
+#[allow(clippy::all, clippy::pedantic)]
+pub mod cart_params;
+
+#[rustfmt::skip]
+#[allow(clippy::all, clippy::pedantic)]
+pub mod thesis_params;

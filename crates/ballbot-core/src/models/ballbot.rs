@@ -167,69 +167,7 @@ pub const fn rate(i: usize) -> usize {
 /// about `1 / spread`) keeps four digits in f32.
 pub const MIN_WHEEL_SPREAD: f64 = 1e-4;
 
-/// Physical parameters of the ballbot with `W` wheels, SI units.
-///
-/// [`Default`] gives the values of the spec (the thesis's section 1.4 where
-/// they are physical) and the thesis's four wheels; other wheel sets come
-/// from [`Self::with_wheel_azimuths`]. Build a [`Ballbot`] with
-/// [`Ballbot::new`], which validates them. [`Self::to_array`] and
-/// [`Self::NAMES`] hold the scalar parameters (the same for every wheel
-/// count); the wheel set is [`Self::wheel_azimuths`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BallbotParams<T, const W: usize = DEFAULT_WHEELS> {
-    /// Ball radius `r_b` (m).
-    pub ball_radius: T,
-    /// Ball mass `m_b` (kg).
-    pub ball_mass: T,
-    /// Ball inertia factor `k_b`: `I_b = k_b m_b r_b^2` (2/3 thin shell, 2/5 solid).
-    pub ball_inertia_factor: T,
-    /// Body mass `m_r` (kg), the wheels and motors excluded.
-    pub body_mass: T,
-    /// Distance `l` from the ball centre to the body's centre of mass (m).
-    pub body_com_height: T,
-    /// Body central inertia about its x axis `I_rx` (kg m^2).
-    pub body_inertia_x: T,
-    /// Body central inertia about its y axis `I_ry` (kg m^2).
-    pub body_inertia_y: T,
-    /// Body central inertia about its z axis `I_rz` (kg m^2).
-    pub body_inertia_z: T,
-    /// Omniwheel radius `r_w` (m).
-    pub wheel_radius: T,
-    /// Mass of one omniwheel `m_w` (kg), at its centre.
-    pub wheel_mass: T,
-    /// Spin inertia of one wheel about its axle, with the reflected rotor
-    /// `J_ws = m_w r_w^2 / 2 + gear^2 I_rot` (kg m^2).
-    pub wheel_spin_inertia: T,
-    /// Transverse inertia of one wheel about its centre `J_wt` (kg m^2).
-    pub wheel_transverse_inertia: T,
-    /// Contact zenith angle `theta_c` between the body's z axis and the line
-    /// from the ball centre to a wheel contact (rad), in (0, pi/2).
-    pub contact_zenith: T,
-    /// Gravitational acceleration `g` (m/s^2).
-    pub gravity: T,
-    /// Azimuth `beta_i` of each wheel in the body's x-y plane, from +x toward
-    /// +y (rad); every wheel touches the ball at [`Self::contact_zenith`].
-    pub wheel_azimuths: [T; W],
-}
-
-impl<T: Real> Default for BallbotParams<T> {
-    fn default() -> Self {
-        let (m_w, r_w, l_w) = (0.06, 0.035, 0.03);
-        let (gear, rotor_inertia) = (2.7, 2.38e-5);
-        Self::with_cylinder_body(
-            0.25,
-            1.5,
-            2.0 / 3.0,
-            10.0,
-            0.75,
-            (0.15, 0.5),
-            (r_w, m_w, l_w),
-            gear * gear * rotor_inertia,
-            38.8721,
-            9.81,
-        )
-    }
-}
+pub use crate::generated::ballbot_params::BallbotParams;
 
 impl<T: Real> BallbotParams<T> {
     /// Parameters of the thesis's four-wheel robot from its primitive description: a solid cylinder
@@ -296,113 +234,22 @@ impl<T: Real, const W: usize> BallbotParams<T, W> {
         BallbotParams::from_parts(&p, self.wheel_azimuths.map(f))
     }
 
-    /// The parameters in the order the generated code reads them.
-    pub fn to_array(&self) -> [T; gen::PARAM_LEN] {
-        [
-            self.ball_radius,
-            self.ball_mass,
-            self.ball_inertia_factor,
-            self.body_mass,
-            self.body_com_height,
-            self.body_inertia_x,
-            self.body_inertia_y,
-            self.body_inertia_z,
-            self.wheel_radius,
-            self.wheel_mass,
-            self.wheel_spin_inertia,
-            self.wheel_transverse_inertia,
-            self.contact_zenith,
-            self.gravity,
-        ]
-    }
-
-    /// Parameters from the scalars in [`Self::to_array`] order and the
-    /// wheel azimuths (rad).
-    pub fn from_parts(p: &[T; gen::PARAM_LEN], wheel_azimuths: [T; W]) -> Self {
-        Self {
-            ball_radius: p[0],
-            ball_mass: p[1],
-            ball_inertia_factor: p[2],
-            body_mass: p[3],
-            body_com_height: p[4],
-            body_inertia_x: p[5],
-            body_inertia_y: p[6],
-            body_inertia_z: p[7],
-            wheel_radius: p[8],
-            wheel_mass: p[9],
-            wheel_spin_inertia: p[10],
-            wheel_transverse_inertia: p[11],
-            contact_zenith: p[12],
-            gravity: p[13],
-            wheel_azimuths,
-        }
-    }
-
-    /// Field names, in [`Self::to_array`] order.
-    pub const NAMES: [&'static str; gen::PARAM_LEN] = [
-        "ball_radius",
-        "ball_mass",
-        "ball_inertia_factor",
-        "body_mass",
-        "body_com_height",
-        "body_inertia_x",
-        "body_inertia_y",
-        "body_inertia_z",
-        "wheel_radius",
-        "wheel_mass",
-        "wheel_spin_inertia",
-        "wheel_transverse_inertia",
-        "contact_zenith",
-        "gravity",
-    ];
-
     /// Checks that the parameters describe a physical robot.
     ///
-    /// Every value must be finite; masses, radii, inertias and `k_b`
-    /// positive; `k_b` at most 2/3 (a thin shell, the largest a ball of
-    /// radius `r_b` can have); the body's inertias must satisfy the triangle
-    /// inequality of a real rigid body; `theta_c` in (0, 90) degrees; `g`
-    /// not negative. The wheel set: at least [`MIN_WHEELS`] wheels, each
+    /// Each value must be finite and meet the rule in its field's doc
+    /// (masses, radii, inertias and `k_b` positive; `k_b` at most 2/3, a thin
+    /// shell, the largest a ball of radius `r_b` can have; `theta_c` in
+    /// (0, 90) degrees; `g` not negative); the body's inertias must satisfy
+    /// the triangle inequality of a real rigid body. The wheel set: at least [`MIN_WHEELS`] wheels, each
     /// azimuth finite, no two wheels at one azimuth, and azimuths that span
     /// the plane (spread at least [`MIN_WHEEL_SPREAD`]), so that the input
     /// matrix restricted to `(psi_x, psi_y, psi_z)` at the upright has rank
     /// 3. An error on a wheel names it ([`ParamError::wheel`]).
     pub fn validate(&self) -> Result<(), ParamError> {
-        let values = self.to_array();
-        for (name, v) in Self::NAMES.iter().zip(values) {
-            if !v.is_finite() {
-                return Err(ParamError::new(name, v, "must be finite"));
-            }
-        }
-        let zero = T::zero();
-        let positive = [
-            ("ball_radius", self.ball_radius),
-            ("ball_mass", self.ball_mass),
-            ("ball_inertia_factor", self.ball_inertia_factor),
-            ("body_mass", self.body_mass),
-            ("body_inertia_x", self.body_inertia_x),
-            ("body_inertia_y", self.body_inertia_y),
-            ("body_inertia_z", self.body_inertia_z),
-            ("wheel_radius", self.wheel_radius),
-            ("wheel_mass", self.wheel_mass),
-            ("wheel_spin_inertia", self.wheel_spin_inertia),
-            ("wheel_transverse_inertia", self.wheel_transverse_inertia),
-        ];
-        for (name, v) in positive {
-            if v <= zero {
-                return Err(ParamError::new(name, v, "must be positive"));
-            }
-        }
-        // A 1e-9 relative margin lets exact limits (a thin shell) through
+        self.validate_scalars()?;
+        // A 1e-9 relative margin lets exact limits (a flat body) through
         // after rounding.
         let slack = T::one() + T::lit(1e-9);
-        if self.ball_inertia_factor > T::lit(2.0 / 3.0) * slack {
-            return Err(ParamError::new(
-                "ball_inertia_factor",
-                self.ball_inertia_factor,
-                "must be at most 2/3 (a thin spherical shell)",
-            ));
-        }
         let (ix, iy, iz) = (self.body_inertia_x, self.body_inertia_y, self.body_inertia_z);
         for (name, v, a, b) in
             [("body_inertia_x", ix, iy, iz), ("body_inertia_y", iy, iz, ix), ("body_inertia_z", iz, ix, iy)]
@@ -414,17 +261,6 @@ impl<T: Real, const W: usize> BallbotParams<T, W> {
                     "exceeds the sum of the other two body inertias (no rigid body has that)",
                 ));
             }
-        }
-        let right_angle = T::lit(core::f64::consts::FRAC_PI_2);
-        if self.contact_zenith <= zero || self.contact_zenith >= right_angle {
-            return Err(ParamError::new(
-                "contact_zenith",
-                self.contact_zenith,
-                "must lie in (0, 90) degrees (in radians)",
-            ));
-        }
-        if self.gravity < zero {
-            return Err(ParamError::new("gravity", self.gravity, "must not be negative"));
         }
         self.validate_wheels()
     }
@@ -523,7 +359,7 @@ pub struct ParamError {
 }
 
 impl ParamError {
-    fn new<T: Real>(field: &'static str, value: T, reason: &'static str) -> Self {
+    pub(crate) fn new<T: Real>(field: &'static str, value: T, reason: &'static str) -> Self {
         Self { field, wheel: None, value: value.to_f64(), reason }
     }
 }

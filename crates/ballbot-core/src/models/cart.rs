@@ -32,111 +32,21 @@ pub const STATES: usize = 6;
 /// Number of inputs: wheel torques.
 pub const INPUTS: usize = 2;
 
-/// Physical parameters of the cart, SI units; [`Default`] is a small cart.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CartParams<T> {
-    /// Total mass `m` (kg).
-    pub mass: T,
-    /// Moment of inertia about the vertical axis through the centre of mass `I` (kg m^2).
-    pub inertia: T,
-    /// Centre of mass ahead of the axle centre, along the cart's x axis, `c_x` (m).
-    pub com_x: T,
-    /// Centre of mass left of the axle centre, along the axle, `c_y` (m).
-    pub com_y: T,
-    /// Distance from the axle centre to each wheel, half the track, `l` (m).
-    pub half_track: T,
-    /// Wheel radius `r` (m).
-    pub wheel_radius: T,
-    /// Viscous friction of each wheel `b_w` (N m s/rad): a torque `-b_w omega_i`
-    /// against its rolling rate.
-    pub wheel_friction: T,
-    /// Viscous yaw friction `b_a` (N m s/rad): a torque `-b_a alpha_dot` about the vertical.
-    pub yaw_friction: T,
-}
-
-impl<T: Real> Default for CartParams<T> {
-    /// 2 kg, 0.02 kg m^2, centre of mass 3 cm ahead of the axle, wheels of
-    /// 3.5 cm radius 10 cm either side of the centre, no friction.
-    fn default() -> Self {
-        Self {
-            mass: T::lit(2.0),
-            inertia: T::lit(0.02),
-            com_x: T::lit(0.03),
-            com_y: T::zero(),
-            half_track: T::lit(0.1),
-            wheel_radius: T::lit(0.035),
-            wheel_friction: T::zero(),
-            yaw_friction: T::zero(),
-        }
-    }
-}
+pub use crate::generated::cart_params::CartParams;
 
 impl<T: Real> CartParams<T> {
-    /// Field names, in [`Self::to_array`] order.
-    pub const NAMES: [&'static str; gen::PARAM_LEN] =
-        ["mass", "inertia", "com_x", "com_y", "half_track", "wheel_radius", "wheel_friction", "yaw_friction"];
-
-    /// The parameters in the order the generated code reads them
-    /// (`m, I, c_x, c_y, l, r, b_w, b_a`).
-    pub fn to_array(&self) -> [T; gen::PARAM_LEN] {
-        [
-            self.mass,
-            self.inertia,
-            self.com_x,
-            self.com_y,
-            self.half_track,
-            self.wheel_radius,
-            self.wheel_friction,
-            self.yaw_friction,
-        ]
-    }
-
-    /// Parameters from an array in [`Self::to_array`] order.
-    pub fn from_array(p: &[T; gen::PARAM_LEN]) -> Self {
-        Self {
-            mass: p[0],
-            inertia: p[1],
-            com_x: p[2],
-            com_y: p[3],
-            half_track: p[4],
-            wheel_radius: p[5],
-            wheel_friction: p[6],
-            yaw_friction: p[7],
-        }
-    }
-
     /// Checks that the parameters describe a physical cart.
     ///
-    /// Every value must be finite; mass, inertia, half track and wheel radius
-    /// positive; the frictions not negative; and the centre of mass must lie
-    /// between the wheels, `|c_y| < l`: a cart on two wheels (and casters
-    /// between them) whose centre of mass lies outside the wheel track tips
-    /// over a wheel, which this planar model cannot represent.
+    /// Each value must be finite and meet the rule in its field's doc (mass,
+    /// inertia, half track and wheel radius positive; the frictions not
+    /// negative); and the centre of mass must lie between the wheels,
+    /// `|c_y| < l`: a cart on two wheels (and casters between them) whose
+    /// centre of mass lies outside the wheel track tips over a wheel, which
+    /// this planar model cannot represent.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let err = |field, v: T, reason| ParamError { field, wheel: None, value: v.to_f64(), reason };
-        for (name, v) in Self::NAMES.iter().zip(self.to_array()) {
-            if !v.is_finite() {
-                return Err(err(name, v, "must be finite"));
-            }
-        }
-        let zero = T::zero();
-        for (name, v) in [
-            ("mass", self.mass),
-            ("inertia", self.inertia),
-            ("half_track", self.half_track),
-            ("wheel_radius", self.wheel_radius),
-        ] {
-            if v <= zero {
-                return Err(err(name, v, "must be positive"));
-            }
-        }
-        for (name, v) in [("wheel_friction", self.wheel_friction), ("yaw_friction", self.yaw_friction)] {
-            if v < zero {
-                return Err(err(name, v, "must not be negative (friction cannot add energy)"));
-            }
-        }
+        self.validate_scalars()?;
         if self.com_y.abs() >= self.half_track {
-            return Err(err(
+            return Err(ParamError::new(
                 "com_y",
                 self.com_y,
                 "must lie between the wheels, |com_y| < half_track (else the cart tips over a wheel)",

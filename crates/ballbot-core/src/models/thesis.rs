@@ -23,166 +23,19 @@ use crate::models::ballbot::{split_state, BallbotState, ParamError, INPUTS, STAT
 use crate::real::Real;
 use crate::system::{BodyTilt, Dynamics, Linearize};
 
-/// Parameters of the thesis model (section 1.4), SI units, one value for
-/// all four wheels, with the thesis's symbols.
-///
-/// `Default` gives the thesis's values, with the motor tilt read as
-/// 2.2492 rad and `I_rot = 2.38` kg m^2 as printed (the readings of
-/// `thesis-notes.md` that reproduce every printed coefficient).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ThesisParams<T> {
-    /// Ball radius `r_ball` (m). Its only role in the thesis's equations,
-    /// `I_ball / r_ball^2` with `I_ball = 2/3 m_ball r_ball^2`, cancels it.
-    pub ball_radius: T,
-    /// Distance from the ball centre to the motor mounts along the body axis `d_torobot` (m).
-    pub body_offset: T,
-    /// Distance from the body axis to the back of each motor `d_toengine` (m).
-    pub motor_offset: T,
-    /// Motor tilt against the body's base plane `alpha` (rad), in (0, pi).
-    pub motor_tilt: T,
-    /// Distance from the back of a motor to its wheel centre `d_engine` (m).
-    pub motor_length: T,
-    /// Omniwheel radius `r_wheel` (m).
-    pub wheel_radius: T,
-    /// Ball mass `m_ball` (kg).
-    pub ball_mass: T,
-    /// Body mass `m_robot` (kg).
-    pub body_mass: T,
-    /// Body (solid cylinder) length `l_robot` (m).
-    pub body_length: T,
-    /// Body (solid cylinder) radius `r_robot` (m).
-    pub body_radius: T,
-    /// Distance from the ball centre to the body's centre of mass `d_cm` (m).
-    pub body_com_height: T,
-    /// Mass of one omniwheel `m_wheel` (kg).
-    pub wheel_mass: T,
-    /// Omniwheel width `l_wheel` (m).
-    pub wheel_width: T,
-    /// Gear ratio of each motor `i`.
-    pub gear_ratio: T,
-    /// Rotor inertia of each motor `I_rot` (kg m^2; the thesis's 2.38).
-    pub rotor_inertia: T,
-    /// Gravitational acceleration `g` (m/s^2).
-    pub gravity: T,
-}
-
-impl<T: Real> Default for ThesisParams<T> {
-    fn default() -> Self {
-        Self {
-            ball_radius: T::lit(0.25),
-            body_offset: T::lit(0.35),
-            motor_offset: T::lit(0.15),
-            motor_tilt: T::lit(2.2492),
-            motor_length: T::lit(0.08),
-            wheel_radius: T::lit(0.035),
-            ball_mass: T::lit(1.5),
-            body_mass: T::lit(10.0),
-            body_length: T::lit(0.5),
-            body_radius: T::lit(0.15),
-            body_com_height: T::lit(0.75),
-            wheel_mass: T::lit(0.06),
-            wheel_width: T::lit(0.03),
-            gear_ratio: T::lit(2.7),
-            rotor_inertia: T::lit(2.38),
-            gravity: T::lit(9.806),
-        }
-    }
-}
+pub use crate::generated::thesis_params::ThesisParams;
 
 impl<T: Real> ThesisParams<T> {
-    /// Field names, in [`Self::to_array`] order.
-    pub const NAMES: [&'static str; gen::PARAM_LEN] = [
-        "ball_radius",
-        "body_offset",
-        "motor_offset",
-        "motor_tilt",
-        "motor_length",
-        "wheel_radius",
-        "ball_mass",
-        "body_mass",
-        "body_length",
-        "body_radius",
-        "body_com_height",
-        "wheel_mass",
-        "wheel_width",
-        "gear_ratio",
-        "rotor_inertia",
-        "gravity",
-    ];
-
-    /// The parameters in the order the generated code reads them.
-    pub fn to_array(&self) -> [T; gen::PARAM_LEN] {
-        [
-            self.ball_radius,
-            self.body_offset,
-            self.motor_offset,
-            self.motor_tilt,
-            self.motor_length,
-            self.wheel_radius,
-            self.ball_mass,
-            self.body_mass,
-            self.body_length,
-            self.body_radius,
-            self.body_com_height,
-            self.wheel_mass,
-            self.wheel_width,
-            self.gear_ratio,
-            self.rotor_inertia,
-            self.gravity,
-        ]
-    }
-
-    /// Parameters from an array in [`Self::to_array`] order.
-    pub fn from_array(p: &[T; gen::PARAM_LEN]) -> Self {
-        Self {
-            ball_radius: p[0],
-            body_offset: p[1],
-            motor_offset: p[2],
-            motor_tilt: p[3],
-            motor_length: p[4],
-            wheel_radius: p[5],
-            ball_mass: p[6],
-            body_mass: p[7],
-            body_length: p[8],
-            body_radius: p[9],
-            body_com_height: p[10],
-            wheel_mass: p[11],
-            wheel_width: p[12],
-            gear_ratio: p[13],
-            rotor_inertia: p[14],
-            gravity: p[15],
-        }
-    }
-
     /// Checks that the parameters describe the thesis's robot geometry.
     ///
-    /// Every value must be finite; lengths, masses and the gear ratio
-    /// positive; the rotor inertia and `g` not negative; the motor tilt in
-    /// (0, pi) rad. Unlike [`crate::BallbotParams::validate`] this cannot
-    /// promise a regular model: the thesis's `A(q)` is indefinite in general
-    /// and may be singular at some states, where the derivative is NaN.
+    /// Each value must be finite and meet the rule in its field's doc:
+    /// lengths, masses and the gear ratio positive; the rotor inertia and
+    /// `g` not negative; the motor tilt in (0, pi) rad. Unlike
+    /// [`crate::BallbotParams::validate`] this cannot promise a regular
+    /// model: the thesis's `A(q)` is indefinite in general and may be
+    /// singular at some states, where the derivative is NaN.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let err = |field, v: T, reason| ParamError { field, wheel: None, value: v.to_f64(), reason };
-        for (name, v) in Self::NAMES.iter().zip(self.to_array()) {
-            if !v.is_finite() {
-                return Err(err(name, v, "must be finite"));
-            }
-        }
-        let zero = T::zero();
-        for (name, v) in Self::NAMES.iter().zip(self.to_array()) {
-            let rule = match *name {
-                "motor_tilt" => None,
-                "rotor_inertia" | "gravity" => Some((v < zero, "must not be negative")),
-                _ => Some((v <= zero, "must be positive")),
-            };
-            if let Some((true, reason)) = rule {
-                return Err(err(name, v, reason));
-            }
-        }
-        if self.motor_tilt <= zero || self.motor_tilt >= T::lit(core::f64::consts::PI) {
-            return Err(err("motor_tilt", self.motor_tilt, "must lie in (0, pi) rad"));
-        }
-        Ok(())
+        self.validate_scalars()
     }
 }
 

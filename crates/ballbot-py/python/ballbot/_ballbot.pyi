@@ -62,24 +62,26 @@ class Ballbot:
 
     STATE_SIZE: ClassVar[int]
     INPUT_SIZE: ClassVar[int]
+    # BEGIN generated Ballbot constructor (codegen: ballbot_codegen/params.py)
     def __new__(
         cls,
         *,
-        ball_radius: float = ...,
-        ball_mass: float = ...,
-        ball_inertia_factor: float = ...,
-        body_mass: float = ...,
-        body_com_height: float = ...,
-        body_inertia_x: float = ...,
-        body_inertia_y: float = ...,
-        body_inertia_z: float = ...,
-        wheel_radius: float = ...,
-        wheel_mass: float = ...,
-        wheel_spin_inertia: float = ...,
-        wheel_transverse_inertia: float = ...,
-        contact_zenith: float = ...,
-        gravity: float = ...,
+        ball_radius: float = 0.25,
+        ball_mass: float = 1.5,
+        ball_inertia_factor: float = 0.6666666666666666,
+        body_mass: float = 10.0,
+        body_com_height: float = 0.75,
+        body_inertia_x: float = 0.26458333333333334,
+        body_inertia_y: float = 0.26458333333333334,
+        body_inertia_z: float = 0.11249999999999999,
+        wheel_radius: float = 0.035,
+        wheel_mass: float = 0.06,
+        wheel_spin_inertia: float = 0.00021025200000000002,
+        wheel_transverse_inertia: float = 2.2875e-05,
+        contact_zenith: float = 0.6784461321644878,
+        gravity: float = 9.81,
     ) -> Ballbot: ...
+    # END generated Ballbot constructor
     @property
     def params(self) -> dict[str, float]: ...
     def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
@@ -130,7 +132,28 @@ class ThesisBallbot:
 
     STATE_SIZE: ClassVar[int]
     INPUT_SIZE: ClassVar[int]
-    def __new__(cls, **params: float) -> ThesisBallbot: ...
+    # BEGIN generated ThesisBallbot constructor (codegen: ballbot_codegen/params.py)
+    def __new__(
+        cls,
+        *,
+        ball_radius: float = 0.25,
+        body_offset: float = 0.35,
+        motor_offset: float = 0.15,
+        motor_tilt: float = 2.2492,
+        motor_length: float = 0.08,
+        wheel_radius: float = 0.035,
+        ball_mass: float = 1.5,
+        body_mass: float = 10.0,
+        body_length: float = 0.5,
+        body_radius: float = 0.15,
+        body_com_height: float = 0.75,
+        wheel_mass: float = 0.06,
+        wheel_width: float = 0.03,
+        gear_ratio: float = 2.7,
+        rotor_inertia: float = 2.38,
+        gravity: float = 9.806,
+    ) -> ThesisBallbot: ...
+    # END generated ThesisBallbot constructor
     @property
     def params(self) -> dict[str, float]: ...
     def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
@@ -181,7 +204,21 @@ class Cart:
 
     STATE_SIZE: ClassVar[int]
     INPUT_SIZE: ClassVar[int]
-    def __new__(cls, *, contact: Literal["no_slip", "free"] = "no_slip", **params: float) -> Cart: ...
+    # BEGIN generated Cart constructor (codegen: ballbot_codegen/params.py)
+    def __new__(
+        cls,
+        *,
+        contact: Literal["no_slip", "free"] = "no_slip",
+        mass: float = 2.0,
+        inertia: float = 0.02,
+        com_x: float = 0.03,
+        com_y: float = 0.0,
+        half_track: float = 0.1,
+        wheel_radius: float = 0.035,
+        wheel_friction: float = 0.0,
+        yaw_friction: float = 0.0,
+    ) -> Cart: ...
+    # END generated Cart constructor
     @property
     def params(self) -> dict[str, float]: ...
     def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
