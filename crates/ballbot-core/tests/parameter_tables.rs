@@ -46,9 +46,8 @@ fn the_ballbot_default_is_the_spec_robot_to_the_bit() {
 #[test]
 fn the_thesis_and_cart_defaults_are_their_published_values() {
     // The thesis's section 1.4 (motor tilt 2.2492 rad, I_rot 2.38 kg m^2 as printed, g 9.806).
-    let thesis = [
-        0.25, 0.35, 0.15, 2.2492, 0.08, 0.035, 1.5, 10.0, 0.5, 0.15, 0.75, 0.06, 0.03, 2.7, 2.38, 9.806,
-    ];
+    let thesis =
+        [0.25, 0.35, 0.15, 2.2492, 0.08, 0.035, 1.5, 10.0, 0.5, 0.15, 0.75, 0.06, 0.03, 2.7, 2.38, 9.806];
     assert_eq!(bits64(&ThesisParams::<f64>::default().to_array()), bits64(&thesis));
     let cart = [2.0, 0.02, 0.03, 0.0, 0.1, 0.035, 0.0, 0.0];
     assert_eq!(bits64(&CartParams::<f64>::default().to_array()), bits64(&cart));
@@ -104,7 +103,9 @@ fn every_rule_of_the_table_names_its_field() {
             let built = BallbotParams::<f64>::from_array(&p).validate();
             match built {
                 Err(e) => assert_eq!(e.field, name, "{e}"),
-                Ok(()) => assert!(ballbot_free.contains(&name) || (v == 0.0 && name == "gravity"), "{name} = {v}"),
+                Ok(()) => {
+                    assert!(ballbot_free.contains(&name) || (v == 0.0 && name == "gravity"), "{name} = {v}")
+                }
             }
         }
     }
