@@ -4,6 +4,7 @@ and physics checked by invariants."""
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 import pickle
 import re
@@ -36,6 +37,20 @@ def test_defaults_are_the_documented_ones() -> None:
     for name, value in documented.items():
         assert params[name] == pytest.approx(value, rel=1e-5), name
     assert params["contact_zenith"] == pytest.approx(math.radians(38.8721), rel=1e-15)
+
+
+@pytest.mark.parametrize("cls", [ballbot.Ballbot, ballbot.ThesisBallbot, ballbot.Cart])
+def test_signature_shows_the_defaults(cls: type) -> None:
+    """``help()`` and ``inspect.signature`` show each keyword's real default
+    (the model's value to the bit), keyword-only, in the parameter order."""
+    params = cls().params
+    signature = inspect.signature(cls)
+    shown = {n: p.default for n, p in signature.parameters.items() if n in params}
+    assert list(shown) == list(params)
+    for name, value in shown.items():
+        assert type(value) is float and value.hex() == params[name].hex(), name
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in signature.parameters.values())
+    assert "Ellipsis" not in str(signature) and "..." not in str(signature)
 
 
 def test_params_round_trip_and_copies() -> None:
