@@ -145,7 +145,7 @@ same for every wheel count); the wheel set is [`Self::wheel_azimuths`].""",
               (POSITIVE,
                # A 1e-9 relative margin lets the exact limit through after rounding.
                Check("v > T::lit(2.0 / 3.0) * (T::one() + T::lit(1e-9))",
-                     "must be at most 2/3 (a thin spherical shell)", "<= 2/3 (a thin shell)"))),
+                     "must be at most 2/3 (a thin spherical shell)", "<= 2/3"))),
         Param("body_mass", "m_r", "kg", "Body mass `m_r`, the wheels and motors excluded", _BODY_MASS,
               (POSITIVE,)),
         Param("body_com_height", "l", "m", "Distance `l` from the ball centre to the body's centre of mass",

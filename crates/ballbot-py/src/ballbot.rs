@@ -31,7 +31,7 @@ crate::model_class! {
     // BEGIN generated parameter list (codegen: ballbot_codegen/params.py)
     /// - ``ball_radius`` = 0.25 m (> 0): Ball radius ``r_b``
     /// - ``ball_mass`` = 1.5 kg (> 0): Ball mass ``m_b``
-    /// - ``ball_inertia_factor`` = 0.666667 (> 0, <= 2/3 (a thin shell)): Ball inertia factor ``k_b``:
+    /// - ``ball_inertia_factor`` = 0.666667 (> 0, <= 2/3): Ball inertia factor ``k_b``:
     ///   ``I_b = k_b m_b r_b^2`` (2/3 thin shell, 2/5 solid)
     /// - ``body_mass`` = 10 kg (> 0): Body mass ``m_r``, the wheels and motors excluded
     /// - ``body_com_height`` = 0.75 m: Distance ``l`` from the ball centre to the body's centre of

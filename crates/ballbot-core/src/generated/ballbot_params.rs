@@ -30,7 +30,7 @@ pub struct BallbotParams<T, const W: usize = DEFAULT_WHEELS> {
     pub ball_mass: T,
     /// Ball inertia factor `k_b`: `I_b = k_b m_b r_b^2` (2/3 thin shell, 2/5 solid).
     ///
-    /// Default `0.6666666666666666`. Rule: > 0, <= 2/3 (a thin shell).
+    /// Default `0.6666666666666666`. Rule: > 0, <= 2/3.
     pub ball_inertia_factor: T,
     /// Body mass `m_r`, the wheels and motors excluded (kg).
     ///
