@@ -17,7 +17,7 @@ import sympy as sp
 from .models import ballbot as model
 from .params import BALLBOT
 
-#: Default parameters of shared/spec/ballbot-model.md, in SI units: the
+#: Default parameters of docs/model.md, in SI units: the
 #: parameter table's defaults.
 DEFAULT_PARAMS = BALLBOT.by_symbol()
 

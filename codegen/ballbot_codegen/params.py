@@ -109,7 +109,7 @@ class Table:
 
 # --- The physical ballbot -------------------------------------------------
 
-# The spec's robot (shared/spec/ballbot-model.md, the thesis's section 1.4
+# The default robot (docs/model.md, "Parameters": the thesis's section 1.4
 # where physical) from its primitive description: a solid-cylinder body,
 # solid-disc wheels, the reflected rotor inertia `gear^2 I_rot`. Evaluated
 # as `BallbotParams::with_cylinder_body` evaluates it.

@@ -1,7 +1,7 @@
 """Independent numeric check of the ballbot dynamics: Newton-Euler in maximal
 coordinates with ideal (Lagrange-multiplier) constraint forces.
 
-Model, frames, wheel numbering and signs: shared/spec/ballbot-model.md
+Model, frames, wheel numbering and signs: docs/model.md
 ("the spec"). Nothing here is shared with the symbolic (Kane) derivation in
 ballbot_codegen; the two must agree to rounding error.
 

@@ -51,7 +51,7 @@ def assert_same(a, b):
         assert canonical(x - y) == {}, f"entry {i}: {x} != {y}"
 
 
-#: The closed forms of shared/spec/cart-model.md, typed in.
+#: The closed forms of docs/cart-model.md ("Lagrange's equations"), typed in.
 SPEC_M = sp.Matrix([
     [I + m * (c_x**2 + c_y**2), -m * (c_x * s + c_y * c), m * (c_x * c - c_y * s)],
     [-m * (c_x * s + c_y * c), m, 0],

@@ -1,7 +1,7 @@
 """Checks of the independent Newton-Euler formulation (newton_euler.py) and its
 agreement with the symbolic derivation's fixture.
 
-Spec: shared/spec/ballbot-model.md. Fixture: tests/fixtures/ballbot_dynamics.json
+Model: docs/model.md. Fixture: tests/fixtures/ballbot_dynamics.json
 at the repository root, written by the symbolic derivation.
 """
 

@@ -1,9 +1,10 @@
 """The thesis model: its printed coefficients, and the identities Appell's
 method guarantees whatever the (wrong) inertia matrices are.
 
-The table `thesis_coefficients.csv` is shared/spec/thesis-coefficients.csv:
-the 52 coefficients printed in section 1.4 of the thesis (each equation is
-`sum(coefficient * monomial) = 0`), with the value its reading reproduces.
+The table `thesis_coefficients.csv` transcribes the 52 coefficients printed
+in section 1.4 of the thesis (each equation is
+`sum(coefficient * monomial) = 0`), with the value its reading reproduces
+(docs/thesis-notes.md).
 """
 
 import csv

@@ -1,4 +1,4 @@
-"""The physical omniwheel ballbot (shared/spec/ballbot-model.md), any wheel set.
+"""The physical omniwheel ballbot (docs/model.md), any wheel set.
 
 Kane's method with the independent speeds u = q_dot. Every body's velocity
 and angular velocity is written in (q, u) with the rolling constraints

@@ -1,4 +1,4 @@
-"""The two-wheeled cart of shared/spec/cart-model.md, by Lagrange's equations.
+"""The two-wheeled cart of docs/cart-model.md, by Lagrange's equations.
 
 Generalised coordinates q = (alpha, x, y): the heading and the position of
 the axle centre in the world; speeds u = q_dot. The cart is one rigid body

@@ -1,8 +1,7 @@
 """The thesis's own ballbot model, derived by the thesis's method.
 
-This is the derivation of section 1 of the 2021 thesis
-(shared/seeds/ballbot-thesis-2021.txt) done literally, as defined in
-shared/spec/thesis-notes.md ("the thesis model variant"): its homogeneous
+This is the derivation of section 1 of the 2021 thesis done literally, as
+docs/thesis-notes.md defines it ("The thesis's model"): its homogeneous
 transforms T0..T6, its seven constraints, Appell's equations
 `dU/d(pi_ddot) = Q` with the acceleration energy
 `U = sum_i 1/2 tr(T_i'' H_i T_i''^T)`, its H_i and its Q1 and Q2, all as

@@ -218,7 +218,7 @@ fn accelerations_match_sympy_fixture_in_f32() {
     assert!(worst < 1e-4, "{worst:e}");
 }
 
-/// The spec's closed form, typed in from `shared/spec/cart-model.md`.
+/// The closed form of `docs/cart-model.md` ("Lagrange's equations"), typed in.
 fn spec_mass_matrix(p: &CartParams<f64>, alpha: f64) -> [[f64; 3]; 3] {
     let (s, c) = alpha.sin_cos();
     let (m, cx, cy) = (p.mass, p.com_x, p.com_y);

@@ -1,4 +1,4 @@
-//! The physical omniwheel ballbot (`shared/spec/ballbot-model.md`), for
+//! The physical omniwheel ballbot (`docs/model.md`), for
 //! any wheel set.
 //!
 //! A body balancing on a ball that rolls on the floor without slip or spin,

@@ -1,4 +1,4 @@
-//! The two-wheeled cart (`shared/spec/cart-model.md`), free or without slip.
+//! The two-wheeled cart (`docs/cart-model.md`), free or without slip.
 //!
 //! A rigid cart on a level floor, driven by two wheels on a common axle.
 //! Generalised coordinates `q = (alpha, x, y)`: the heading (rad) and the

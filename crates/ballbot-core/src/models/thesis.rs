@@ -1,5 +1,5 @@
 //! The thesis's own ballbot model: the 2021 thesis's derivation done
-//! literally (`shared/spec/thesis-notes.md`, "the thesis model variant").
+//! literally (`docs/thesis-notes.md`, "The thesis's model").
 //!
 //! Use it to reproduce the thesis's published equations and experiments and
 //! to see what its errors change, not to design a controller for a robot:
