@@ -126,13 +126,13 @@ BALLBOT = Table(
     struct="BallbotParams",
     doc="""Physical parameters of the ballbot with `W` wheels, SI units.
 
-[`Default`] gives the values of the spec (the thesis's section 1.4 where
-they are physical) and the thesis's four wheels; other wheel sets come
-from [`Self::with_wheel_azimuths`]. Build a [`Ballbot`](crate::Ballbot)
+[`Default`] gives the default robot of `docs/model.md` (the thesis's
+section 1.4 where physical) on the thesis's four wheels; other wheel sets
+come from [`Self::with_wheel_azimuths`]. Build a [`Ballbot`](crate::Ballbot)
 with [`Ballbot::new`](crate::Ballbot::new), which validates them.
 [`Self::to_array`] and [`Self::NAMES`] hold the scalar parameters (the
 same for every wheel count); the wheel set is [`Self::wheel_azimuths`].""",
-    default_doc="The spec's robot on the thesis's four wheels.",
+    default_doc="The default robot of `docs/model.md` on the thesis's four wheels.",
     imports=("crate::models::ballbot::{ParamError, DEFAULT_WHEELS, THESIS_AZIMUTHS_DEG}",),
     generics="<T, const W: usize = DEFAULT_WHEELS>",
     impl_generics="<T: Real, const W: usize>",

@@ -1,4 +1,4 @@
-"""The cart's derivation: the spec's closed forms, an independent Newton-Euler
+"""The cart's derivation: the closed forms of docs/cart-model.md, an independent Newton-Euler
 formulation, the no-slip constraint, and where the seed document's algebra
 slips."""
 

@@ -7,7 +7,7 @@
 //! Everything is deterministic: the same build prints the same bytes.
 //!
 //! What is computed, for the thesis model (`ThesisBallbot`, section 1.4's
-//! parameters) and the physical model (`Ballbot`, the spec's defaults):
+//! parameters) and the physical model (`Ballbot`, the defaults of `docs/model.md`):
 //! - the open-loop eigenvalues at the upright, at rest;
 //! - the LQR gains on the 6 tilt/heading states for the thesis's weights
 //!   (Q = I6, R = I4, and its faster Q = 10 I6 and gentler R = 5 I4), and the

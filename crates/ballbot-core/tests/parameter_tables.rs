@@ -4,7 +4,7 @@
 
 use ballbot_core::{BallbotParams, CartParams, ThesisParams};
 
-/// The spec's robot from its primitive description: a 10 kg solid-cylinder
+/// The default robot of `docs/model.md` from its primitive description: a 10 kg solid-cylinder
 /// body (radius 0.15 m, length 0.5 m), 60 g solid-disc wheels (radius
 /// 3.5 cm, width 3 cm) with a 2.7:1 gear on a 2.38e-5 kg m^2 rotor, the
 /// contact zenith 38.8721 deg.

@@ -11,7 +11,7 @@ use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
 use crate::model::Model;
 
-/// The spec's parameters, the constructor's defaults.
+/// The default robot of `docs/model.md`, the constructor's defaults.
 fn defaults() -> BallbotParams<f64> {
     BallbotParams::default()
 }
@@ -26,7 +26,7 @@ crate::model_class! {
     /// orientation ``Rx(psi_x) Ry(psi_y) Rz(psi_z)``) -- then their rates
     /// (m/s, rad/s). Input ``tau`` (4,): the wheel torques (N m).
     ///
-    /// Keyword parameters, SI units, defaulting to the spec's robot:
+    /// Keyword parameters, SI units, defaulting to the robot of docs/model.md:
     ///
     // BEGIN generated parameter list (codegen: ballbot_codegen/params.py)
     /// - ``ball_radius`` = 0.25 m (> 0): Ball radius ``r_b``

@@ -69,7 +69,7 @@ def test_upright_is_an_equilibrium_with_the_spec_instability() -> None:
     assert np.all(robot.derivative(np.zeros(10), np.zeros(4)) == 0.0)
     a, b = robot.linearize()
     eig = np.linalg.eigvals(a)
-    # The spec: the linearised tilt dynamics have the unstable pair +-6.84 rad/s.
+    # docs/model.md: the linearised tilt dynamics have the unstable pair +-6.84 rad/s.
     assert np.max(eig.real) == pytest.approx(6.84, abs=0.005)
     assert b.shape == (10, 4) and np.all(b[:5] == 0.0)
 
