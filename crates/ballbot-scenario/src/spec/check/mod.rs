@@ -1,0 +1,227 @@
+//! The checker: a raw scenario validated and resolved, each error at the
+//! file, line and column of the value that caused it.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use ballbot_core::display::Num;
+use ballbot_core::sim::{ClosedLoop, SettingsError};
+use toml::Spanned;
+
+use super::raw::RawScenario;
+use super::{ControllerSpec, ModelKind, ModelSpec, OutputSpec, Scenario};
+use crate::error::{short_numbers, RunError, ScenarioError, Source};
+
+mod controller;
+mod disturbance;
+mod limits;
+mod model;
+mod simulation;
+
+pub use limits::{traction_torque, MAX_FRICTION_COEFFICIENT};
+
+use limits::TorqueBound;
+
+pub(super) struct Checker<'a> {
+    pub(super) src: Source<'a>,
+}
+
+impl Checker<'_> {
+    pub(super) fn error(&self, span: Range<usize>, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::at(&self.src, Some(span), message)
+    }
+
+    /// A value that must be finite and satisfy `ok`, else `expected`.
+    pub(super) fn number(
+        &self,
+        v: &Spanned<f64>,
+        what: &str,
+        ok: impl Fn(f64) -> bool,
+        expected: &str,
+    ) -> Result<f64, ScenarioError> {
+        let x = *v.get_ref();
+        if x.is_finite() && ok(x) {
+            Ok(x)
+        } else {
+            Err(self.error(v.span(), format!("{what} = {}: expected {expected}", Num(x))))
+        }
+    }
+
+    pub(super) fn positive(&self, v: &Spanned<f64>, what: &str) -> Result<f64, ScenarioError> {
+        self.number(v, what, |x| x > 0.0, "a positive number")
+    }
+
+    pub(super) fn finite_all(
+        &self,
+        values: &[f64],
+        span: Range<usize>,
+        what: &str,
+    ) -> Result<(), ScenarioError> {
+        match values.iter().find(|v| !v.is_finite()) {
+            Some(v) => Err(self.error(span, format!("{what} contains {}: expected finite numbers", Num(*v)))),
+            None => Ok(()),
+        }
+    }
+
+    /// Rejects a key that the chosen kind does not use.
+    pub(super) fn unused<T>(
+        &self,
+        field: &Option<Spanned<T>>,
+        name: &str,
+        kind: &str,
+    ) -> Result<(), ScenarioError> {
+        match field {
+            Some(v) => Err(self.error(v.span(), format!("`{name}` is not used by controller kind `{kind}`"))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// [`Scenario::parse`] of the text of the file at `origin`, if it has one:
+/// its `output.path` is then checked as a run checks its log path (not the
+/// scenario itself, not a folder, link, FIFO or device), so that `check`
+/// refuses what `run` would.
+pub(super) fn scenario(
+    file: &str,
+    name: &str,
+    text: &str,
+    origin: Option<&Path>,
+) -> Result<Scenario, ScenarioError> {
+    let src = Source { name: file, text };
+    let raw: RawScenario = toml::from_str(text).map_err(|e| {
+        // The TOML error's own text repeats the location with a snippet;
+        // keep its message and report the location ours.
+        ScenarioError::at(&src, e.span(), short_numbers(e.message().trim_end()))
+    })?;
+    let c = Checker { src };
+    // A robot file is found relative to the scenario's folder.
+    let base = origin.and_then(Path::parent).unwrap_or(Path::new(""));
+    let model = model::model_spec(&c, &raw.model, base)?;
+    let x0 = model::initial_state(&c, raw.initial.as_ref(), &model)?;
+    let sim = &raw.simulation;
+    let duration = c.number(&sim.duration, "duration", |x| x > 0.0, "a positive time in seconds")?;
+    let max_tilt = match &sim.max_tilt_deg {
+        Some(v) => c.number(v, "max_tilt_deg", |x| x > 0.0 && x <= 180.0, "an angle in (0, 180] degrees")?,
+        None => 60.0,
+    }
+    .to_radians();
+    let raw_ctrl = raw.controller.as_ref();
+    let rate = match raw_ctrl.and_then(|r| r.get_ref().rate.as_ref()) {
+        Some(v) => c.positive(v, "controller rate (Hz)")?,
+        None => 1000.0,
+    };
+    let control_period = 1.0 / rate;
+    if control_period > duration {
+        let span = raw_ctrl.and_then(|r| r.get_ref().rate.as_ref()).map_or(sim.duration.span(), |v| v.span());
+        return Err(c.error(
+            span,
+            format!(
+                "control period {} s is longer than the duration {} s",
+                Num(control_period),
+                Num(duration)
+            ),
+        ));
+    }
+    let integrator = simulation::plant_integrator(&c, &sim.integrator, control_period)?;
+    let torque_limit = match raw_ctrl.and_then(|r| r.get_ref().torque_limit.as_ref()) {
+        Some(v) => c.positive(v, "torque_limit (N m)")?,
+        // A robot's torque limit holds unless the file says otherwise.
+        None => match &model {
+            ModelSpec::Ballbot(robot) => robot.torque_limit,
+            ModelSpec::Thesis(_) | ModelSpec::Cart(..) => f64::INFINITY,
+        },
+    };
+    // The run's own settings, checked by the core as the run will be.
+    let settings =
+        ClosedLoop::<f64, 1> { control_period, integrator, input_limit: [torque_limit], max_tilt, duration };
+    if let Err(e) = settings.validate() {
+        let ctrl = raw_ctrl.map(|r| r.get_ref());
+        let at = |v: Option<&Spanned<f64>>| v.map_or(sim.duration.span(), |v| v.span());
+        let (span, message) = match e {
+            SettingsError::ControlPeriod(_) => (at(ctrl.and_then(|r| r.rate.as_ref())), e.to_string()),
+            SettingsError::InputLimit(_) => (at(ctrl.and_then(|r| r.torque_limit.as_ref())), e.to_string()),
+            SettingsError::MaxTilt(rad) => {
+                let deg = sim.max_tilt_deg.as_ref().map_or(60.0, |v| *v.get_ref());
+                let message = format!(
+                    "max_tilt_deg = {} is {} rad as the run compares it: expected a positive angle",
+                    Num(deg),
+                    Num(rad)
+                );
+                (at(sim.max_tilt_deg.as_ref()), message)
+            }
+            SettingsError::Substeps(_) | SettingsError::Integrator(_) => {
+                (sim.integrator.span(), e.to_string())
+            }
+            SettingsError::Duration(_)
+            | SettingsError::TooManySamples { .. }
+            | SettingsError::PartialPeriod { .. } => (sim.duration.span(), e.to_string()),
+        };
+        return Err(c.error(span, message));
+    }
+    let torques = TorqueBound { limit: torque_limit, traction: traction_torque(&model) };
+    let controller = match raw_ctrl {
+        Some(rc) => controller::controller(&c, rc, &model, control_period, duration, torques)?,
+        None => ControllerSpec::None,
+    };
+    if let (ModelSpec::Cart(..) | ModelSpec::Thesis(_), Some(d)) = (&model, raw.disturbances.first()) {
+        let which = if model.kind() == ModelKind::Cart {
+            "the cart"
+        } else {
+            "the thesis model (its equations have no external force)"
+        };
+        return Err(c.error(
+            d.span(),
+            format!("disturbances act on the physical ballbot's body; {which} takes none"),
+        ));
+    }
+    let tipping = |impulse: &[f64; 3]| match &model {
+        ModelSpec::Ballbot(robot) => disturbance::tips_over(robot, impulse, control_period, max_tilt),
+        ModelSpec::Thesis(_) | ModelSpec::Cart(..) => false,
+    };
+    let disturbances = raw
+        .disturbances
+        .iter()
+        .map(|d| disturbance::disturbance(&c, d, duration, control_period, &tipping))
+        .collect::<Result<Vec<_>, _>>()?;
+    let period = |v: &Option<Spanned<f64>>, what: &str, default_hz: f64| -> Result<f64, ScenarioError> {
+        let hz = match v {
+            Some(v) => c.positive(v, what)?,
+            None => default_hz,
+        };
+        Ok((1.0 / hz).max(control_period))
+    };
+    let output = OutputSpec {
+        path: match &raw.output.path {
+            Some(p) => {
+                if let Some(why) = crate::output::path_text_problem(p.get_ref()) {
+                    return Err(c.error(p.span(), why));
+                }
+                let log = PathBuf::from(p.get_ref());
+                if let Some(Err(RunError::Output { message, .. })) =
+                    origin.map(|o| crate::output::check_output(&log, &[o]))
+                {
+                    return Err(c.error(p.span(), format!("output.path cannot take the log: {message}")));
+                }
+                Some(log)
+            }
+            None => None,
+        },
+        state_period: period(&raw.output.state_rate, "state_rate (Hz)", 100.0)?,
+        scene_period: period(&raw.output.scene_rate, "scene_rate (Hz)", 30.0)?,
+    };
+    Ok(Scenario {
+        name: name.to_owned(),
+        description: raw.description,
+        text: text.to_owned(),
+        model,
+        x0,
+        duration,
+        control_period,
+        integrator,
+        max_tilt,
+        torque_limit,
+        controller,
+        disturbances,
+        output,
+    })
+}

@@ -1,0 +1,19 @@
+//! The scenario file format (TOML) and its validation.
+//!
+//! A file is parsed into raw serde types that keep the byte span of every
+//! value (module `raw`), then checked and resolved (`check`) into a
+//! [`Scenario`] (`scenario`): unknown keys, wrong types and impossible
+//! values are reported with the file, line and column and what was
+//! expected. See `scenarios/README.md` for the format.
+
+mod check;
+mod lqr;
+mod params;
+mod raw;
+mod scenario;
+
+pub use check::{traction_torque, MAX_FRICTION_COEFFICIENT};
+pub use lqr::{design_lqr, DesignError, LqrStates, Weights, TILT_HEADING};
+pub use scenario::{
+    ControllerKind, ControllerSpec, Disturbance, ModelKind, ModelSpec, OutputSpec, PidSpec, Scenario,
+};

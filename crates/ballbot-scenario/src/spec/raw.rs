@@ -1,0 +1,158 @@
+//! The scenario file's schema as serde reads it: every value keeps its
+//! byte span, for messages that point at it. [`super::check`] turns it into
+//! a [`super::Scenario`].
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use super::{ControllerKind, LqrStates, ModelKind, Weights};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawScenario {
+    pub(super) description: String,
+    pub(super) model: RawModel,
+    #[serde(default)]
+    pub(super) initial: Option<Spanned<RawInitial>>,
+    pub(super) simulation: RawSimulation,
+    #[serde(default)]
+    pub(super) controller: Option<Spanned<RawController>>,
+    #[serde(default, rename = "disturbance")]
+    pub(super) disturbances: Vec<Spanned<RawDisturbance>>,
+    #[serde(default)]
+    pub(super) output: RawOutput,
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum RawContact {
+    Free,
+    NoSlip,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawModel {
+    pub(super) kind: Spanned<ModelKind>,
+    pub(super) robot: Option<Spanned<String>>,
+    #[serde(default)]
+    pub(super) params: BTreeMap<Spanned<String>, Spanned<f64>>,
+    pub(super) contact: Option<Spanned<RawContact>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawInitial {
+    pub(super) q: Option<Spanned<Vec<f64>>>,
+    pub(super) q_dot: Option<Spanned<Vec<f64>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSimulation {
+    pub(super) duration: Spanned<f64>,
+    pub(super) integrator: Spanned<RawIntegrator>,
+    pub(super) max_tilt_deg: Option<Spanned<f64>>,
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum IntegratorKind {
+    Rk4,
+    Dopri5,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawIntegrator {
+    pub(super) kind: IntegratorKind,
+    pub(super) dt: Option<Spanned<f64>>,
+    pub(super) rtol: Option<Spanned<f64>>,
+    pub(super) atol: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawController {
+    pub(super) kind: Spanned<ControllerKind>,
+    pub(super) rate: Option<Spanned<f64>>,
+    pub(super) torque_limit: Option<Spanned<f64>>,
+    pub(super) schedule: Option<Spanned<Vec<Spanned<RawStep>>>>,
+    pub(super) tuning: Option<Spanned<RawTuning>>,
+    pub(super) tilt: Option<Spanned<RawGains>>,
+    pub(super) heading: Option<Spanned<RawGains>>,
+    pub(super) position: Option<Spanned<RawGains>>,
+    pub(super) target: Option<Spanned<RawTarget>>,
+    pub(super) states: Option<Spanned<LqrStates>>,
+    pub(super) q: Option<Spanned<Weights>>,
+    pub(super) r: Option<Spanned<Weights>>,
+    pub(super) gain: Option<Spanned<Vec<Vec<f64>>>>,
+    pub(super) discrete: Option<Spanned<bool>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawStep {
+    pub(super) t: f64,
+    pub(super) tau: Vec<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawTuning {
+    pub(super) tilt_bandwidth: Spanned<f64>,
+    pub(super) heading_bandwidth: Spanned<f64>,
+    pub(super) position_bandwidth: Option<Spanned<f64>>,
+    pub(super) max_lean_deg: Option<Spanned<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawGains {
+    pub(super) kp: f64,
+    #[serde(default)]
+    pub(super) ki: f64,
+    #[serde(default)]
+    pub(super) kd: f64,
+    #[serde(default)]
+    pub(super) filter: f64,
+    pub(super) limit: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawTarget {
+    #[serde(default)]
+    pub(super) x: f64,
+    #[serde(default)]
+    pub(super) y: f64,
+    #[serde(default)]
+    pub(super) heading: f64,
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum DisturbanceKind {
+    Impulse,
+    Push,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawDisturbance {
+    pub(super) kind: DisturbanceKind,
+    pub(super) t: f64,
+    pub(super) impulse: Option<[f64; 3]>,
+    pub(super) force: Option<[f64; 3]>,
+    pub(super) duration: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawOutput {
+    pub(super) path: Option<Spanned<String>>,
+    pub(super) state_rate: Option<Spanned<f64>>,
+    pub(super) scene_rate: Option<Spanned<f64>>,
+}

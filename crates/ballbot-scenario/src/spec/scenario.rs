@@ -1,0 +1,257 @@
+//! A validated scenario and the resolved parts it is made of.
+
+use std::path::{Path, PathBuf};
+
+use ballbot_core::control::{BallbotPid, Pid, PositionLoop, WheelMixer};
+use ballbot_core::models::ballbot::{q as coord, INPUTS, STATES};
+use ballbot_core::models::cart::{self, CartParams, ContactModel};
+use ballbot_core::sim::{ClosedLoop, PlantIntegrator};
+use ballbot_core::{BallbotParams, ThesisParams};
+use serde::Deserialize;
+
+use crate::error::ScenarioError;
+use crate::robot::Robot;
+
+/// The models a scenario can simulate.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// The physical omniwheel ballbot (`shared/spec/ballbot-model.md`),
+    /// one of the robots of `robots/` or a robot file.
+    Ballbot,
+    /// The thesis's own model, its printed equations reproduced
+    /// (`shared/spec/thesis-notes.md`).
+    Thesis,
+    /// The two-wheeled cart (`shared/spec/cart-model.md`).
+    Cart,
+}
+
+/// A model with its validated parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ModelSpec {
+    /// The physical ballbot: the scenario's robot (default
+    /// [`robot::DEFAULT`]) with the file's parameter overrides applied to
+    /// its [`Robot::scalars`].
+    Ballbot(Robot),
+    /// The thesis's model.
+    Thesis(ThesisParams<f64>),
+    /// The cart and how its wheels meet the floor.
+    Cart(CartParams<f64>, ContactModel),
+}
+
+impl ModelSpec {
+    /// The model's kind.
+    pub fn kind(&self) -> ModelKind {
+        match self {
+            Self::Ballbot(_) => ModelKind::Ballbot,
+            Self::Thesis(_) => ModelKind::Thesis,
+            Self::Cart(..) => ModelKind::Cart,
+        }
+    }
+
+    /// Parameter names and values, in the model's order.
+    pub fn parameters(&self) -> Vec<(&'static str, f64)> {
+        match self {
+            Self::Ballbot(r) => BallbotParams::<f64>::NAMES.iter().copied().zip(r.scalars).collect(),
+            Self::Thesis(p) => ThesisParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
+            Self::Cart(p, _) => CartParams::<f64>::NAMES.iter().copied().zip(p.to_array()).collect(),
+        }
+    }
+
+    /// The number of inputs: the robot's wheel count, or the cart's wheels.
+    pub fn inputs(&self) -> usize {
+        match self {
+            Self::Ballbot(r) => r.wheels(),
+            Self::Thesis(_) => INPUTS,
+            Self::Cart(..) => cart::INPUTS,
+        }
+    }
+}
+
+/// The controllers a scenario can use.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// Zero torque.
+    None,
+    /// Piecewise-constant open-loop torques.
+    TorqueSchedule,
+    /// PID per body angle, mixed to the wheels, optionally with a position loop.
+    Pid,
+    /// Linear-quadratic regulator (or an explicit state-feedback gain).
+    Lqr,
+}
+
+/// The controller of a scenario, designed and ready to run.
+#[derive(Clone, Debug)]
+pub enum ControllerSpec {
+    /// Zero torque.
+    None,
+    /// `(t, tau)` steps, sorted by time: `tau` from `t` (s) on (N m, one
+    /// per wheel).
+    TorqueSchedule(Vec<(f64, Vec<f64>)>),
+    /// The PID loops.
+    Pid(Box<PidSpec>),
+    /// `u = -K (x - x_ref)`.
+    Lqr {
+        /// The gain `K` on all 10 states: one row per wheel.
+        gain: Vec<[f64; STATES]>,
+        /// The reference state (position and heading).
+        target: [f64; STATES],
+    },
+}
+
+impl ControllerSpec {
+    /// The heading the controller holds (rad); 0 for open-loop control.
+    pub fn heading_target(&self) -> f64 {
+        match self {
+            Self::Pid(p) => p.heading_target,
+            Self::Lqr { target, .. } => target[coord::PSI_Z],
+            Self::None | Self::TorqueSchedule(_) => 0.0,
+        }
+    }
+}
+
+/// A [`BallbotPid`] for any wheel count: its loops, and its mixer as one
+/// row per wheel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PidSpec {
+    /// On `psi_x`.
+    pub tilt_x: Pid<f64>,
+    /// On `psi_y`.
+    pub tilt_y: Pid<f64>,
+    /// On `psi_z`.
+    pub heading: Pid<f64>,
+    /// Heading set-point (rad).
+    pub heading_target: f64,
+    /// Optional position loop giving the tilt set-points.
+    pub position: Option<PositionLoop<f64>>,
+    /// The wheel mixer: the torques of each wheel (N m) per unit axis
+    /// torque about `(psi_x, psi_y, psi_z)`, one row per wheel.
+    pub mixer: Vec<[f64; 3]>,
+}
+
+impl PidSpec {
+    /// The loops and mixer of `pid`.
+    pub fn of<const W: usize>(pid: &BallbotPid<f64, W>) -> Self {
+        Self {
+            tilt_x: pid.tilt_x,
+            tilt_y: pid.tilt_y,
+            heading: pid.heading,
+            heading_target: pid.heading_target,
+            position: pid.position,
+            mixer: pid.mixer.matrix.to_vec(),
+        }
+    }
+
+    /// The controller for `W` wheels; `None` if the mixer has not `W` rows.
+    pub fn build<const W: usize>(&self) -> Option<BallbotPid<f64, W>> {
+        let matrix = <[[f64; 3]; W]>::try_from(self.mixer.as_slice()).ok()?;
+        Some(BallbotPid {
+            tilt_x: self.tilt_x,
+            tilt_y: self.tilt_y,
+            heading: self.heading,
+            heading_target: self.heading_target,
+            position: self.position,
+            mixer: WheelMixer { matrix },
+        })
+    }
+}
+
+/// A disturbance acting on the body's centre of mass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Disturbance {
+    /// An instantaneous impulse (N s, world frame) at time `t` (s).
+    Impulse {
+        /// Time (s).
+        t: f64,
+        /// Impulse (N s).
+        impulse: [f64; 3],
+    },
+    /// A constant force (N, world frame) from `t` for `duration` (s).
+    Push {
+        /// Start (s).
+        t: f64,
+        /// Length (s).
+        duration: f64,
+        /// Force (N).
+        force: [f64; 3],
+    },
+}
+
+/// Where and how often to log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputSpec {
+    /// The log file named in the scenario, if any.
+    pub path: Option<PathBuf>,
+    /// Period of the state and control messages (s).
+    pub state_period: f64,
+    /// Period of the transforms and 3D scene (s).
+    pub scene_period: f64,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Short name (the file stem).
+    pub name: String,
+    /// One-line description.
+    pub description: String,
+    /// The scenario file's text, recorded in the log.
+    pub text: String,
+    /// The model and its parameters, with the file's overrides applied.
+    pub model: ModelSpec,
+    /// Initial state `(q, q_dot)`: 10 numbers for the ballbot, 6 for the cart.
+    pub x0: Vec<f64>,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Controller sample period (s).
+    pub control_period: f64,
+    /// Plant integration between samples.
+    pub integrator: PlantIntegrator<f64>,
+    /// Fall threshold (rad).
+    pub max_tilt: f64,
+    /// Per-wheel torque limit (N m; infinite for none): the file's
+    /// `torque_limit`, else the robot's `[limits].torque` for the ballbot,
+    /// else none.
+    pub torque_limit: f64,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// Disturbances, in file order.
+    pub disturbances: Vec<Disturbance>,
+    /// Logging.
+    pub output: OutputSpec,
+}
+
+impl Scenario {
+    /// The closed-loop settings of the run, for a model with `M` inputs.
+    pub fn closed_loop<const M: usize>(&self) -> ClosedLoop<f64, M> {
+        ClosedLoop {
+            control_period: self.control_period,
+            integrator: self.integrator,
+            input_limit: [self.torque_limit; M],
+            max_tilt: self.max_tilt,
+            duration: self.duration,
+        }
+    }
+
+    /// Reads and validates the scenario file at `path`.
+    pub fn from_path(path: &Path) -> Result<Self, ScenarioError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: name.clone(),
+            location: None,
+            message: format!("cannot read the scenario: {e}"),
+        })?;
+        let stem =
+            path.file_stem().map_or_else(|| "scenario".to_owned(), |s| s.to_string_lossy().into_owned());
+        super::check::scenario(&name, &stem, &text, Some(path))
+    }
+
+    /// Validates scenario text; `file` names it in messages, `name` is its
+    /// short name. A robot file it names by path is taken relative to the
+    /// current folder (a file read by [`Self::from_path`]: to its folder).
+    pub fn parse(file: &str, name: &str, text: &str) -> Result<Self, ScenarioError> {
+        super::check::scenario(file, name, text, None)
+    }
+}
