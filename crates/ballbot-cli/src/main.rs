@@ -1,5 +1,7 @@
 //! `ballbot`: run scenario files, write MCAP logs for Foxglove, plot them.
 
+mod numbers;
+mod output;
 mod plot;
 
 /// `println!` that ignores a closed or failing stdout (`ballbot run | head`):

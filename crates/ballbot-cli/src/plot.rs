@@ -1,13 +1,24 @@
-//! `ballbot plot`: a log's ball position, body angles and wheel torques over
-//! time, in three stacked panels (like the thesis's figures 12 to 19).
+//! `ballbot plot`: a log's coordinates and wheel torques over time, in three
+//! stacked panels (like the thesis's figures 12 to 19): the ballbot's ball
+//! position and body angles, or the cart's axle-centre position and
+//! heading, then one torque per wheel.
 
 use std::fmt;
 use std::path::Path;
 
 use ballbot_scenario::log::Messages;
+use ballbot_scenario::output::{check_output, io_message};
+use ballbot_scenario::RunError;
+use image::codecs::png::PngEncoder;
+use image::{ColorType, ImageEncoder};
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde_json::Value;
+
+use crate::numbers::unsigned_zero;
+use crate::output::create_parent;
 
 /// Why a plot was not drawn.
 pub enum PlotError {
@@ -55,19 +66,48 @@ impl Panel {
     }
 }
 
-/// Reads the state and control channels of an MCAP log.
-fn read(log: &Path) -> Result<[Panel; 3], PlotError> {
-    let bytes =
-        std::fs::read(log).map_err(|e| PlotError::Io(format!("cannot read {}: {e}", log.display())))?;
+/// A model's state channel and the panels of its coordinates `q`: title,
+/// unit and the coordinates' names in the message.
+struct StateChannel {
+    topic: &'static str,
+    panels: [(&'static str, &'static str, &'static [&'static str]); 2],
+}
+
+/// The state channels of every model a log can hold.
+const STATE_CHANNELS: [StateChannel; 2] = [
+    StateChannel {
+        topic: "/ballbot/state",
+        panels: [("ball position", "m", &["x", "y"]), ("body angles", "rad", &["psi_x", "psi_y", "psi_z"])],
+    },
+    StateChannel {
+        topic: "/cart/state",
+        panels: [("axle centre position", "m", &["x", "y"]), ("heading", "rad", &["alpha"])],
+    },
+];
+
+/// The control channel, the same for every model.
+const CONTROL: &str = "/ballbot/control";
+
+/// Reads the state and control channels of an MCAP log: the panels of the
+/// model's coordinates, then one of wheel torques.
+fn read(log: &Path) -> Result<Vec<Panel>, PlotError> {
+    let bytes = std::fs::read(log)
+        .map_err(|e| PlotError::Io(format!("cannot read {}: {}", log.display(), io_message(&e))))?;
     let bad = |what: String| PlotError::BadInput(format!("{}: {what}", log.display()));
-    let mut position = Panel::new("ball position", "m", &["x", "y"]);
-    let mut angles = Panel::new("body angles", "rad", &["psi_x", "psi_y", "psi_z"]);
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(bad(
+            "not an MCAP log (it does not begin as one): expected a log written by `ballbot run`".to_owned(),
+        ));
+    }
+    // The model's channel and panels, from its first state message.
+    let mut state: Option<(&'static str, Vec<Panel>)> = None;
     // One series per wheel, as many as the log's robot has.
     let mut torques = Panel::new("wheel torques", "N m", &[]);
     for message in Messages::new(&bytes) {
         let message = message.map_err(|e| bad(format!("corrupt or truncated MCAP log: {e}")))?;
         let topic = message.channel.topic.as_str();
-        if topic != "/ballbot/state" && topic != "/ballbot/control" {
+        let channel = STATE_CHANNELS.iter().find(|c| c.topic == topic);
+        if channel.is_none() && topic != CONTROL {
             continue;
         }
         let v: Value = serde_json::from_slice(&message.data)
@@ -75,11 +115,21 @@ fn read(log: &Path) -> Result<[Panel; 3], PlotError> {
         let t = message.log_time as f64 * 1e-9;
         let num =
             |v: &Value| v.as_f64().ok_or_else(|| bad(format!("corrupt log: non-numeric field in {topic}")));
-        if topic == "/ballbot/state" {
-            for s in &mut position.series {
-                s.points.push((t, num(&v["q"][&s.label])?));
+        if let Some(channel) = channel {
+            let (first, panels) = state.get_or_insert_with(|| {
+                (
+                    channel.topic,
+                    channel
+                        .panels
+                        .iter()
+                        .map(|(title, unit, names)| Panel::new(title, unit, names))
+                        .collect(),
+                )
+            });
+            if *first != channel.topic {
+                return Err(bad(format!("corrupt log: it holds both {first} and {topic} states")));
             }
-            for s in &mut angles.series {
+            for s in panels.iter_mut().flat_map(|p| p.series.iter_mut()) {
                 s.points.push((t, num(&v["q"][&s.label])?));
             }
         } else {
@@ -99,10 +149,11 @@ fn read(log: &Path) -> Result<[Panel; 3], PlotError> {
             }
         }
     }
-    if angles.series[0].points.is_empty() {
-        return Err(bad("no /ballbot/state messages to plot".to_owned()));
-    }
-    let mut panels = [position, angles, torques];
+    let Some((_, mut panels)) = state else {
+        let topics: Vec<&str> = STATE_CHANNELS.iter().map(|c| c.topic).collect();
+        return Err(bad(format!("no state messages to plot: expected {}", topics.join(" or "))));
+    };
+    panels.push(torques);
     for panel in &mut panels {
         panel.fit_axes().ok_or_else(|| {
             bad(format!("cannot plot: the {} span more than an axis can hold", panel.title))
@@ -125,11 +176,13 @@ fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     (hi - lo).is_finite().then_some((lo, hi))
 }
 
-fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    panels: &[Panel; 3],
-    title: &str,
-) -> Result<(), String>
+/// A tick label: plotters' own, without the sign of a tick that rounds to
+/// zero (`-0.0`).
+fn tick(v: &f64) -> String {
+    unsigned_zero(RangedCoordf64::format(v))
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel], title: &str) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
@@ -144,7 +197,7 @@ where
         RGBColor(255, 127, 14),
         RGBColor(23, 190, 207),
     ];
-    for (area, panel) in root.split_evenly((3, 1)).iter().zip(panels) {
+    for (area, panel) in root.split_evenly((panels.len(), 1)).iter().zip(panels) {
         let ((t0, t1), (y0, y1)) = panel.axes;
         let mut chart = ChartBuilder::on(area)
             .caption(panel.title, ("sans-serif", 18))
@@ -153,7 +206,14 @@ where
             .y_label_area_size(64)
             .build_cartesian_2d(t0.max(0.0)..t1, y0..y1)
             .map_err(err)?;
-        chart.configure_mesh().x_desc("t (s)").y_desc(panel.unit).draw().map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc(panel.unit)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .draw()
+            .map_err(err)?;
         for (s, color) in panel.series.iter().zip(colors.iter().cycle()) {
             let color = *color;
             chart
@@ -173,23 +233,76 @@ where
     root.present().map_err(err)
 }
 
-/// Plots `log` to `output` (.svg or .png).
+/// The image formats `plot` writes, by file extension.
+#[derive(Clone, Copy)]
+enum Format {
+    Svg,
+    Png,
+}
+
+impl Format {
+    const EXTENSIONS: &'static str = ".svg or .png";
+
+    fn of(output: &Path) -> Option<Self> {
+        match output.extension()?.to_str()?.to_ascii_lowercase().as_str() {
+            "svg" => Some(Self::Svg),
+            "png" => Some(Self::Png),
+            _ => None,
+        }
+    }
+}
+
+/// The image of `panels` in `format`, drawn in memory.
+fn render(panels: &[Panel], title: &str, format: Format) -> Result<Vec<u8>, String> {
+    const SIZE: (u32, u32) = (1200, 1200);
+    match format {
+        Format::Svg => {
+            let mut svg = String::new();
+            draw(SVGBackend::with_string(&mut svg, SIZE).into_drawing_area(), panels, title)?;
+            Ok(svg.into_bytes())
+        }
+        Format::Png => {
+            let mut rgb = vec![0u8; SIZE.0 as usize * SIZE.1 as usize * 3];
+            draw(BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area(), panels, title)?;
+            let mut png = Vec::new();
+            PngEncoder::new(&mut png)
+                .write_image(&rgb, SIZE.0, SIZE.1, ColorType::Rgb8)
+                .map_err(|e| format!("cannot encode the PNG: {e}"))?;
+            Ok(png)
+        }
+    }
+}
+
+/// Plots `log` to `output` (.svg or .png), creating its folder as `run`
+/// creates a log's.
 pub fn plot(log: &Path, output: &Path) -> Result<(), PlotError> {
+    let Some(format) = Format::of(output) else {
+        return Err(PlotError::BadInput(format!(
+            "{}: unknown image format: expected a file name ending in {}",
+            output.display(),
+            Format::EXTENSIONS
+        )));
+    };
     // One bundled font, so text renders the same everywhere without system fonts.
     plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
         .map_err(|_| PlotError::Io("the bundled font failed to load".to_owned()))?;
     let panels = read(log)?;
-    let title = format!("{}", log.file_stem().map_or_else(|| "log".into(), |s| s.to_string_lossy()));
-    let size = (1200, 1200);
-    let drawn = match output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
-        Some("svg") => draw(SVGBackend::new(output, size).into_drawing_area(), &panels, &title),
-        Some("png") => draw(BitMapBackend::new(output, size).into_drawing_area(), &panels, &title),
-        _ => {
-            return Err(PlotError::BadInput(format!(
-                "{}: the output must end in .svg or .png",
-                output.display()
-            )))
+    create_parent(output).map_err(PlotError::Io)?;
+    check_output(output, &[log]).map_err(|e| match e {
+        RunError::Log { path, message } => {
+            PlotError::Io(format!("cannot write {}: {message}", path.display()))
         }
-    };
-    drawn.map_err(|e| PlotError::Io(format!("cannot draw {}: {e}", output.display())))
+        RunError::Output { path, message } => {
+            PlotError::BadInput(format!("refusing to write {}: {message}", path.display()))
+        }
+        RunError::Invalid(message) => PlotError::BadInput(message),
+    })?;
+    let title = format!("{}", log.file_stem().map_or_else(|| "log".into(), |s| s.to_string_lossy()));
+    let image = render(&panels, &title, format)
+        .map_err(|e| PlotError::Io(format!("cannot draw {}: {e}", output.display())))?;
+    std::fs::write(output, image).map_err(|e| {
+        // What was written of it is no image.
+        let _ = std::fs::remove_file(output);
+        PlotError::Io(format!("cannot write {}: {}", output.display(), io_message(&e)))
+    })
 }

@@ -1,0 +1,139 @@
+//! `ballbot plot`: a plot of every shipped scenario's log, whatever its
+//! model, and plain messages for what cannot be plotted.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ballbot"))
+}
+
+fn scenarios() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The texts of an SVG's `<text>` elements (plotters writes each on a line
+/// of its own between the tags).
+fn svg_texts(svg: &str) -> Vec<&str> {
+    let lines: Vec<&str> = svg.lines().collect();
+    lines.windows(2).filter(|w| w[0].starts_with("<text")).map(|w| w[1]).collect()
+}
+
+/// The first message of `topic` in the log at `path`.
+fn first_message(path: &Path, topic: &str) -> serde_json::Value {
+    let bytes = std::fs::read(path).unwrap();
+    let message = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == topic)
+        .unwrap_or_else(|| panic!("{}: no {topic}", path.display()));
+    serde_json::from_slice(&message.data).unwrap()
+}
+
+/// A tick label that shows zero with a sign: `-0`, `-0.0`, `-0.00`...
+fn negative_zero(label: &str) -> bool {
+    label.strip_prefix('-').is_some_and(|rest| rest.chars().all(|c| c == '0' || c == '.'))
+}
+
+#[test]
+fn every_shipped_scenario_logs_a_plot_of_its_models_coordinates_and_torques() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(scenarios())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.iter().any(|f| f.file_stem().unwrap().to_string_lossy().starts_with("cart")));
+    for file in &files {
+        let stem = file.file_stem().unwrap().to_string_lossy();
+        let log = dir.path().join(format!("{stem}.mcap"));
+        let out = bin().arg("run").arg(file).arg("-o").arg(&log).output().unwrap();
+        assert!(matches!(out.status.code(), Some(0 | 1)), "{stem}: {}", stderr(&out));
+        let image = dir.path().join(format!("{stem}.svg"));
+        let out = bin().arg("plot").arg(&log).arg("-o").arg(&image).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{stem}: {}", stderr(&out));
+        let svg = std::fs::read_to_string(&image).unwrap();
+        let texts = svg_texts(&svg);
+        // Every coordinate of the model's state, and one torque per wheel.
+        let topic = if stem.starts_with("cart") { "/cart/state" } else { "/ballbot/state" };
+        let state = first_message(&log, topic);
+        for name in state["q"].as_object().unwrap().keys() {
+            assert!(texts.contains(&name.as_str()), "{stem}: no {name} in the plot");
+        }
+        let wheels = first_message(&log, "/ballbot/control")["applied"].as_array().unwrap().len();
+        for i in 1..=wheels {
+            assert!(texts.contains(&format!("tau_{i}").as_str()), "{stem}: no tau_{i}");
+        }
+        assert!(!texts.contains(&format!("tau_{}", wheels + 1).as_str()), "{stem}: too many torques");
+        let signed: Vec<&&str> = texts.iter().filter(|t| negative_zero(t)).collect();
+        assert!(signed.is_empty(), "{stem}: tick labels {signed:?}");
+    }
+}
+
+/// A log of `scenario` in `dir`.
+fn log_of(dir: &Path, scenario: &str) -> PathBuf {
+    let log = dir.join("log.mcap");
+    let out = bin().arg("run").arg(scenarios().join(scenario)).arg("-o").arg(&log).output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    log
+}
+
+#[test]
+fn a_file_that_is_no_mcap_log_is_named_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = dir.path().join("notes.mcap");
+    std::fs::write(&text, "description = \"a scenario, not a log\"\n").unwrap();
+    for input in [text, scenarios().join("lqr.toml")] {
+        let out = bin().arg("plot").arg(&input).arg("-o").arg(dir.path().join("x.svg")).output().unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(&*input.to_string_lossy()) && err.contains("not an MCAP log"), "{err}");
+        assert!(!err.contains("magic number"), "{err}");
+    }
+}
+
+#[test]
+fn an_image_into_a_missing_folder_creates_it_as_a_log_path_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = log_of(dir.path(), "cart-arc.toml");
+    for name in ["plots/arc.png", "more/plots/arc.svg"] {
+        let image = dir.path().join(name);
+        let out = bin().arg("plot").arg(&log).arg("-o").arg(&image).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
+        assert!(std::fs::metadata(&image).unwrap().len() > 0, "{name}");
+    }
+    // A folder that cannot be made: a plain message, no Rust debug output.
+    let blocker = dir.path().join("file");
+    std::fs::write(&blocker, "").unwrap();
+    let out = bin().arg("plot").arg(&log).arg("-o").arg(blocker.join("arc.png")).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(err.contains("cannot create the folder") && !err.contains("Os {"), "{err}");
+    // What must not be replaced is refused as for a log: a folder.
+    let out = bin().arg("plot").arg(&log).arg("-o").arg(dir.path().join("plots.svg/")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    std::fs::create_dir(dir.path().join("folder.svg")).unwrap();
+    let out = bin().arg("plot").arg(&log).arg("-o").arg(dir.path().join("folder.svg")).output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("a folder"), "{err}");
+}
+
+#[test]
+fn an_unknown_image_format_is_bad_input_listing_the_known_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = log_of(dir.path(), "lqr.toml");
+    let missing = dir.path().join("missing.mcap");
+    for (input, output) in [(&log, "plot.jpg"), (&log, "plot"), (&missing, "plot.pdf")] {
+        let out = bin().arg("plot").arg(input).arg("-o").arg(dir.path().join(output)).output().unwrap();
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{output}: {err}");
+        assert!(err.contains(".svg") && err.contains(".png"), "{output}: {err}");
+        assert!(!dir.path().join(output).exists());
+    }
+}
