@@ -40,8 +40,8 @@ use std::time::{Duration, Instant};
 use ballbot_core::control::Linearize;
 use ballbot_core::models::ballbot::STATES;
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
-use ballbot_scenario::output::check_output;
 use ballbot_scenario::robot::{self, Robot};
+use ballbot_scenario::shipped;
 use ballbot_scenario::spec::TILT_HEADING;
 use ballbot_scenario::{
     design_lqr, run, LqrStates, RunError, RunOptions, RunOutcome, RunSummary, Scenario, Weights,
@@ -82,12 +82,11 @@ enum Command {
     /// List the shipped scenarios with their descriptions.
     List {
         /// Folder of scenario files (default: the shipped scenarios/).
-        #[arg(long)]
         dir: Option<PathBuf>,
     },
     /// Validate scenario files without running them.
     Check {
-        /// Scenario files (TOML).
+        /// Scenario files (TOML), or names of shipped scenarios (`ballbot list`).
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
@@ -111,9 +110,11 @@ enum Command {
 
 #[derive(Args)]
 struct RunArgs {
-    /// Scenario file (default: scenarios/lqr.toml).
+    /// Scenario file, or the name of a shipped scenario (`ballbot list`);
+    /// a file that exists wins (default: lqr).
     scenario: Option<PathBuf>,
-    /// Log file (default: the scenario's output.path, else runs/NAME.mcap).
+    /// Log file (default: the scenario's output.path, else runs/NAME.mcap),
+    /// relative to the working directory; missing folders are created.
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Do not write a log.
@@ -216,16 +217,6 @@ fn run_error_code(e: &RunError) -> u8 {
     }
 }
 
-/// The shipped scenarios: `./scenarios` if present, else the repository's.
-fn scenario_dir() -> PathBuf {
-    let local = PathBuf::from("scenarios");
-    if local.is_dir() {
-        local
-    } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
-    }
-}
-
 fn fail(code: u8, message: impl std::fmt::Display) -> ExitCode {
     errln!("error: {message}");
     ExitCode::from(code)
@@ -236,7 +227,7 @@ fn main() -> ExitCode {
     match cli.command {
         None => run_command(RunArgs { scenario: None, output: None, no_log: false, json: false }),
         Some(Command::Run(args)) => run_command(args),
-        Some(Command::List { dir }) => list(&dir.unwrap_or_else(scenario_dir)),
+        Some(Command::List { dir }) => list(&dir.unwrap_or_else(shipped::dir)),
         Some(Command::Check { files }) => check(&files),
         Some(Command::Lqr(args)) => lqr_command(&args),
         Some(Command::Robots { json }) => robots_command(json),
@@ -258,29 +249,27 @@ fn run_command(args: RunArgs) -> ExitCode {
     if let Err(e) = stop_on_signals(&cancel, &signal) {
         return fail(exit::IO, format!("cannot handle signals: {e}"));
     }
-    let path = args.scenario.unwrap_or_else(|| scenario_dir().join("lqr.toml"));
+    let path = match &args.scenario {
+        Some(name_or_path) => match shipped::find(name_or_path) {
+            Ok(path) => path,
+            Err(e) => return fail(exit::USAGE, e),
+        },
+        None => shipped::dir().join("lqr.toml"),
+    };
     let scenario = match Scenario::from_path(&path) {
         Ok(s) => s,
         Err(e) => return fail(exit::USAGE, e),
     };
-    let log = if args.no_log {
-        None
-    } else {
-        match args.output.or_else(|| scenario.output.path.clone()) {
-            Some(p) => Some(p),
-            None => {
-                let dir = PathBuf::from("runs");
-                if let Err(e) = std::fs::create_dir_all(&dir) {
-                    return fail(exit::IO, format!("cannot create {}: {e}", dir.display()));
-                }
-                Some(dir.join(format!("{}.mcap", scenario.name)))
-            }
-        }
+    // Relative to the working directory, its missing folders created.
+    let log = match (args.no_log, args.output.or_else(|| scenario.output.path.clone())) {
+        (true, _) => None,
+        (false, Some(p)) => Some(p),
+        (false, None) => Some(Path::new("runs").join(format!("{}.mcap", scenario.name))),
     };
     // Refuse a path the log must not replace before simulating anything
     // (the library checks again when it opens the log).
     if let Some(log) = &log {
-        if let Err(e) = check_output(log, &[&path]) {
+        if let Err(e) = output::prepare(log, &[&path]) {
             return fail(run_error_code(&e), e);
         }
     }
@@ -384,7 +373,7 @@ fn list(dir: &Path) -> ExitCode {
 fn check(files: &[PathBuf]) -> ExitCode {
     let mut code = ExitCode::SUCCESS;
     for f in files {
-        match Scenario::from_path(f) {
+        match shipped::find(f).and_then(|path| Scenario::from_path(&path)) {
             Ok(s) => outln!("{}: ok ({})", f.display(), s.description),
             Err(e) => {
                 errln!("error: {e}");

@@ -7,7 +7,7 @@ use std::fmt;
 use std::path::Path;
 
 use ballbot_scenario::log::Messages;
-use ballbot_scenario::output::{check_output, io_message};
+use ballbot_scenario::output::io_message;
 use ballbot_scenario::RunError;
 use image::codecs::png::PngEncoder;
 use image::{ColorType, ImageEncoder};
@@ -18,7 +18,7 @@ use plotters::prelude::*;
 use serde_json::Value;
 
 use crate::numbers::unsigned_zero;
-use crate::output::create_parent;
+use crate::output::prepare;
 
 /// Why a plot was not drawn.
 pub enum PlotError {
@@ -287,8 +287,7 @@ pub fn plot(log: &Path, output: &Path) -> Result<(), PlotError> {
     plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
         .map_err(|_| PlotError::Io("the bundled font failed to load".to_owned()))?;
     let panels = read(log)?;
-    create_parent(output).map_err(PlotError::Io)?;
-    check_output(output, &[log]).map_err(|e| match e {
+    prepare(output, &[log]).map_err(|e| match e {
         RunError::Log { path, message } => {
             PlotError::Io(format!("cannot write {}: {message}", path.display()))
         }

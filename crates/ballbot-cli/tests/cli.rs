@@ -309,18 +309,18 @@ fn bad_scenarios_are_rejected_with_their_own_message_and_nothing_written() {
         assert!(!log.exists() && !log.with_extension("mcap.partial").exists(), "{kind}: wrote a log");
         assert!(seen.insert(err.to_string()), "{kind}: same message as another case");
     }
-    // A missing file and an unwritable output.
+    // A missing file and an unwritable output (below a file, where no
+    // folder can be made).
     let out = bin().arg("run").arg(tmp("missing.toml")).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the scenario"));
-    let out = bin()
-        .arg("run")
-        .arg(scenarios().join("lqr.toml"))
-        .args(["-o", "/nonexistent-dir/x.mcap"])
-        .output()
-        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no such file"));
+    let blocker = tmp("blocker");
+    std::fs::write(&blocker, "").unwrap();
+    let unwritable = blocker.join("x.mcap");
+    let out = bin().arg("run").arg(scenarios().join("lqr.toml")).arg("-o").arg(&unwritable).output().unwrap();
     assert_eq!(out.status.code(), Some(4));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write log /nonexistent-dir/x.mcap"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("cannot write log {}", unwritable.display())), "{err}");
 }
 
 #[test]

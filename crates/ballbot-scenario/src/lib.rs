@@ -20,6 +20,7 @@ pub mod output;
 pub mod robot;
 pub mod run;
 pub mod scene;
+pub mod shipped;
 pub mod spec;
 
 pub use error::{Location, RunError, ScenarioError};
