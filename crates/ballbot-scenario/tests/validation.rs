@@ -78,6 +78,29 @@ fn a_fall_threshold_that_is_zero_in_radians_is_rejected() {
 }
 
 #[test]
+fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degrees() {
+    let pi_0 = "q = [0.0, 0.0, 0.25, -0.25, 0.25]";
+    // 5.0 meant as degrees on both ballbot models; the threshold lowered
+    // below the thesis's pi_0 (a tilt of 0.352 rad, 20.2 deg).
+    let cases = [
+        ("lqr.toml", pi_0, "q = [0.0, 0.0, 5.0, 0.0, 0.0]"),
+        ("thesis-lqr.toml", pi_0, "q = [0.0, 0.0, 0.0, 5.0, 0.0]"),
+        ("pid-thesis-gains.toml", "max_tilt_deg = 60.0", "max_tilt_deg = 20.0"),
+    ];
+    for (name, from, to) in cases {
+        let text = edited(name, from, to);
+        let e = rejected(&text);
+        let line = text.lines().position(|l| l.starts_with("q = ")).unwrap() + 1;
+        assert!(e.starts_with(&format!("edited.toml:{line}:")), "{name}: {e}");
+        assert!(e.contains("initial tilt") && e.contains("max_tilt_deg"), "{name}: {e}");
+        assert!(e.contains(" rad") && e.contains(" deg") && e.contains("radians"), "{name}: {e}");
+    }
+    // Just inside the threshold: accepted, and it runs.
+    let text = edited("pid-thesis-gains.toml", "max_tilt_deg = 60.0", "max_tilt_deg = 20.4");
+    assert!(parse(&text).is_ok());
+}
+
+#[test]
 fn a_scenario_changed_after_its_check_is_an_error_of_the_run_not_a_panic() {
     let mut scenario = parse(&shipped("lqr.toml")).unwrap();
     scenario.max_tilt = 0.0;

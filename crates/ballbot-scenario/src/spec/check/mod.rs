@@ -100,11 +100,11 @@ pub(super) fn scenario(
     let x0 = model::initial_state(&c, raw.initial.as_ref(), &model)?;
     let sim = &raw.simulation;
     let duration = c.number(&sim.duration, "duration", |x| x > 0.0, "a positive time in seconds")?;
-    let max_tilt = match &sim.max_tilt_deg {
+    let max_tilt_deg = match &sim.max_tilt_deg {
         Some(v) => c.number(v, "max_tilt_deg", |x| x > 0.0 && x <= 180.0, "an angle in (0, 180] degrees")?,
         None => 60.0,
-    }
-    .to_radians();
+    };
+    let max_tilt = max_tilt_deg.to_radians();
     let raw_ctrl = raw.controller.as_ref();
     let rate = match raw_ctrl.and_then(|r| r.get_ref().rate.as_ref()) {
         Some(v) => c.positive(v, "controller rate (Hz)")?,
@@ -141,10 +141,9 @@ pub(super) fn scenario(
             SettingsError::ControlPeriod(_) => (at(ctrl.and_then(|r| r.rate.as_ref())), e.to_string()),
             SettingsError::InputLimit(_) => (at(ctrl.and_then(|r| r.torque_limit.as_ref())), e.to_string()),
             SettingsError::MaxTilt(rad) => {
-                let deg = sim.max_tilt_deg.as_ref().map_or(60.0, |v| *v.get_ref());
                 let message = format!(
                     "max_tilt_deg = {} is {} rad as the run compares it: expected a positive angle",
-                    Num(deg),
+                    Num(max_tilt_deg),
                     Num(rad)
                 );
                 (at(sim.max_tilt_deg.as_ref()), message)
@@ -158,6 +157,7 @@ pub(super) fn scenario(
         };
         return Err(c.error(span, message));
     }
+    model::initial_tilt(&c, raw.initial.as_ref(), &model, &x0, max_tilt_deg)?;
     let torques = TorqueBound { limit: torque_limit, traction: traction_torque(&model) };
     let controller = match raw_ctrl {
         Some(rc) => controller::controller(&c, rc, &model, control_period, duration, torques)?,

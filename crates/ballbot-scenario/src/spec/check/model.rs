@@ -2,9 +2,11 @@
 
 use std::path::Path;
 
-use ballbot_core::models::ballbot::DOF;
+use ballbot_core::display::Num;
+use ballbot_core::models::ballbot::{DOF, STATES};
 use ballbot_core::models::cart::{self, CartState, ContactModel};
-use ballbot_core::BallbotParams;
+use ballbot_core::sim::BodyTilt;
+use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ThesisBallbot};
 use toml::Spanned;
 
 use super::Checker;
@@ -106,4 +108,46 @@ pub(super) fn initial_state(
         }
     }
     Ok(q.into_iter().chain(q_dot).collect())
+}
+
+/// The body's tilt (rad) in the state `x0`, as the run measures it against
+/// its fall threshold; 0 for the cart, which has no body to tilt.
+fn tilt(model: &ModelSpec, x0: &[f64]) -> f64 {
+    let Ok(x) = <[f64; STATES]>::try_from(x0) else { return 0.0 };
+    match model {
+        // Validation has built the model before: it builds.
+        ModelSpec::Ballbot(robot) => with_wheel_count!(robot.wheels(), W => robot
+            .params::<W>()
+            .ok()
+            .and_then(|p| Ballbot::new(p).ok())
+            .map_or(0.0, |m| m.tilt(&x)), else 0.0),
+        ModelSpec::Thesis(p) => ThesisBallbot::new(*p).map_or(0.0, |m| m.tilt(&x)),
+        ModelSpec::Cart(..) => 0.0,
+    }
+}
+
+/// Refuses an initial state `x0` already beyond the fall threshold
+/// `max_tilt_deg` (deg): the run would end at t = 0, most likely because an
+/// angle of `q` was written in degrees.
+pub(super) fn initial_tilt(
+    c: &Checker<'_>,
+    init: Option<&Spanned<RawInitial>>,
+    model: &ModelSpec,
+    x0: &[f64],
+    max_tilt_deg: f64,
+) -> Result<(), ScenarioError> {
+    let tilt = tilt(model, x0);
+    if tilt <= max_tilt_deg.to_radians() {
+        return Ok(());
+    }
+    let span = init.map_or(0..0, |i| i.get_ref().q.as_ref().map_or(i.span(), |q| q.span()));
+    Err(c.error(
+        span,
+        format!(
+            "the initial tilt is {tilt:.4} rad ({:.1} deg), beyond max_tilt_deg = {}: the robot would fall \
+             at t = 0 (the angles of q are in radians, not degrees)",
+            tilt.to_degrees(),
+            Num(max_tilt_deg),
+        ),
+    ))
 }
