@@ -3,6 +3,7 @@
 mod numbers;
 mod output;
 mod plot;
+mod table;
 
 /// `println!` that ignores a closed or failing stdout (`ballbot run | head`):
 /// what a command did is in its exit code and files, whether or not anyone
@@ -358,14 +359,18 @@ fn list(dir: &Path) -> ExitCode {
     };
     entries.sort();
     let mut code = ExitCode::SUCCESS;
+    let mut rows = Vec::new();
     for path in entries {
         match Scenario::from_path(&path) {
-            Ok(s) => outln!("{:<28} {}", s.name, s.description),
+            Ok(s) => rows.push(vec![s.name, s.description]),
             Err(e) => {
                 errln!("error: {e}");
                 code = ExitCode::from(exit::USAGE);
             }
         }
+    }
+    for line in table::lines(&rows) {
+        outln!("{line}");
     }
     code
 }
@@ -423,32 +428,19 @@ fn robots_command(json: bool) -> ExitCode {
         return ExitCode::SUCCESS;
     }
     let header = ["name", "wheels", "azimuths (deg)", "unstable (rad/s)", "description"];
-    let rows: Vec<[String; 5]> = robots
-        .iter()
-        .map(|r| {
-            [
+    let rows: Vec<Vec<String>> = std::iter::once(header.map(str::to_owned).to_vec())
+        .chain(robots.iter().map(|r| {
+            vec![
                 r.name.clone(),
                 r.wheels().to_string(),
                 azimuths(r),
                 format!("{:.4}", r.unstable_eigenvalue()),
                 r.description.clone(),
             ]
-        })
+        }))
         .collect();
-    let width =
-        |i: usize| rows.iter().map(|r| r[i].chars().count()).chain([header[i].len()]).max().unwrap_or(0);
-    let widths: Vec<usize> = (0..header.len() - 1).map(width).collect();
-    let line = |cells: [&str; 5]| {
-        let mut text = String::new();
-        for (cell, w) in cells.iter().zip(&widths) {
-            text.push_str(&format!("{cell:<w$}  "));
-        }
-        text.push_str(cells[4]);
-        outln!("{text}");
-    };
-    line(header);
-    for r in &rows {
-        line([&r[0], &r[1], &r[2], &r[3], &r[4]]);
+    for line in table::lines(&rows) {
+        outln!("{line}");
     }
     ExitCode::SUCCESS
 }
@@ -529,7 +521,7 @@ fn lqr_command(args: &LqrArgs) -> ExitCode {
         for (i, row) in gain.iter().enumerate() {
             out!("tau_{:<3}", i + 1);
             for v in row {
-                out!(" {v:>10.4}");
+                out!(" {:>10}", numbers::unsigned_zero(format!("{v:.4}")));
             }
             outln!();
         }

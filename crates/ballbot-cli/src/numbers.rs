@@ -8,3 +8,17 @@ pub fn unsigned_zero(text: String) -> String {
         _ => text,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::unsigned_zero;
+
+    #[test]
+    fn only_a_zero_loses_its_sign() {
+        for (text, want) in
+            [("-0.0000", "0.0000"), ("-0", "0"), ("-0.5", "-0.5"), ("-1e-5", "-1e-5"), ("0.0", "0.0")]
+        {
+            assert_eq!(unsigned_zero(text.to_owned()), want);
+        }
+    }
+}

@@ -1,10 +1,13 @@
 //! # ballbot-core
 //!
-//! Dynamics, integrators and (later) controllers for a ball-balancing robot
-//! driven by four omniwheels, and for other small robots built on the same
-//! pipeline. The equations of motion are derived symbolically by the
-//! `codegen/` package and emitted into [`generated`]; nothing here is typed
-//! in by hand.
+//! Dynamics, integrators, controllers and the closed loop for a
+//! ball-balancing robot driven by omniwheels (the thesis's four, or any
+//! wheel set), the thesis's own model of it, and a two-wheeled cart built on
+//! the same pipeline: models ([`models`]), RK4 and Dormand-Prince 5(4)
+//! ([`integrate`]), linearisation, LQR, PID and the wheel mixer
+//! ([`control`]) and the sampled closed loop ([`sim`]). The equations of
+//! motion are derived symbolically by the `codegen/` package and emitted
+//! into [`generated`]; nothing there is typed in by hand.
 //!
 //! The crate is `#![no_std]` and never allocates: every function works on
 //! fixed-size arrays, generic over [`Real`] (`f32` for microcontrollers,

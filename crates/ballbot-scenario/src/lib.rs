@@ -2,7 +2,7 @@
 //!
 //! The one place that turns a scenario file into a run and a log: the CLI
 //! (`ballbot run`) and the Python package (`ballbot.run_scenario`) both call
-//! [`Scenario::from_path`] and [`run`], so the same file gives the same log
+//! [`Scenario::from_path`] and [`run()`], so the same file gives the same log
 //! from either.
 //!
 //! ```no_run

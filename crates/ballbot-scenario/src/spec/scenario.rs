@@ -30,7 +30,7 @@ pub enum ModelKind {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ModelSpec {
     /// The physical ballbot: the scenario's robot (default
-    /// [`robot::DEFAULT`]) with the file's parameter overrides applied to
+    /// [`crate::robot::DEFAULT`]) with the file's parameter overrides applied to
     /// its [`Robot::scalars`].
     Ballbot(Robot),
     /// The thesis's model.
