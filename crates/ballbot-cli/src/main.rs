@@ -54,12 +54,14 @@ const EXIT_CODES: &str = "\
 Exit codes:
   0    the run completed its duration (other commands: success)
   1    the robot fell (tilt beyond the scenario's max_tilt_deg)
-  2    bad input: command line, scenario file, a corrupt log to plot, or a
-       log path that must not be replaced (a folder, symbolic link, FIFO,
-       device or the scenario itself); nothing was written
+  2    bad input: command line, scenario file, a file to plot that is no
+       MCAP log or a corrupt one, an unknown image format, or a log or image
+       path that must not be replaced (a folder, symbolic link, FIFO,
+       device or the run's own input); nothing was written
   3    the simulation diverged (non-finite state or integrator failure)
-  4    a file could not be read or written (log, plot), e.g. a full disk;
-       no unfinished log is left and a previous log at the path is kept
+  4    a file or its folder could not be read, made or written (log,
+       plot), e.g. a full disk; no unfinished log is left and a previous
+       log at the path is kept
   129  interrupted by SIGHUP       } the run stopped early; its log is
   130  interrupted by SIGINT       } complete up to that point
   143  interrupted by SIGTERM      }";
@@ -104,6 +106,7 @@ enum Command {
         /// An MCAP log written by `ballbot run`.
         log: PathBuf,
         /// Output image; the extension picks the format (.svg or .png).
+        /// Missing folders are created.
         #[arg(short, long)]
         output: PathBuf,
     },
