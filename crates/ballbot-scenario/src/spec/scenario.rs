@@ -16,13 +16,13 @@ use crate::robot::Robot;
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum ModelKind {
-    /// The physical omniwheel ballbot (`shared/spec/ballbot-model.md`),
+    /// The physical omniwheel ballbot (`docs/model.md`),
     /// one of the robots of `robots/` or a robot file.
     Ballbot,
     /// The thesis's own model, its printed equations reproduced
-    /// (`shared/spec/thesis-notes.md`).
+    /// (`docs/thesis-notes.md`).
     Thesis,
-    /// The two-wheeled cart (`shared/spec/cart-model.md`).
+    /// The two-wheeled cart (`docs/cart-model.md`).
     Cart,
 }
 
