@@ -7,7 +7,7 @@ use std::fmt;
 use std::path::Path;
 
 use ballbot_scenario::log::Messages;
-use ballbot_scenario::output::io_message;
+use ballbot_scenario::output::{describe, io_message};
 use ballbot_scenario::RunError;
 use image::codecs::png::PngEncoder;
 use image::{ColorType, ImageEncoder};
@@ -91,9 +91,14 @@ const CONTROL: &str = "/ballbot/control";
 /// Reads the state and control channels of an MCAP log: the panels of the
 /// model's coordinates, then one of wheel torques.
 fn read(log: &Path) -> Result<Vec<Panel>, PlotError> {
-    let bytes = std::fs::read(log)
-        .map_err(|e| PlotError::Io(format!("cannot read {}: {}", log.display(), io_message(&e))))?;
+    let unreadable =
+        |e: std::io::Error| PlotError::Io(format!("cannot read {}: {}", log.display(), io_message(&e)));
     let bad = |what: String| PlotError::BadInput(format!("{}: {what}", log.display()));
+    let meta = std::fs::metadata(log).map_err(unreadable)?;
+    if !meta.is_file() {
+        return Err(bad(format!("it is {}; expected an MCAP log file", describe(meta.file_type()))));
+    }
+    let bytes = std::fs::read(log).map_err(unreadable)?;
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(bad(
             "not an MCAP log (it does not begin as one): expected a log written by `ballbot run`".to_owned(),

@@ -446,3 +446,35 @@ fn plot_draws_or_refuses_extreme_values_without_hanging() {
         let _ = std::fs::remove_file(dir.join("extreme.svg"));
     }
 }
+
+#[test]
+fn inputs_that_are_no_regular_file_are_bad_input_not_a_hang() {
+    let dir_folder = folder("inputs");
+    let dir = dir_folder.path();
+    let fifo = dir.join("fifo.toml");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let inputs = [
+        (fifo.as_path(), "it is a FIFO"),
+        (dir, "it is a folder"),
+        (Path::new("/dev/zero"), "it is a device"),
+    ];
+    for (input, why) in inputs {
+        let commands: [&[&str]; 3] = [&["check"], &["run", "--no-log"], &["plot", "-o", "out.svg"]];
+        for args in commands {
+            let child = bin()
+                .args(args)
+                .arg(input)
+                .current_dir(dir)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap();
+            let what = format!("{args:?} {}", input.display());
+            let out = wait(child, &what);
+            let err = stderr(&out);
+            assert_eq!(out.status.code(), Some(2), "{what}: {err}");
+            assert!(err.contains(&*input.to_string_lossy()) && err.contains(why), "{what}: {err}");
+        }
+    }
+    assert!(!dir.join("out.svg").exists());
+}

@@ -18,8 +18,8 @@ pub fn path_text_problem(text: &str) -> Option<&'static str> {
     }
 }
 
-/// What a file of type `kind` is, in words.
-fn describe(kind: FileType) -> &'static str {
+/// What a file of type `kind` is, in words: "a folder", "a FIFO"...
+pub fn describe(kind: FileType) -> &'static str {
     #[cfg(unix)]
     {
         use std::os::unix::fs::FileTypeExt;
