@@ -14,6 +14,7 @@
 //! ```
 
 pub mod error;
+pub mod files;
 pub mod log;
 pub mod model;
 pub mod output;

@@ -19,7 +19,6 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::io::Read as _;
 use std::ops::Range;
 use std::path::Path;
 
@@ -32,6 +31,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::{short_numbers, Location};
+use crate::files::read_text;
 
 include!(concat!(env!("OUT_DIR"), "/robots.rs"));
 
@@ -47,9 +47,7 @@ const ZENITH: &str = "contact_zenith";
 /// a 10 x 10 matrix converges in a few dozen.
 const SCHUR_ITERATIONS: usize = 10_000;
 
-/// The largest robot file read (bytes): far above any real one, and a guard
-/// against reading a device or a huge file by mistake.
-pub const MAX_FILE_BYTES: u64 = 1 << 20;
+pub use crate::files::MAX_FILE_BYTES;
 
 /// A robot: its wheel set, its physical parameters and its torque limit.
 #[derive(Clone, Debug, PartialEq)]
@@ -149,7 +147,7 @@ pub fn load(name_or_path: &str, base: &Path) -> Result<Robot, RobotError> {
     let path = base.join(name_or_path);
     let file = path.display().to_string();
     let error = |message: String| RobotError { file: file.clone(), location: None, message };
-    let meta = std::fs::metadata(&path).map_err(|e| {
+    std::fs::metadata(&path).map_err(|e| {
         let looks_like_name = !name_or_path.contains(['/', '\\', '.']);
         if looks_like_name && e.kind() == std::io::ErrorKind::NotFound {
             error(format!(
@@ -160,18 +158,7 @@ pub fn load(name_or_path: &str, base: &Path) -> Result<Robot, RobotError> {
             error(format!("cannot read the robot file: {e}"))
         }
     })?;
-    if !meta.is_file() {
-        return Err(error("cannot read the robot file: not a regular file".to_owned()));
-    }
-    let mut bytes = Vec::new();
-    std::fs::File::open(&path)
-        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes))
-        .map_err(|e| error(format!("cannot read the robot file: {e}")))?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(error(format!("the robot file is larger than {MAX_FILE_BYTES} bytes")));
-    }
-    let text = String::from_utf8(bytes)
-        .map_err(|_| error("cannot read the robot file: not UTF-8 text".to_owned()))?;
+    let text = read_text(&path).map_err(|why| error(format!("cannot read the robot file: {why}")))?;
     parse(&file, &text, None)
 }
 

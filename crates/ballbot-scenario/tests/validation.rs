@@ -101,6 +101,28 @@ fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degr
 }
 
 #[test]
+fn a_scenario_file_too_large_or_not_text_is_refused_before_it_is_parsed() {
+    let limit = ballbot_scenario::robot::MAX_FILE_BYTES as usize;
+    let valid = shipped("lqr.toml");
+    let big = tmp("big.toml");
+    // Valid TOML all the same: a comment pads it past the limit.
+    std::fs::write(&big, format!("{valid}#{}\n", "x".repeat(limit))).unwrap();
+    let refused = |path: &Path| match Scenario::from_path(path) {
+        Ok(_) => panic!("{} accepted", path.display()),
+        Err(e) => e.to_string(),
+    };
+    let e = refused(&big);
+    assert!(e.contains("big.toml") && e.contains(&format!("larger than {limit} bytes")), "{e}");
+    let binary = tmp("binary.toml");
+    std::fs::write(&binary, [valid.as_bytes(), &[0xff, 0xfe]].concat()).unwrap();
+    let e = refused(&binary);
+    assert!(e.contains("binary.toml") && e.contains("not UTF-8 text"), "{e}");
+    // At the limit it is read.
+    std::fs::write(&big, format!("{valid}#{}\n", "x".repeat(limit - valid.len() - 2))).unwrap();
+    assert!(Scenario::from_path(&big).is_ok());
+}
+
+#[test]
 fn a_scenario_changed_after_its_check_is_an_error_of_the_run_not_a_panic() {
     let mut scenario = parse(&shipped("lqr.toml")).unwrap();
     scenario.max_tilt = 0.0;

@@ -10,7 +10,7 @@ use ballbot_core::{BallbotParams, ThesisParams};
 use serde::Deserialize;
 
 use crate::error::ScenarioError;
-use crate::output::describe;
+use crate::files::read_text;
 use crate::robot::Robot;
 
 /// The models a scenario can simulate.
@@ -241,22 +241,11 @@ impl Scenario {
     /// before it is read.
     pub fn from_path(path: &Path) -> Result<Self, ScenarioError> {
         let name = path.display().to_string();
-        let unreadable = |why: String| ScenarioError {
+        let text = read_text(path).map_err(|why| ScenarioError {
             file: name.clone(),
             location: None,
             message: format!("cannot read the scenario: {why}"),
-        };
-        match std::fs::metadata(path) {
-            Ok(meta) if !meta.is_file() => {
-                return Err(unreadable(format!(
-                    "it is {}; expected a scenario file",
-                    describe(meta.file_type())
-                )))
-            }
-            Ok(_) => {}
-            Err(e) => return Err(unreadable(e.to_string())),
-        }
-        let text = std::fs::read_to_string(path).map_err(|e| unreadable(e.to_string()))?;
+        })?;
         let stem =
             path.file_stem().map_or_else(|| "scenario".to_owned(), |s| s.to_string_lossy().into_owned());
         super::check::scenario(&name, &stem, &text, Some(path))
