@@ -1,6 +1,9 @@
 //! `ballbot`: run scenario files, write MCAP logs for Foxglove, plot them.
 
+mod numbers;
+mod output;
 mod plot;
+mod table;
 
 /// `println!` that ignores a closed or failing stdout (`ballbot run | head`):
 /// what a command did is in its exit code and files, whether or not anyone
@@ -38,8 +41,8 @@ use std::time::{Duration, Instant};
 use ballbot_core::control::Linearize;
 use ballbot_core::models::ballbot::STATES;
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
-use ballbot_scenario::output::check_output;
 use ballbot_scenario::robot::{self, Robot};
+use ballbot_scenario::shipped;
 use ballbot_scenario::spec::TILT_HEADING;
 use ballbot_scenario::{
     design_lqr, run, LqrStates, RunError, RunOptions, RunOutcome, RunSummary, Scenario, Weights,
@@ -51,12 +54,14 @@ const EXIT_CODES: &str = "\
 Exit codes:
   0    the run completed its duration (other commands: success)
   1    the robot fell (tilt beyond the scenario's max_tilt_deg)
-  2    bad input: command line, scenario file, a corrupt log to plot, or a
-       log path that must not be replaced (a folder, symbolic link, FIFO,
-       device or the scenario itself); nothing was written
+  2    bad input: command line, scenario file, a file to plot that is no
+       MCAP log or a corrupt one, an unknown image format, or a log or image
+       path that must not be replaced (a folder, symbolic link, FIFO,
+       device or the run's own input); nothing was written
   3    the simulation diverged (non-finite state or integrator failure)
-  4    a file could not be read or written (log, plot), e.g. a full disk;
-       no unfinished log is left and a previous log at the path is kept
+  4    a file or its folder could not be read, made or written (log,
+       plot), e.g. a full disk; no unfinished log is left and a previous
+       log at the path is kept
   129  interrupted by SIGHUP       } the run stopped early; its log is
   130  interrupted by SIGINT       } complete up to that point
   143  interrupted by SIGTERM      }";
@@ -80,12 +85,11 @@ enum Command {
     /// List the shipped scenarios with their descriptions.
     List {
         /// Folder of scenario files (default: the shipped scenarios/).
-        #[arg(long)]
         dir: Option<PathBuf>,
     },
     /// Validate scenario files without running them.
     Check {
-        /// Scenario files (TOML).
+        /// Scenario files (TOML), or names of shipped scenarios (`ballbot list`).
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
@@ -102,6 +106,7 @@ enum Command {
         /// An MCAP log written by `ballbot run`.
         log: PathBuf,
         /// Output image; the extension picks the format (.svg or .png).
+        /// Missing folders are created.
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -109,9 +114,11 @@ enum Command {
 
 #[derive(Args)]
 struct RunArgs {
-    /// Scenario file (default: scenarios/lqr.toml).
+    /// Scenario file, or the name of a shipped scenario (`ballbot list`);
+    /// a file that exists wins (default: lqr).
     scenario: Option<PathBuf>,
-    /// Log file (default: the scenario's output.path, else runs/NAME.mcap).
+    /// Log file (default: the scenario's output.path, else runs/NAME.mcap),
+    /// relative to the working directory; missing folders are created.
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Do not write a log.
@@ -214,16 +221,6 @@ fn run_error_code(e: &RunError) -> u8 {
     }
 }
 
-/// The shipped scenarios: `./scenarios` if present, else the repository's.
-fn scenario_dir() -> PathBuf {
-    let local = PathBuf::from("scenarios");
-    if local.is_dir() {
-        local
-    } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
-    }
-}
-
 fn fail(code: u8, message: impl std::fmt::Display) -> ExitCode {
     errln!("error: {message}");
     ExitCode::from(code)
@@ -234,7 +231,7 @@ fn main() -> ExitCode {
     match cli.command {
         None => run_command(RunArgs { scenario: None, output: None, no_log: false, json: false }),
         Some(Command::Run(args)) => run_command(args),
-        Some(Command::List { dir }) => list(&dir.unwrap_or_else(scenario_dir)),
+        Some(Command::List { dir }) => list(&dir.unwrap_or_else(shipped::dir)),
         Some(Command::Check { files }) => check(&files),
         Some(Command::Lqr(args)) => lqr_command(&args),
         Some(Command::Robots { json }) => robots_command(json),
@@ -256,29 +253,27 @@ fn run_command(args: RunArgs) -> ExitCode {
     if let Err(e) = stop_on_signals(&cancel, &signal) {
         return fail(exit::IO, format!("cannot handle signals: {e}"));
     }
-    let path = args.scenario.unwrap_or_else(|| scenario_dir().join("lqr.toml"));
+    let path = match &args.scenario {
+        Some(name_or_path) => match shipped::find(name_or_path) {
+            Ok(path) => path,
+            Err(e) => return fail(exit::USAGE, e),
+        },
+        None => shipped::dir().join("lqr.toml"),
+    };
     let scenario = match Scenario::from_path(&path) {
         Ok(s) => s,
         Err(e) => return fail(exit::USAGE, e),
     };
-    let log = if args.no_log {
-        None
-    } else {
-        match args.output.or_else(|| scenario.output.path.clone()) {
-            Some(p) => Some(p),
-            None => {
-                let dir = PathBuf::from("runs");
-                if let Err(e) = std::fs::create_dir_all(&dir) {
-                    return fail(exit::IO, format!("cannot create {}: {e}", dir.display()));
-                }
-                Some(dir.join(format!("{}.mcap", scenario.name)))
-            }
-        }
+    // Relative to the working directory, its missing folders created.
+    let log = match (args.no_log, args.output.or_else(|| scenario.output.path.clone())) {
+        (true, _) => None,
+        (false, Some(p)) => Some(p),
+        (false, None) => Some(Path::new("runs").join(format!("{}.mcap", scenario.name))),
     };
     // Refuse a path the log must not replace before simulating anything
     // (the library checks again when it opens the log).
     if let Some(log) = &log {
-        if let Err(e) = check_output(log, &[&path]) {
+        if let Err(e) = output::prepare(log, &[&path]) {
             return fail(run_error_code(&e), e);
         }
     }
@@ -367,14 +362,18 @@ fn list(dir: &Path) -> ExitCode {
     };
     entries.sort();
     let mut code = ExitCode::SUCCESS;
+    let mut rows = Vec::new();
     for path in entries {
         match Scenario::from_path(&path) {
-            Ok(s) => outln!("{:<28} {}", s.name, s.description),
+            Ok(s) => rows.push(vec![s.name, s.description]),
             Err(e) => {
                 errln!("error: {e}");
                 code = ExitCode::from(exit::USAGE);
             }
         }
+    }
+    for line in table::lines(&rows) {
+        outln!("{line}");
     }
     code
 }
@@ -382,7 +381,7 @@ fn list(dir: &Path) -> ExitCode {
 fn check(files: &[PathBuf]) -> ExitCode {
     let mut code = ExitCode::SUCCESS;
     for f in files {
-        match Scenario::from_path(f) {
+        match shipped::find(f).and_then(|path| Scenario::from_path(&path)) {
             Ok(s) => outln!("{}: ok ({})", f.display(), s.description),
             Err(e) => {
                 errln!("error: {e}");
@@ -432,32 +431,19 @@ fn robots_command(json: bool) -> ExitCode {
         return ExitCode::SUCCESS;
     }
     let header = ["name", "wheels", "azimuths (deg)", "unstable (rad/s)", "description"];
-    let rows: Vec<[String; 5]> = robots
-        .iter()
-        .map(|r| {
-            [
+    let rows: Vec<Vec<String>> = std::iter::once(header.map(str::to_owned).to_vec())
+        .chain(robots.iter().map(|r| {
+            vec![
                 r.name.clone(),
                 r.wheels().to_string(),
                 azimuths(r),
                 format!("{:.4}", r.unstable_eigenvalue()),
                 r.description.clone(),
             ]
-        })
+        }))
         .collect();
-    let width =
-        |i: usize| rows.iter().map(|r| r[i].chars().count()).chain([header[i].len()]).max().unwrap_or(0);
-    let widths: Vec<usize> = (0..header.len() - 1).map(width).collect();
-    let line = |cells: [&str; 5]| {
-        let mut text = String::new();
-        for (cell, w) in cells.iter().zip(&widths) {
-            text.push_str(&format!("{cell:<w$}  "));
-        }
-        text.push_str(cells[4]);
-        outln!("{text}");
-    };
-    line(header);
-    for r in &rows {
-        line([&r[0], &r[1], &r[2], &r[3], &r[4]]);
+    for line in table::lines(&rows) {
+        outln!("{line}");
     }
     ExitCode::SUCCESS
 }
@@ -538,7 +524,7 @@ fn lqr_command(args: &LqrArgs) -> ExitCode {
         for (i, row) in gain.iter().enumerate() {
             out!("tau_{:<3}", i + 1);
             for v in row {
-                out!(" {v:>10.4}");
+                out!(" {:>10}", numbers::unsigned_zero(format!("{v:.4}")));
             }
             outln!();
         }
