@@ -1,29 +1,154 @@
-//! The physical four-omniwheel ballbot as a Python class.
+//! The physical omniwheel ballbot, with any wheel count from
+//! [`MIN_WHEELS`] to [`MAX_WHEELS`], as a Python class.
+//!
+//! The wheel count is a type parameter of the core model; the class holds
+//! the model chosen at run time behind [`Robot`], built by
+//! `with_wheel_count!`, so every method runs the core monomorphised for
+//! that count.
 
-use ballbot_core::models::ballbot::{INPUTS, STATES};
-use ballbot_core::{Ballbot, BallbotParams, Real};
+use ballbot_core::generated::ballbot::PARAM_LEN;
+use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES};
+use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ParamError, Real};
+use numpy::prelude::*;
+use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use crate::convert::{array1, vector};
+use crate::control::{design_pid, AnyPid, PidDesign};
+use crate::convert::{array1, check_shape, real_array, vector};
 use crate::lanes::Lanes;
-use crate::model::Model;
+use crate::model::{Methods, Model, ModelClass};
+use crate::params::{as_dict, from_kwargs};
 
 /// The spec's parameters, the constructor's defaults.
 fn defaults() -> BallbotParams<f64> {
     BallbotParams::default()
 }
 
+/// A core ballbot of any wheel count, with what the Python class needs
+/// beyond [`Methods`].
+pub trait Robot: Send + Sync {
+    /// The model behind the common methods.
+    fn methods(&self) -> &dyn Methods;
+    /// The scalar parameters, in `BallbotParams::NAMES` order.
+    fn scalars(&self) -> [f64; PARAM_LEN];
+    /// The wheel azimuths (rad), one per wheel.
+    fn azimuths(&self) -> &[f64];
+    /// Whether the wheel set is balanced (upright rest at zero torque).
+    fn is_balanced(&self) -> bool;
+    /// The rest state at `heading` (rad) that zero torques hold.
+    fn trim(&self, heading: f64) -> [f64; STATES];
+    /// Kinetic and potential energy (J) of the state `x`.
+    fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)>;
+    /// Wheel spin rates (rad/s) at the state `x`.
+    fn wheel_speeds<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>>;
+    /// A PID balance controller designed on this robot; `None` if its
+    /// wheels cannot act on all three angles.
+    fn design_pid(&self, design: PidDesign) -> Option<Box<dyn AnyPid>>;
+}
+
+impl<const W: usize> Robot for Ballbot<f64, W> {
+    fn methods(&self) -> &dyn Methods {
+        self
+    }
+    fn scalars(&self) -> [f64; PARAM_LEN] {
+        self.params().to_array()
+    }
+    fn azimuths(&self) -> &[f64] {
+        &self.params().wheel_azimuths
+    }
+    fn is_balanced(&self) -> bool {
+        Ballbot::is_balanced(self)
+    }
+    fn trim(&self, heading: f64) -> [f64; STATES] {
+        Ballbot::trim(self, heading).to_array()
+    }
+    fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+        Ok(Ballbot::energy(self, &vector::<STATES>(x, "x")?))
+    }
+    fn wheel_speeds<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array1(py, &Ballbot::wheel_speeds(self, &vector::<STATES>(x, "x")?)))
+    }
+    fn design_pid(&self, design: PidDesign) -> Option<Box<dyn AnyPid>> {
+        design_pid::<_, W>(self, design)
+    }
+}
+
+crate::impl_methods!(impl<const W: usize> for Ballbot<f64, W>, STATES, W);
+
+/// Why a robot could not be built.
+pub enum BuildError {
+    /// No model for this many wheels.
+    WheelCount(usize),
+    /// The core rejected a parameter.
+    Param(ParamError),
+}
+
+impl BuildError {
+    /// The `ValueError` of a robot whose wheel set was given as
+    /// `wheel_azimuths_deg = degrees`.
+    pub fn to_py(&self, degrees: impl FnOnce() -> Vec<f64>) -> PyErr {
+        let degrees = || format!("{:?}", degrees());
+        PyValueError::new_err(match self {
+            Self::WheelCount(n) => format!(
+                "wheel_azimuths_deg = {} has {n} entries; a ballbot has {MIN_WHEELS} to {MAX_WHEELS} \
+                 wheels, one azimuth each",
+                degrees()
+            ),
+            Self::Param(e) if e.field == "wheel_azimuths" => {
+                format!("invalid wheel_azimuths_deg = {}: {e}", degrees())
+            }
+            Self::Param(e) => e.to_string(),
+        })
+    }
+}
+
+/// The core ballbot with the scalar parameters `scalars` (in
+/// `BallbotParams::NAMES` order) and wheels at `azimuths` (rad).
+pub fn build(scalars: &[f64; PARAM_LEN], azimuths: &[f64]) -> Result<Box<dyn Robot>, BuildError> {
+    with_wheel_count!(azimuths.len(), W => {
+        let params = BallbotParams::<f64, W>::from_parts(scalars, core::array::from_fn(|i| azimuths[i]));
+        Ballbot::new(params).map(|m| Box::new(m) as Box<dyn Robot>).map_err(BuildError::Param)
+    }, else Err(BuildError::WheelCount(azimuths.len())))
+}
+
+/// A wheel set given in degrees: a 1-D array-like of real numbers.
+pub fn degrees_arg(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let a = real_array(value, "wheel_azimuths_deg")?;
+    check_shape("wheel_azimuths_deg", a.shape(), &[None])?;
+    Ok(a.as_array().iter().copied().collect())
+}
+
+/// The robot of `scalars` and the wheel set `degrees`, or the
+/// `ValueError` naming what is wrong.
+pub fn build_deg(scalars: &[f64; PARAM_LEN], degrees: &[f64]) -> PyResult<Box<dyn Robot>> {
+    let radians: Vec<f64> = degrees.iter().map(|d| d.to_radians()).collect();
+    build(scalars, &radians).map_err(|e| e.to_py(|| degrees.to_vec()))
+}
+
 crate::model_class! {
-    /// The four-omniwheel ballbot: a body balancing on a ball that rolls
-    /// without slip or spin, driven by four omniwheels (1 on the body's +y
-    /// axis, 2 on +x, 3 on -y, 4 on -x).
+    /// The omniwheel ballbot: a body balancing on a ball that rolls
+    /// without slip or spin, driven by 3 to 6 omniwheels pressed on the
+    /// ball at the contact zenith, in the body's x-y plane at the azimuths
+    /// ``wheel_azimuths_deg`` (deg, from +x toward +y). The default is the
+    /// thesis's four wheels (1 on the body's +y axis, 2 on +x, 3 on -y, 4
+    /// on -x); ``Ballbot.from_robot(name)`` builds a robot of
+    /// ``ballbot.robots()``.
     ///
     /// State ``x`` (10,): ``(x, y, psi_x, psi_y, psi_z)`` -- the ball
     /// centre on the floor (m), the body's two tilts and its heading (rad,
     /// orientation ``Rx(psi_x) Ry(psi_y) Rz(psi_z)``) -- then their rates
-    /// (m/s, rad/s). Input ``tau`` (4,): the wheel torques (N m).
+    /// (m/s, rad/s). Input ``tau`` ``(INPUT_SIZE,)``: the wheel torques (N
+    /// m), one per wheel in the order of the azimuths.
     ///
     /// Keyword parameters, SI units, defaulting to the spec's robot:
     ///
@@ -41,9 +166,18 @@ crate::model_class! {
     /// - ``contact_zenith`` ``theta_c`` = 0.678446 rad (38.8721 deg; in (0, pi/2))
     /// - ``gravity`` ``g`` = 9.81 m/s^2
     ///
+    /// The wheel set: ``wheel_azimuths_deg``, a sequence of 3 to 6
+    /// distinct azimuths (deg) whose directions span the plane; default
+    /// (90, 0, 270, 180).
+    ///
     /// The inertias are independent parameters: changing a mass does not
-    /// rescale them. An unphysical value raises ``ValueError`` naming it.
-    PyBallbot(Ballbot<f64>, STATES, INPUTS, "Ballbot") {
+    /// rescale them. An unphysical value raises ``ValueError`` naming it
+    /// (and the wheel, for an azimuth).
+    ///
+    /// A wheel set whose centroid is off the body axis (irregular
+    /// azimuths) has no upright equilibrium at zero torque: ``trim()`` is
+    /// the rest state that holds, where to linearise it.
+    PyBallbot(robot: Box<dyn Robot>, "Ballbot") {
         #[new]
         #[pyo3(signature = (
             *,
@@ -61,6 +195,7 @@ crate::model_class! {
             wheel_transverse_inertia = defaults().wheel_transverse_inertia,
             contact_zenith = defaults().contact_zenith,
             gravity = defaults().gravity,
+            wheel_azimuths_deg = None,
         ))]
         #[allow(clippy::too_many_arguments)]
         fn new(
@@ -78,6 +213,7 @@ crate::model_class! {
             wheel_transverse_inertia: f64,
             contact_zenith: f64,
             gravity: f64,
+            wheel_azimuths_deg: Option<&Bound<'_, PyAny>>,
         ) -> PyResult<Self> {
             let params = BallbotParams {
                 ball_radius,
@@ -96,66 +232,125 @@ crate::model_class! {
                 gravity,
                 wheel_azimuths: defaults().wheel_azimuths,
             };
-            let model = Ballbot::new(params).map_err(|e| PyValueError::new_err(e.to_string()))?;
-            Ok(Self { model })
+            let robot = match wheel_azimuths_deg {
+                None => build(&params.to_array(), &params.wheel_azimuths)
+                    .map_err(|e| e.to_py(|| THESIS_DEG.to_vec()))?,
+                Some(degrees) => build_deg(&params.to_array(), &degrees_arg(degrees)?)?,
+            };
+            Ok(Self { robot })
         }
 
-        /// The parameters as a dict of keyword name to value (SI units).
+        /// The parameters as a dict of keyword name to value (SI units);
+        /// the wheel set is ``wheel_azimuths``.
         #[getter]
         fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-            let dict = PyDict::new(py);
-            let values = self.model.params().to_array();
-            for (name, value) in BallbotParams::<f64>::NAMES.iter().zip(values) {
-                dict.set_item(*name, value)?;
+            as_dict(py, &BallbotParams::<f64>::NAMES, &self.robot.scalars())
+        }
+
+        /// The wheel azimuths ``(INPUT_SIZE,)`` (rad), in wheel order.
+        #[getter]
+        fn wheel_azimuths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            array1(py, self.robot.azimuths())
+        }
+
+        /// True for a balanced wheel set (equally spaced wheels: the upright
+        /// at rest is an equilibrium at zero torque).
+        #[getter]
+        fn is_balanced(&self) -> bool {
+            self.robot.is_balanced()
+        }
+
+        /// The rest state ``(STATE_SIZE,)`` at ``heading`` (rad) that zero
+        /// torques hold: upright for a balanced wheel set, else tilted so
+        /// that the centre of mass of body and wheels is over the ball
+        /// centre. Linearise an irregular robot here.
+        #[pyo3(signature = (heading = 0.0))]
+        fn trim<'py>(&self, py: Python<'py>, heading: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            if !heading.is_finite() {
+                return Err(PyValueError::new_err(format!(
+                    "heading must be finite, got {}",
+                    ballbot_core::display::Num(heading)
+                )));
             }
-            Ok(dict)
+            Ok(array1(py, &self.robot.trim(heading)))
         }
 
         /// Kinetic and potential energy ``(T, V)`` (J) of state ``x``; with
         /// zero torque and no friction ``T + V`` is conserved.
         fn energy(&self, x: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
-            Ok(self.model.energy(&vector::<STATES>(x, "x")?))
+            self.robot.energy(x)
         }
 
-        /// Spin rates of wheels 1 to 4 relative to the body (rad/s) at state ``x``.
+        /// Spin rates of the wheels relative to the body ``(INPUT_SIZE,)``
+        /// (rad/s) at state ``x``, in wheel order.
         fn wheel_speeds<'py>(
             &self,
             py: Python<'py>,
             x: &Bound<'py, PyAny>,
         ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-            Ok(array1(py, &self.model.wheel_speeds(&vector::<STATES>(x, "x")?)))
+            self.robot.wheel_speeds(py, x)
         }
 
-        /// Pickling and copying rebuild the model from its parameters.
-        fn __getnewargs_ex__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyTuple>, Bound<'py, PyDict>)> {
-            Ok((PyTuple::empty(py), self.params(py)?))
+        /// Rebuilds a robot from its ``params`` and ``wheel_azimuths``
+        /// (rad) exactly, for pickling and copying.
+        #[staticmethod]
+        fn _restore(params: &Bound<'_, PyDict>, wheel_azimuths: Vec<f64>) -> PyResult<Self> {
+            let defaults = defaults().to_array().to_vec();
+            let v = from_kwargs("Ballbot", &BallbotParams::<f64>::NAMES, defaults, Some(params))?;
+            let robot = build(&core::array::from_fn(|i| v[i]), &wheel_azimuths)
+                .map_err(|e| e.to_py(|| wheel_azimuths.iter().map(|r| r.to_degrees()).collect()))?;
+            Ok(Self { robot })
+        }
+
+        /// Pickling and copying rebuild the model from its parameters and
+        /// wheel set, bit for bit.
+        fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+            let py = slf.py();
+            let this = slf.get();
+            let args = (this.params(py)?, this.robot.azimuths().to_vec()).into_pyobject(py)?;
+            Ok((slf.get_type().getattr("_restore")?, args))
         }
 
         fn __repr__(&self) -> String {
-            let p = self.model.params();
             let defaults = defaults();
-            let changed: Vec<String> = BallbotParams::<f64>::NAMES
+            let mut changed: Vec<String> = BallbotParams::<f64>::NAMES
                 .iter()
-                .zip(p.to_array().iter().zip(defaults.to_array()))
+                .zip(self.robot.scalars().iter().zip(defaults.to_array()))
                 .filter(|(_, (v, d))| v.to_bits() != d.to_bits())
                 .map(|(name, (v, _))| format!("{name}={v:?}"))
                 .collect();
+            let azimuths = self.robot.azimuths();
+            let same = |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+            if !same(azimuths, &defaults.wheel_azimuths) {
+                let degrees: Vec<f64> = azimuths.iter().map(|r| r.to_degrees()).collect();
+                changed.push(format!("wheel_azimuths_deg={degrees:?}"));
+            }
             format!("Ballbot({})", changed.join(", "))
         }
     }
 }
 
-impl PyBallbot {
-    /// The core model.
-    pub fn core(&self) -> &Ballbot<f64> {
-        &self.model
+/// The default wheel set (deg), for messages.
+const THESIS_DEG: [f64; ballbot_core::models::ballbot::DEFAULT_WHEELS] =
+    ballbot_core::models::ballbot::THESIS_AZIMUTHS_DEG;
+
+impl ModelClass for PyBallbot {
+    fn methods(&self) -> &dyn Methods {
+        self.robot.methods()
     }
 }
 
-impl Model<STATES, INPUTS> for Ballbot<f64> {
-    type Lanes = Ballbot<Lanes>;
+impl PyBallbot {
+    /// The core model.
+    pub fn robot(&self) -> &dyn Robot {
+        &*self.robot
+    }
+}
 
-    fn lanes(&self) -> Option<Ballbot<Lanes>> {
+impl<const W: usize> Model<STATES, W> for Ballbot<f64, W> {
+    type Lanes = Ballbot<Lanes, W>;
+
+    fn lanes(&self) -> Option<Ballbot<Lanes, W>> {
         Ballbot::new(self.params().map(Lanes::lit)).ok()
     }
 }

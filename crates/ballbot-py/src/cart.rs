@@ -8,7 +8,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
-use crate::model::Model;
+use crate::model::{Methods, Model, ModelClass};
 use crate::params::{as_dict, from_kwargs};
 
 /// `(f, g)` of the affine form as numpy arrays.
@@ -37,7 +37,7 @@ crate::model_class! {
     /// (centre of mass in the cart frame), ``half_track`` = 0.1 m,
     /// ``wheel_radius`` = 0.035 m, ``wheel_friction``, ``yaw_friction`` = 0
     /// (N m s/rad). An unphysical value raises ``ValueError`` naming it.
-    PyCart(Cart<f64>, STATES, INPUTS, "Cart") {
+    PyCart(model: Cart<f64>, "Cart") {
         #[new]
         #[pyo3(signature = (*, contact = "no_slip", **params))]
         fn new(contact: &str, params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
@@ -127,3 +127,11 @@ impl Model<STATES, INPUTS> for Cart<f64> {
         None
     }
 }
+
+impl ModelClass for PyCart {
+    fn methods(&self) -> &dyn Methods {
+        &self.model
+    }
+}
+
+crate::impl_methods!(impl<> for Cart<f64>, STATES, INPUTS);

@@ -3,11 +3,12 @@
 use std::any::Any;
 
 use ballbot_core::control::{
-    dlqr as core_dlqr, lqr as core_lqr, BallbotPid as CoreBallbotPid, Controller, Linearize,
-    PidGains as CorePidGains, RiccatiError, RiccatiSolution, StateFeedback as CoreStateFeedback, WheelMixer,
+    dlqr as core_dlqr, lqr as core_lqr, BallbotPid as CoreBallbotPid, Controller, Linearize, Pid,
+    PidGains as CorePidGains, PositionLoop, RiccatiError, RiccatiSolution,
+    StateFeedback as CoreStateFeedback, WheelMixer,
 };
 use ballbot_core::linalg::Mat;
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::{INPUTS, MAX_WHEELS, STATES};
 use numpy::ndarray::ArrayViewD;
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2, PyReadonlyArrayDyn};
@@ -29,24 +30,27 @@ trait SizedOp {
 }
 
 /// Runs `op` monomorphised for `n` states and `m` inputs: 1 to 12 states,
-/// 1 to 4 inputs, no more inputs than states.
+/// 1 to 6 inputs (a ballbot's wheels), no more inputs than states.
 fn with_sizes<O: SizedOp>(n: usize, m: usize, op: O) -> PyResult<O::Output> {
     macro_rules! table {
         ($($n:literal: [$($m:literal)*])*) => {
             match (n, m) {
                 $($(($n, $m) => op.run::<$n, $m>(),)*)*
                 _ => Err(PyValueError::new_err(format!(
-                    "{n} states and {m} inputs are not supported: 1 to 12 states, 1 to 4 inputs, \
+                    "{n} states and {m} inputs are not supported: 1 to 12 states, 1 to 6 inputs, \
                      no more inputs than states"
                 ))),
             }
         };
     }
     table! {
-        1: [1] 2: [1 2] 3: [1 2 3] 4: [1 2 3 4] 5: [1 2 3 4] 6: [1 2 3 4] 7: [1 2 3 4] 8: [1 2 3 4]
-        9: [1 2 3 4] 10: [1 2 3 4] 11: [1 2 3 4] 12: [1 2 3 4]
+        1: [1] 2: [1 2] 3: [1 2 3] 4: [1 2 3 4] 5: [1 2 3 4 5] 6: [1 2 3 4 5 6] 7: [1 2 3 4 5 6]
+        8: [1 2 3 4 5 6] 9: [1 2 3 4 5 6] 10: [1 2 3 4 5 6] 11: [1 2 3 4 5 6] 12: [1 2 3 4 5 6]
     }
 }
+
+// The table covers the ballbot's state and every wheel count.
+const _: () = assert!(MAX_WHEELS <= 6 && STATES <= 12);
 
 /// Continuous (`x_dot = A x + B u`) or discrete (`x[k+1] = A x[k] + B u[k]`) time.
 #[derive(Clone, Copy)]
@@ -112,7 +116,7 @@ fn lqr_common<'py>(
 /// stabilising solution ``S`` of the Riccati equation. Returns ``(K, S)``.
 ///
 /// Solved by the core's structure-preserving doubling algorithm; up to 12
-/// states and 4 inputs. Raises ``ValueError`` naming a matrix of the wrong
+/// states and 6 inputs. Raises ``ValueError`` naming a matrix of the wrong
 /// shape, a non-symmetric ``Q`` or ``R``, an ``R`` that is not positive
 /// definite, or a problem without a stabilising solution.
 #[pyfunction]
@@ -365,36 +369,138 @@ impl PidGains {
     }
 }
 
+/// How a [`BallbotPid`] is designed on a model.
+#[derive(Clone, Copy)]
+pub enum PidDesign {
+    /// Given gains.
+    Gains {
+        /// Of both tilt loops.
+        tilt: CorePidGains<f64>,
+        /// Of the heading loop.
+        heading: CorePidGains<f64>,
+    },
+    /// `CoreBallbotPid::pole_placement`.
+    PolePlacement {
+        /// Tilt bandwidth (rad/s).
+        tilt: f64,
+        /// Heading bandwidth (rad/s).
+        heading: f64,
+    },
+    /// `CoreBallbotPid::position_hold`.
+    PositionHold {
+        /// Tilt bandwidth (rad/s).
+        tilt: f64,
+        /// Heading bandwidth (rad/s).
+        heading: f64,
+        /// Position bandwidth (rad/s).
+        position: f64,
+        /// Largest lean (rad).
+        max_lean: f64,
+    },
+}
+
+/// The loops of a ballbot PID, whatever its wheel count.
+#[derive(Clone, Copy)]
+pub struct Loops {
+    tilt_x: Pid<f64>,
+    tilt_y: Pid<f64>,
+    heading: Pid<f64>,
+    heading_target: f64,
+    position: Option<PositionLoop<f64>>,
+}
+
+/// A core [`CoreBallbotPid`] of any wheel count.
+pub trait AnyPid: Send + Sync {
+    /// The loops, copied.
+    fn loops(&self) -> Loops;
+    /// Replaces the loops.
+    fn set_loops(&mut self, loops: Loops);
+    /// Wheel torque per unit axis torque, one row per wheel.
+    fn mixer(&self) -> Vec<[f64; 3]>;
+    /// The wheel torques (N m) at the state `x`, advancing the integrators.
+    fn update(&mut self, t: f64, dt: f64, x: &[f64; STATES]) -> Vec<f64>;
+    /// Clears the integrators and filters.
+    fn reset(&mut self);
+    /// The core controller, to downcast to its wheel count.
+    fn as_any(&self) -> &dyn Any;
+}
+
+impl<const W: usize> AnyPid for CoreBallbotPid<f64, W> {
+    fn loops(&self) -> Loops {
+        Loops {
+            tilt_x: self.tilt_x,
+            tilt_y: self.tilt_y,
+            heading: self.heading,
+            heading_target: self.heading_target,
+            position: self.position,
+        }
+    }
+    fn set_loops(&mut self, loops: Loops) {
+        let Loops { tilt_x, tilt_y, heading, heading_target, position } = loops;
+        (self.tilt_x, self.tilt_y, self.heading) = (tilt_x, tilt_y, heading);
+        (self.heading_target, self.position) = (heading_target, position);
+    }
+    fn mixer(&self) -> Vec<[f64; 3]> {
+        self.mixer.matrix.to_vec()
+    }
+    fn update(&mut self, t: f64, dt: f64, x: &[f64; STATES]) -> Vec<f64> {
+        Controller::update(self, t, dt, x).to_vec()
+    }
+    fn reset(&mut self) {
+        Controller::reset(self);
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+/// The controller `design` on `model`, a model of the ballbot's states and
+/// `W` wheel torques; `None` if its wheels cannot act on all three angles.
+pub fn design_pid<S: Linearize<f64, STATES, W> + ?Sized, const W: usize>(
+    model: &S,
+    design: PidDesign,
+) -> Option<Box<dyn AnyPid>> {
+    let pid = match design {
+        PidDesign::Gains { tilt, heading } => {
+            CoreBallbotPid::new(tilt, heading, WheelMixer::for_model(model)?)
+        }
+        PidDesign::PolePlacement { tilt, heading } => CoreBallbotPid::pole_placement(model, tilt, heading)?,
+        PidDesign::PositionHold { tilt, heading, position, max_lean } => {
+            CoreBallbotPid::position_hold(model, tilt, heading, position, max_lean)?
+        }
+    };
+    Some(Box::new(pid))
+}
+
 /// The ballbot's PID balance controller: one PID loop per body angle
 /// (``psi_x``, ``psi_y``, heading ``psi_z``; outputs in N m about those
-/// axes) mixed to the four wheel torques by the model's geometry,
-/// optionally below a position loop that leans the body to hold the ball at
-/// ``position_target``.
+/// axes) mixed to the wheel torques by the model's geometry (whatever its
+/// wheel count), optionally below a position loop that leans the body to
+/// hold the ball at ``position_target``.
 ///
 /// ``BallbotPid(model, tilt, heading)`` uses the given gains for both tilt
 /// loops and the heading loop; ``pole_placement`` and ``position_hold``
-/// design them from the linearised model.
+/// design them from the linearised model. It drives models with the wheel
+/// count of the one it was designed on.
 #[pyclass(module = "ballbot")]
 pub struct BallbotPid {
-    inner: CoreBallbotPid<f64>,
+    inner: Box<dyn AnyPid>,
 }
 
-/// Runs `f` on the core model of `model`, any model class with the
-/// ballbot's 10 states and 4 wheel torques.
-fn with_ballbot_like<R>(
-    model: &Bound<'_, PyAny>,
-    f: impl FnOnce(&dyn Linearize<f64, STATES, INPUTS>) -> R,
-) -> PyResult<R> {
-    if let Ok(m) = model.cast::<PyBallbot>() {
-        return Ok(f(m.get().core()));
-    }
-    if let Ok(m) = model.cast::<crate::thesis::PyThesisBallbot>() {
-        return Ok(f(m.get().core()));
-    }
-    Err(PyTypeError::new_err(format!(
-        "model must be a ballbot model (Ballbot or ThesisBallbot), got {}",
-        model.get_type().name()?
-    )))
+/// The controller `design` on `model`, any model class with the ballbot's
+/// 10 states and one torque per wheel.
+fn design_on(model: &Bound<'_, PyAny>, design: PidDesign) -> PyResult<BallbotPid> {
+    let designed = if let Ok(m) = model.cast::<PyBallbot>() {
+        m.get().robot().design_pid(design)
+    } else if let Ok(m) = model.cast::<crate::thesis::PyThesisBallbot>() {
+        design_pid::<_, INPUTS>(m.get().core(), design)
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "model must be a ballbot model (Ballbot or ThesisBallbot), got {}",
+            model.get_type().name()?
+        )));
+    };
+    designed.map(|inner| BallbotPid { inner }).ok_or_else(no_mixer)
 }
 
 fn no_mixer() -> PyErr {
@@ -409,25 +515,23 @@ impl BallbotPid {
         tilt: PyRef<'_, PidGains>,
         heading: PyRef<'_, PidGains>,
     ) -> PyResult<Self> {
-        let mixer = with_ballbot_like(model, |m| WheelMixer::for_model(m))?.ok_or_else(no_mixer)?;
-        Ok(Self { inner: CoreBallbotPid::new((*tilt).into(), (*heading).into(), mixer) })
+        design_on(model, PidDesign::Gains { tilt: (*tilt).into(), heading: (*heading).into() })
     }
 
     /// PID gains by pole placement on ``model`` linearised at the upright:
     /// each angle loop gets a triple pole at ``-bandwidth`` (rad/s). The
     /// tilt bandwidth should exceed the unstable eigenvalue (6.84 rad/s for
-    /// the default robot). No position loop: the ball drifts.
+    /// the default robot; ``ballbot.robots()`` lists each robot's). No
+    /// position loop: the ball drifts.
     #[staticmethod]
     fn pole_placement(
         model: &Bound<'_, PyAny>,
         tilt_bandwidth: f64,
         heading_bandwidth: f64,
     ) -> PyResult<Self> {
-        positive("tilt_bandwidth", tilt_bandwidth)?;
-        positive("heading_bandwidth", heading_bandwidth)?;
-        with_ballbot_like(model, |m| CoreBallbotPid::pole_placement(m, tilt_bandwidth, heading_bandwidth))?
-            .map(|inner| Self { inner })
-            .ok_or_else(no_mixer)
+        let tilt = positive("tilt_bandwidth", tilt_bandwidth)?;
+        let heading = positive("heading_bandwidth", heading_bandwidth)?;
+        design_on(model, PidDesign::PolePlacement { tilt, heading })
     }
 
     /// Position-holding gains: PD tilt loops at a double pole
@@ -442,45 +546,43 @@ impl BallbotPid {
         position_bandwidth: f64,
         max_lean: f64,
     ) -> PyResult<Self> {
-        positive("tilt_bandwidth", tilt_bandwidth)?;
-        positive("heading_bandwidth", heading_bandwidth)?;
-        positive("position_bandwidth", position_bandwidth)?;
-        positive("max_lean", max_lean)?;
-        with_ballbot_like(model, |m| {
-            CoreBallbotPid::position_hold(m, tilt_bandwidth, heading_bandwidth, position_bandwidth, max_lean)
-        })?
-        .map(|inner| Self { inner })
-        .ok_or_else(no_mixer)
+        let design = PidDesign::PositionHold {
+            tilt: positive("tilt_bandwidth", tilt_bandwidth)?,
+            heading: positive("heading_bandwidth", heading_bandwidth)?,
+            position: positive("position_bandwidth", position_bandwidth)?,
+            max_lean: positive("max_lean", max_lean)?,
+        };
+        design_on(model, design)
     }
 
     /// Gains of the ``psi_x`` loop.
     #[getter]
     fn tilt_x(&self) -> PidGains {
-        self.inner.tilt_x.gains.into()
+        self.inner.loops().tilt_x.gains.into()
     }
 
     /// Gains of the ``psi_y`` loop.
     #[getter]
     fn tilt_y(&self) -> PidGains {
-        self.inner.tilt_y.gains.into()
+        self.inner.loops().tilt_y.gains.into()
     }
 
     /// Gains of the heading (``psi_z``) loop.
     #[getter]
     fn heading(&self) -> PidGains {
-        self.inner.heading.gains.into()
+        self.inner.loops().heading.gains.into()
     }
 
     /// Gains ``(x, y)`` of the position loop (m to rad), or None.
     #[getter]
     fn position(&self) -> Option<(PidGains, PidGains)> {
-        self.inner.position.map(|p| (p.x.gains.into(), p.y.gains.into()))
+        self.inner.loops().position.map(|p| (p.x.gains.into(), p.y.gains.into()))
     }
 
     /// Heading set-point (rad).
     #[getter]
     fn get_heading_target(&self) -> f64 {
-        self.inner.heading_target
+        self.inner.loops().heading_target
     }
 
     #[setter]
@@ -488,7 +590,9 @@ impl BallbotPid {
         if !value.is_finite() {
             return Err(PyValueError::new_err(format!("heading_target must be finite, got {}", Num(value))));
         }
-        self.inner.heading_target = value;
+        let mut loops = self.inner.loops();
+        loops.heading_target = value;
+        self.inner.set_loops(loops);
         Ok(())
     }
 
@@ -496,12 +600,13 @@ impl BallbotPid {
     /// without one.
     #[getter]
     fn get_position_target(&self) -> Option<(f64, f64)> {
-        self.inner.position.map(|p| (p.target[0], p.target[1]))
+        self.inner.loops().position.map(|p| (p.target[0], p.target[1]))
     }
 
     #[setter]
     fn set_position_target(&mut self, value: (f64, f64)) -> PyResult<()> {
-        let Some(position) = &mut self.inner.position else {
+        let mut loops = self.inner.loops();
+        let Some(position) = &mut loops.position else {
             return Err(PyValueError::new_err(
                 "position_target needs a position loop (build the controller with position_hold)",
             ));
@@ -510,18 +615,20 @@ impl BallbotPid {
             return Err(PyValueError::new_err(format!("position_target must be finite, got {value:?}")));
         }
         position.target = [value.0, value.1];
+        self.inner.set_loops(loops);
         Ok(())
     }
 
-    /// Wheel torque per unit axis torque, ``(4, 3)``: rows are wheels,
+    /// Wheel torque per unit axis torque, ``(wheels, 3)``: rows are wheels,
     /// columns the ``psi_x``, ``psi_y``, ``psi_z`` axes.
     #[getter]
     fn mixer<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        array2(py, &self.inner.mixer.matrix)
+        array2(py, &self.inner.mixer())
     }
 
-    /// The wheel torques (N m) for the measured state ``x`` at time ``t``
-    /// (s), ``dt`` (s) after the previous update; advances the integrators.
+    /// The wheel torques ``(wheels,)`` (N m) for the measured state ``x``
+    /// at time ``t`` (s), ``dt`` (s) after the previous update; advances
+    /// the integrators.
     fn update<'py>(
         &mut self,
         py: Python<'py>,
@@ -540,8 +647,8 @@ impl BallbotPid {
     }
 
     fn __repr__(&self) -> String {
-        let loop_kind = if self.inner.position.is_some() { "with" } else { "without" };
-        format!("BallbotPid({loop_kind} position loop)")
+        let loop_kind = if self.inner.loops().position.is_some() { "with" } else { "without" };
+        format!("BallbotPid({} wheels, {loop_kind} position loop)", self.inner.mixer().len())
     }
 }
 
@@ -562,19 +669,21 @@ impl<const N: usize, const M: usize> Controller<f64, N, M> for Open {
     }
 }
 
-/// A ballbot controller as one for `N` states and `M` inputs, when those
-/// are the ballbot's sizes.
-fn for_ballbot_sizes<const N: usize, const M: usize>(
-    c: impl Controller<f64, STATES, INPUTS> + Send + 'static,
-    what: &str,
+/// A ballbot PID as a controller for `N` states and `M` inputs, when those
+/// are the ballbot's states and the PID's wheels.
+fn pid_for_sizes<const N: usize, const M: usize>(
+    pid: &dyn AnyPid,
 ) -> PyResult<Box<dyn Controller<f64, N, M> + Send>> {
-    let boxed: Box<dyn Controller<f64, STATES, INPUTS> + Send> = Box::new(c);
-    let any: Box<dyn Any> = Box::new(boxed);
-    any.downcast::<Box<dyn Controller<f64, N, M> + Send>>().map(|c| *c).map_err(|_| {
+    let wrong = || {
         PyValueError::new_err(format!(
-            "{what} drives a model with {STATES} states and {INPUTS} inputs; this one has {N} and {M}"
+            "the BallbotPid drives a model with {STATES} states and {} inputs (its wheels); this one has {N} and {M}",
+            pid.mixer().len()
         ))
-    })
+    };
+    let core = pid.as_any().downcast_ref::<CoreBallbotPid<f64, M>>().ok_or_else(wrong)?;
+    let boxed: Box<dyn Controller<f64, STATES, M> + Send> = Box::new(*core);
+    let any: Box<dyn Any> = Box::new(boxed);
+    any.downcast::<Box<dyn Controller<f64, N, M> + Send>>().map(|c| *c).map_err(|_| wrong())
 }
 
 /// The `controller` argument of `simulate`. Native controllers are copied,
@@ -589,7 +698,7 @@ pub fn controller_arg<'py, const N: usize, const M: usize>(
         return Ok(Control::Native(Box::new(sized_feedback::<N, M>(feedback.get())?)));
     }
     if let Ok(pid) = c.cast::<BallbotPid>() {
-        return Ok(Control::Native(for_ballbot_sizes(pid.try_borrow()?.inner, "BallbotPid")?));
+        return Ok(Control::Native(pid_for_sizes(&*pid.try_borrow()?.inner)?));
     }
     if c.is_callable() {
         return Ok(Control::Callable(c.clone()));

@@ -1,6 +1,8 @@
 //! What every model class offers, written once against the core's traits
-//! (`Dynamics + Linearize + BodyTilt`), and the macro that turns a core
-//! model into a Python class with those methods.
+//! (`Dynamics + Linearize + BodyTilt`), the same behind [`Methods`] for a
+//! model whose sizes are known only at run time (a ballbot of any wheel
+//! count), and the macro that turns a model into a Python class with those
+//! methods.
 
 use std::borrow::Cow;
 
@@ -273,39 +275,176 @@ pub(crate) fn interrupted() -> PyErr {
     pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
 }
 
-/// The common methods of a model class: `derivative`, `step`,
-/// `step_batch`, `linearize`, `tilt`, `simulate`, and the sizes.
-///
-/// `model_class!(PyName, CoreModel, N, M, "Name", { extra methods })`
-/// defines the `#[pyclass]` holding a `model: CoreModel` field (a
-/// [`Model`]) and one `#[pymethods]` block with these methods followed by
-/// the extra ones (the constructor, parameters, model-specific quantities).
+/// The methods every model class offers, for a model whose state and
+/// input sizes are known only at run time: each is the generic function of
+/// this module for the model's own sizes. Implemented for every [`Model`]
+/// by [`impl_methods!`](crate::impl_methods).
+pub trait Methods: Send + Sync {
+    /// Length of the state vector.
+    fn states(&self) -> usize;
+    /// Number of inputs (torques).
+    fn inputs(&self) -> usize;
+    /// [`derivative`].
+    fn derivative<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>>;
+    /// [`step`].
+    #[allow(clippy::too_many_arguments)]
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+        method: &str,
+        rtol: f64,
+        atol: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>>;
+    /// [`step_batch`].
+    fn step_batch<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        dt: f64,
+        steps: i64,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>>;
+    /// [`linearize`].
+    fn linearize<'py>(
+        &self,
+        py: Python<'py>,
+        x: Option<&Bound<'py, PyAny>>,
+        tau: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>>;
+    /// [`tilt`].
+    fn tilt<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>>;
+    /// [`crate::sim::simulate`].
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        x0: &Bound<'py, PyAny>,
+        controller: Option<&Bound<'py, PyAny>>,
+        options: crate::sim::RunOptions<'_, 'py>,
+    ) -> PyResult<Bound<'py, PyTuple>>;
+}
+
+/// `impl_methods!(impl<...> for Type, N, M)`: [`Methods`] for a [`Model`]
+/// of `N` states and `M` inputs (expressions of the impl's parameters).
 #[macro_export]
-macro_rules! model_class {
-    ($(#[$meta:meta])* $name:ident($model:ty, $n:expr, $m:expr, $pyname:literal) { $($extra:tt)* }) => {
-        $(#[$meta])*
-        #[pyclass(name = $pyname, module = "ballbot", frozen)]
-        pub struct $name {
-            model: $model,
-        }
-
-        #[pymethods]
-        impl $name {
-            /// Length of the state vector.
-            #[classattr]
-            const STATE_SIZE: usize = $n;
-            /// Number of inputs (torques).
-            #[classattr]
-            const INPUT_SIZE: usize = $m;
-
-            /// The state derivative ``dx/dt`` at state ``x`` with torques ``tau`` (N m).
+macro_rules! impl_methods {
+    (impl<$(const $param:ident: usize),*> for $model:ty, $n:expr, $m:expr) => {
+        impl<$(const $param: usize),*> $crate::model::Methods for $model {
+            fn states(&self) -> usize {
+                $n
+            }
+            fn inputs(&self) -> usize {
+                $m
+            }
             fn derivative<'py>(
                 &self,
                 py: Python<'py>,
                 x: &Bound<'py, PyAny>,
                 tau: &Bound<'py, PyAny>,
             ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-                $crate::model::derivative::<_, $n, $m>(py, &self.model, x, tau)
+                $crate::model::derivative::<_, { $n }, { $m }>(py, self, x, tau)
+            }
+            fn step<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                tau: &Bound<'py, PyAny>,
+                dt: f64,
+                method: &str,
+                rtol: f64,
+                atol: f64,
+            ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+                $crate::model::step::<_, { $n }, { $m }>(py, self, x, tau, dt, method, rtol, atol)
+            }
+            fn step_batch<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                tau: &Bound<'py, PyAny>,
+                dt: f64,
+                steps: i64,
+                out: Option<&Bound<'py, PyAny>>,
+            ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+                $crate::model::step_batch::<_, { $n }, { $m }>(py, self, x, tau, dt, steps, out)
+            }
+            fn linearize<'py>(
+                &self,
+                py: Python<'py>,
+                x: Option<&Bound<'py, PyAny>>,
+                tau: Option<&Bound<'py, PyAny>>,
+            ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+                $crate::model::linearize::<_, { $n }, { $m }>(py, self, x, tau)
+            }
+            fn tilt<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+                $crate::model::tilt::<_, { $n }, { $m }>(py, self, x)
+            }
+            fn simulate<'py>(
+                &self,
+                py: Python<'py>,
+                x0: &Bound<'py, PyAny>,
+                controller: Option<&Bound<'py, PyAny>>,
+                options: $crate::sim::RunOptions<'_, 'py>,
+            ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+                $crate::sim::simulate::<_, { $n }, { $m }>(py, self, x0, controller, options)
+            }
+        }
+    };
+}
+
+/// A Python model class: its model behind [`Methods`].
+pub trait ModelClass {
+    /// The model the common methods run on.
+    fn methods(&self) -> &dyn Methods;
+}
+
+/// The common methods of a model class: `derivative`, `step`,
+/// `step_batch`, `linearize`, `tilt`, `simulate`, and the sizes.
+///
+/// `model_class!(PyName(field: Type, "Name") { extra methods })` defines
+/// the `#[pyclass]` holding `field: Type` and one `#[pymethods]` block with
+/// these methods followed by the extra ones (the constructor, parameters,
+/// model-specific quantities). The class implements [`ModelClass`], which
+/// gives the model the common methods run on.
+#[macro_export]
+macro_rules! model_class {
+    ($(#[$meta:meta])* $name:ident($field:ident: $model:ty, $pyname:literal) { $($extra:tt)* }) => {
+        $(#[$meta])*
+        #[pyclass(name = $pyname, module = "ballbot", frozen)]
+        pub struct $name {
+            $field: $model,
+        }
+
+        #[pymethods]
+        impl $name {
+            /// Length of the state vector.
+            #[getter(STATE_SIZE)]
+            fn state_size(&self) -> usize {
+                $crate::model::ModelClass::methods(self).states()
+            }
+
+            /// Number of inputs (torques): the wheel count of a ballbot.
+            #[getter(INPUT_SIZE)]
+            fn input_size(&self) -> usize {
+                $crate::model::ModelClass::methods(self).inputs()
+            }
+
+            /// The state derivative ``dx/dt`` at state ``x`` ``(STATE_SIZE,)``
+            /// with torques ``tau`` ``(INPUT_SIZE,)`` (N m).
+            fn derivative<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                tau: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
+                $crate::model::ModelClass::methods(self).derivative(py, x, tau)
             }
 
             /// The state after ``dt`` seconds with the torques ``tau`` (N m) held.
@@ -328,7 +467,7 @@ macro_rules! model_class {
                 rtol: f64,
                 atol: f64,
             ) -> PyResult<Bound<'py, numpy::PyArray1<f64>>> {
-                $crate::model::step::<_, $n, $m>(py, &self.model, x, tau, dt, method, rtol, atol)
+                $crate::model::ModelClass::methods(self).step(py, x, tau, dt, method, rtol, atol)
             }
 
             /// Advances ``n`` robots at once: ``steps`` RK4 steps of ``dt``
@@ -357,12 +496,13 @@ macro_rules! model_class {
                 steps: i64,
                 out: Option<&Bound<'py, PyAny>>,
             ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
-                $crate::model::step_batch::<_, $n, $m>(py, &self.model, x, tau, dt, steps, out)
+                $crate::model::ModelClass::methods(self).step_batch(py, x, tau, dt, steps, out)
             }
 
             /// The exact Jacobians ``(A, B) = (df/dx, df/dtau)`` of the state
             /// derivative at ``(x, tau)`` (default: the origin, upright at
-            /// rest, zero torque).
+            /// rest, zero torque), ``(STATE_SIZE, STATE_SIZE)`` and
+            /// ``(STATE_SIZE, INPUT_SIZE)``.
             #[pyo3(signature = (x = None, tau = None))]
             fn linearize<'py>(
                 &self,
@@ -370,13 +510,13 @@ macro_rules! model_class {
                 x: Option<&Bound<'py, PyAny>>,
                 tau: Option<&Bound<'py, PyAny>>,
             ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-                $crate::model::linearize::<_, $n, $m>(py, &self.model, x, tau)
+                $crate::model::ModelClass::methods(self).linearize(py, x, tau)
             }
 
             /// The angle between the body's axis and the vertical (rad): a
             /// float for one state, an array ``(n,)`` for states ``(n, STATE_SIZE)``.
             fn tilt<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-                $crate::model::tilt::<_, $n, $m>(py, &self.model, x)
+                $crate::model::ModelClass::methods(self).tilt(py, x)
             }
 
             /// Simulates the robot from ``x0`` for ``t_final`` seconds under
@@ -442,7 +582,7 @@ macro_rules! model_class {
                     rtol,
                     atol,
                 };
-                $crate::sim::simulate::<_, $n, $m>(py, &self.model, x0, controller, options)
+                $crate::model::ModelClass::methods(self).simulate(py, x0, controller, options)
             }
 
             $($extra)*

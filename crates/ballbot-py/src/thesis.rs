@@ -8,7 +8,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
-use crate::model::Model;
+use crate::model::{Methods, Model, ModelClass};
 use crate::params::{as_dict, from_kwargs};
 
 crate::model_class! {
@@ -26,7 +26,7 @@ crate::model_class! {
     /// ``body_length``, ``body_radius``, ``body_com_height`` (d_cm),
     /// ``wheel_mass``, ``wheel_width``, ``gear_ratio``, ``rotor_inertia``,
     /// ``gravity``. An unphysical value raises ``ValueError`` naming it.
-    PyThesisBallbot(ThesisBallbot<f64>, STATES, INPUTS, "ThesisBallbot") {
+    PyThesisBallbot(model: ThesisBallbot<f64>, "ThesisBallbot") {
         #[new]
         #[pyo3(signature = (**params))]
         fn new(params: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
@@ -81,3 +81,11 @@ impl Model<STATES, INPUTS> for ThesisBallbot<f64> {
         None
     }
 }
+
+impl ModelClass for PyThesisBallbot {
+    fn methods(&self) -> &dyn Methods {
+        &self.model
+    }
+}
+
+crate::impl_methods!(impl<> for ThesisBallbot<f64>, STATES, INPUTS);

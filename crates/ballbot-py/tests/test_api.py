@@ -46,7 +46,7 @@ def test_params_round_trip_and_copies() -> None:
         assert clone.params == robot.params
         assert_bits_equal(clone.derivative(tilted(0.1), np.ones(4)), robot.derivative(tilted(0.1), np.ones(4)))
     assert repr(robot) == "Ballbot(body_mass=12.0, gravity=9.7)"
-    assert ballbot.Ballbot.STATE_SIZE == 10 and ballbot.Ballbot.INPUT_SIZE == 4
+    assert robot.STATE_SIZE == 10 and robot.INPUT_SIZE == 4
 
 
 def test_upright_is_an_equilibrium_with_the_spec_instability() -> None:

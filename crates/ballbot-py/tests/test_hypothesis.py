@@ -174,7 +174,9 @@ def test_simulate(name: str, data: st.DataObject, kind: str, method: str) -> Non
     if math.isfinite(t_final) and math.isfinite(control_rate) and t_final > 0 and control_rate > 0:
         assume(t_final * control_rate <= 100)
         if dt is not None and math.isfinite(dt) and dt > 0:
-            assume(1 / (control_rate * dt) <= 100)
+            # 1 / (control_rate * dt) <= 100 steps, without dividing by a
+            # product that underflows to zero.
+            assume(control_rate * dt >= 0.01)
     torque_limit = data.draw(st.one_of(st.none(), any_float, hostile((model.INPUT_SIZE,))))
     max_tilt = data.draw(st.one_of(st.none(), any_float))
     rtol = data.draw(st.one_of(st.just(1e-6), any_float))
