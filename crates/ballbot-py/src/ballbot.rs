@@ -6,6 +6,7 @@
 //! `with_wheel_count!`, so every method runs the core monomorphised for
 //! that count.
 
+use ballbot_core::display::Num;
 use ballbot_core::generated::ballbot::PARAM_LEN;
 use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES};
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ParamError, Real};
@@ -104,9 +105,15 @@ impl BuildError {
                  wheels, one azimuth each",
                 degrees()
             ),
-            Self::Param(e) if e.field == "wheel_azimuths" => {
-                format!("invalid wheel_azimuths_deg = {}: {e}", degrees())
-            }
+            Self::Param(e) if e.field == "wheel_azimuths" => match e.wheel {
+                Some(i) => format!(
+                    "invalid wheel_azimuths_deg = {}: wheel {i} ({} deg) {}",
+                    degrees(),
+                    Num(e.value.to_degrees()),
+                    e.reason
+                ),
+                None => format!("invalid wheel_azimuths_deg = {}: {e}", degrees()),
+            },
             Self::Param(e) => e.to_string(),
         })
     }
@@ -240,6 +247,38 @@ crate::model_class! {
             Ok(Self { robot })
         }
 
+        /// The robot ``name_or_path`` of ``ballbot.robots()`` (or the robot
+        /// file at that path, relative to the working directory) with
+        /// ``overrides`` of its parameters by keyword name, as for the
+        /// constructor (``wheel_azimuths_deg`` among them).
+        ///
+        /// An unknown keyword raises ``TypeError`` listing the parameters; an
+        /// unphysical value ``ValueError`` naming it (and the wheel); an
+        /// unknown name ``ValueError`` listing the shipped robots; a missing
+        /// file ``FileNotFoundError``; a malformed file ``ValueError`` naming
+        /// the file, key and rule.
+        #[staticmethod]
+        #[pyo3(signature = (name_or_path, **overrides))]
+        fn from_robot(name_or_path: std::path::PathBuf, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+            let robot = crate::robots::load(&name_or_path)?;
+            let mut degrees = None;
+            let overrides = overrides.map(|o| o.copy()).transpose()?;
+            if let Some(o) = &overrides {
+                if let Some(value) = o.get_item(AZIMUTHS_KEYWORD)? {
+                    degrees = Some(degrees_arg(&value)?);
+                    o.del_item(AZIMUTHS_KEYWORD)?;
+                }
+            }
+            let names = &BallbotParams::<f64>::NAMES;
+            let v = from_kwargs("Ballbot.from_robot", names, robot.scalars.to_vec(), overrides.as_ref())?;
+            let scalars = core::array::from_fn(|i| v[i]);
+            let robot = match degrees {
+                Some(degrees) => build_deg(&scalars, &degrees)?,
+                None => build(&scalars, &robot.azimuths).map_err(|e| e.to_py(|| robot.azimuths_deg()))?,
+            };
+            Ok(Self { robot })
+        }
+
         /// The parameters as a dict of keyword name to value (SI units);
         /// the wheel set is ``wheel_azimuths``.
         #[getter]
@@ -267,10 +306,7 @@ crate::model_class! {
         #[pyo3(signature = (heading = 0.0))]
         fn trim<'py>(&self, py: Python<'py>, heading: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
             if !heading.is_finite() {
-                return Err(PyValueError::new_err(format!(
-                    "heading must be finite, got {}",
-                    ballbot_core::display::Num(heading)
-                )));
+                return Err(PyValueError::new_err(format!("heading must be finite, got {}", Num(heading))));
             }
             Ok(array1(py, &self.robot.trim(heading)))
         }
@@ -329,6 +365,9 @@ crate::model_class! {
         }
     }
 }
+
+/// The keyword of the wheel set (deg).
+const AZIMUTHS_KEYWORD: &str = "wheel_azimuths_deg";
 
 /// The default wheel set (deg), for messages.
 const THESIS_DEG: [f64; ballbot_core::models::ballbot::DEFAULT_WHEELS] =

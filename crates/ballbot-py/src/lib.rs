@@ -20,6 +20,7 @@ pub mod errors;
 pub mod lanes;
 pub mod model;
 mod params;
+pub mod robots;
 pub mod scenario;
 pub mod signals;
 pub mod sim;
@@ -45,5 +46,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(control::lqr, m)?)?;
     m.add_function(wrap_pyfunction!(control::dlqr, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(robots::robots, m)?)?;
+    m.add_function(wrap_pyfunction!(robots::robot, m)?)?;
     Ok(())
 }

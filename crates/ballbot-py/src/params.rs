@@ -21,7 +21,10 @@ pub(crate) fn from_kwargs(
                     names.join(", ")
                 )));
             };
-            values[i] = value.extract()?;
+            values[i] = value.extract().map_err(|_| {
+                let kind = value.get_type().name().map_or_else(|_| "?".to_string(), |n| n.to_string());
+                PyTypeError::new_err(format!("{class}() argument '{key}' must be a number, got {kind}"))
+            })?;
         }
     }
     Ok(values)

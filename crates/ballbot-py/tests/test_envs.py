@@ -16,8 +16,8 @@ from conftest import assert_bits_equal
 def lqr_policy(env: BalanceEnv):
     """Balancing actions from an LQR gain on the env's model."""
     a, b = env.model.linearize()
-    k, _ = ballbot.lqr(a, b, np.eye(10), np.eye(4))
-    return lambda obs: np.clip(-k @ obs / 2.0, -1.0, 1.0)
+    k, _ = ballbot.lqr(a, b, np.eye(env.model.STATE_SIZE), np.eye(env.model.INPUT_SIZE))
+    return lambda obs: np.clip(-k @ obs / env.max_torque, -1.0, 1.0)
 
 
 def test_registered_and_passes_the_checker() -> None:
@@ -131,7 +131,8 @@ def test_vector_env_equals_single_envs(rng: np.random.Generator) -> None:
     single_obs = np.array([env.reset(options={"state": s})[0] for env, s in zip(singles, starts)])
     assert_bits_equal(obs, single_obs, "reset")
     for _ in range(30):
-        actions = rng.uniform(-0.3, 0.3, (n, 4))
+        # Up to 0.6 N m per wheel: the robots stay up for these 30 steps.
+        actions = rng.uniform(-0.6, 0.6, (n, 4)) / vec.unwrapped.max_torque
         obs, reward, terminated, truncated, _ = vec.step(actions)
         results = [env.step(a) for env, a in zip(singles, actions)]
         assert_bits_equal(obs, np.array([r[0] for r in results]), "observations")

@@ -1,4 +1,4 @@
-"""Fast simulation of a ball-balancing robot driven by four omniwheels.
+"""Fast simulation of ball-balancing robots driven by three to six omniwheels.
 
 The models, integrators and controllers are the Rust core's (``ballbot-core``),
 called on numpy arrays:
@@ -10,6 +10,9 @@ called on numpy arrays:
 >>> x0 = np.zeros(10); x0[3] = 0.05                   # tilted by 0.05 rad
 >>> times, states, torques, outcome = robot.simulate(x0, 5.0, ballbot.StateFeedback(K))
 
+``ballbot.robots()`` lists the robots shipped as robot files (the thesis's
+four-wheel robot, published three-wheel ones); ``Ballbot.from_robot("kugle")``
+builds one, whose ``INPUT_SIZE`` and array shapes follow its wheel count.
 ``ThesisBallbot`` is the thesis's own model and ``Cart`` the two-wheeled
 cart; ``run_scenario(path, log=...)`` runs a scenario file exactly as the
 ``ballbot run`` command does. ``ballbot.envs`` registers the Gymnasium
@@ -35,6 +38,8 @@ from ballbot._ballbot import (
     ThesisBallbot,
     dlqr,
     lqr,
+    robot,
+    robots,
     run_scenario,
 )
 
@@ -54,5 +59,7 @@ __all__ = [
     "ThesisBallbot",
     "dlqr",
     "lqr",
+    "robot",
+    "robots",
     "run_scenario",
 ]

@@ -13,7 +13,9 @@ The task (both environments):
   ``psi_z`` wrapped to ``[-pi, pi]``. Bounds: ``|x|, |y| <= arena`` (m),
   ``|psi_x|, |psi_y| <= pi/2``, ``|psi_z| <= pi``, ball speeds ``<= 5`` m/s,
   tilt rates ``<= 10`` rad/s, heading rate ``<= 50`` rad/s.
-- **Action**: the four wheel torques as fractions of ``max_torque``, in
+- **Action**: the wheel torques (one per wheel of the robot: 4 for the
+  default ``robot="thesis"``, 3 for ``"kugle"``) as fractions of
+  ``max_torque`` (default: the robot file's peak wheel torque), in
   ``[-1, 1]`` (clipped); the torque on wheel ``i`` is
   ``action[i] * max_torque`` N m, held for one control period.
 - **Reward** per step: ``1 - (tilt / max_tilt)^2 - 0.5 (d / arena)^2 -
@@ -48,7 +50,7 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ballbot._ballbot import Ballbot
+from ballbot._ballbot import Ballbot, robot as _robot
 
 __all__ = ["ENV_ID", "BalanceEnv", "BalanceVectorEnv"]
 
@@ -76,15 +78,25 @@ class _Task:
     def __init__(
         self,
         model: Ballbot | None,
+        robot: str | None,
         control_rate: float,
         substeps: int,
-        max_torque: float,
+        max_torque: float | None,
         max_tilt: float,
         arena: float,
         initial_tilt: float,
         max_episode_seconds: float,
         render_mode: str | None,
     ) -> None:
+        if model is not None and robot is not None:
+            raise ValueError("give model or robot, not both")
+        if model is None:
+            name = "thesis" if robot is None else robot
+            model = Ballbot.from_robot(name)
+            if max_torque is None:
+                max_torque = float(_robot(name)["torque_limit"])
+        elif max_torque is None:
+            raise ValueError("max_torque is needed with model (without one it is the robot file's torque limit)")
         checks = {
             "control_rate": control_rate,
             "max_torque": max_torque,
@@ -103,7 +115,9 @@ class _Task:
             raise ValueError(f"substeps must be an integer of at least 1, got {substeps!r}")
         if render_mode is not None:
             raise ValueError(f"render_mode must be None (the ballbot environments do not render), got {render_mode!r}")
-        self.model = Ballbot() if model is None else model
+        self.model = model
+        self.states = model.STATE_SIZE
+        self.inputs = model.INPUT_SIZE
         self.h = 1.0 / control_rate / substeps
         self.substeps = substeps
         self.max_torque = max_torque
@@ -118,21 +132,23 @@ class _Task:
             dtype=np.float64,
         )
         self.observation_space = spaces.Box(-high, high, dtype=np.float64)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.inputs,), dtype=np.float64)
         self.high = high
 
     def initial_states(self, rng: np.random.Generator, n: int) -> _FloatArray:
-        states = np.zeros((n, 10))
+        states = np.zeros((n, self.states))
         states[:, 2:4] = rng.uniform(-self.initial_tilt, self.initial_tilt, size=(n, 2))
         return states
 
     def given_states(self, state: Any, n: int) -> _FloatArray:
-        states = _real_array(state, "options['state']", (10,) if n == 1 else (n, 10))
-        return states.reshape(n, 10)
+        size = self.states
+        states = _real_array(state, "options['state']", (size,) if n == 1 else (n, size))
+        return states.reshape(n, size)
 
     def actions(self, action: Any, n: int) -> _FloatArray:
-        a = _real_array(action, "action", (4,) if n == 1 else (n, 4))
-        return np.clip(a, -1.0, 1.0).reshape(n, 4)
+        m = self.inputs
+        a = _real_array(action, "action", (m,) if n == 1 else (n, m))
+        return np.clip(a, -1.0, 1.0).reshape(n, m)
 
     def advance(self, states: _FloatArray, actions: _FloatArray) -> None:
         """Integrates one control period in place."""
@@ -162,10 +178,15 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
     """``ballbot/Balance-v0``: balance one ballbot (see the module docstring).
 
     Args:
-        model: the robot (default ``Ballbot()``).
+        model: the robot, a :class:`ballbot.Ballbot` (then ``max_torque`` is
+            needed); or
+        robot: the name of a robot of :func:`ballbot.robots` or the path of
+            a robot file (default ``"thesis"``), simulated as
+            ``Ballbot.from_robot(robot)``.
         control_rate: actions per second (Hz).
         substeps: RK4 steps per action.
-        max_torque: wheel torque at ``action = 1`` (N m).
+        max_torque: wheel torque at ``action = 1`` (N m); default the robot
+            file's torque limit.
         max_tilt: tilt that counts as a fall (rad).
         arena: half-width of the square the ball must stay in (m).
         initial_tilt: largest initial ``|psi_x|``, ``|psi_y|`` (rad).
@@ -179,9 +200,10 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
         self,
         model: Ballbot | None = None,
         *,
+        robot: str | None = None,
         control_rate: float = 100.0,
         substeps: int = 10,
-        max_torque: float = 2.0,
+        max_torque: float | None = None,
         max_tilt: float = 0.35,
         arena: float = 2.0,
         initial_tilt: float = 0.05,
@@ -190,6 +212,7 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
     ) -> None:
         self._task = _Task(
             model,
+            robot,
             control_rate,
             substeps,
             max_torque,
@@ -209,6 +232,11 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
     def model(self) -> Ballbot:
         """The simulated robot."""
         return self._task.model
+
+    @property
+    def max_torque(self) -> float:
+        """The wheel torque at ``action = 1`` (N m)."""
+        return self._task.max_torque
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -253,9 +281,10 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         num_envs: int = 1,
         model: Ballbot | None = None,
         *,
+        robot: str | None = None,
         control_rate: float = 100.0,
         substeps: int = 10,
-        max_torque: float = 2.0,
+        max_torque: float | None = None,
         max_tilt: float = 0.35,
         arena: float = 2.0,
         initial_tilt: float = 0.05,
@@ -266,6 +295,7 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
             raise ValueError(f"num_envs must be an integer of at least 1, got {num_envs!r}")
         self._task = _Task(
             model,
+            robot,
             control_rate,
             substeps,
             max_torque,
@@ -281,7 +311,7 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         self.single_action_space = self._task.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._states = np.zeros((num_envs, 10))
+        self._states = np.zeros((num_envs, self._task.states))
         self._steps = np.zeros(num_envs, dtype=np.int64)
         self._done = np.zeros(num_envs, dtype=np.bool_)
         self._started = False
@@ -290,6 +320,11 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
     def model(self) -> Ballbot:
         """The simulated robot."""
         return self._task.model
+
+    @property
+    def max_torque(self) -> float:
+        """The wheel torque at ``action = 1`` (N m)."""
+        return self._task.max_torque
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
