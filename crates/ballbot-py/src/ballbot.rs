@@ -98,21 +98,19 @@ impl BuildError {
     /// The `ValueError` of a robot whose wheel set was given as
     /// `wheel_azimuths_deg = degrees`.
     pub fn to_py(&self, degrees: impl FnOnce() -> Vec<f64>) -> PyErr {
-        let degrees = || format!("{:?}", degrees());
+        let degrees = degrees();
         PyValueError::new_err(match self {
             Self::WheelCount(n) => format!(
-                "wheel_azimuths_deg = {} has {n} entries; a ballbot has {MIN_WHEELS} to {MAX_WHEELS} \
-                 wheels, one azimuth each",
-                degrees()
+                "wheel_azimuths_deg = {degrees:?} has {n} entries; a ballbot has {MIN_WHEELS} to {MAX_WHEELS} \
+                 wheels, one azimuth each"
             ),
             Self::Param(e) if e.field == "wheel_azimuths" => match e.wheel {
                 Some(i) => format!(
-                    "invalid wheel_azimuths_deg = {}: wheel {i} ({} deg) {}",
-                    degrees(),
-                    Num(e.value.to_degrees()),
+                    "invalid wheel_azimuths_deg = {degrees:?}: wheel {i} ({} deg) {}",
+                    Num(degrees.get(i - 1).copied().unwrap_or_else(|| e.value.to_degrees())),
                     e.reason
                 ),
-                None => format!("invalid wheel_azimuths_deg = {}: {e}", degrees()),
+                None => format!("invalid wheel_azimuths_deg = {degrees:?}: {e}"),
             },
             Self::Param(e) => e.to_string(),
         })
@@ -250,7 +248,8 @@ crate::model_class! {
         /// The robot ``name_or_path`` of ``ballbot.robots()`` (or the robot
         /// file at that path, relative to the working directory) with
         /// ``overrides`` of its parameters by keyword name, as for the
-        /// constructor (``wheel_azimuths_deg`` among them).
+        /// constructor (``wheel_azimuths_deg`` among them; None keeps the
+        /// robot's wheels).
         ///
         /// An unknown keyword raises ``TypeError`` listing the parameters; an
         /// unphysical value ``ValueError`` naming it (and the wheel); an
@@ -264,8 +263,9 @@ crate::model_class! {
             let mut degrees = None;
             let overrides = overrides.map(|o| o.copy()).transpose()?;
             if let Some(o) = &overrides {
+                // None, as in the constructor, keeps the robot's own wheels.
                 if let Some(value) = o.get_item(AZIMUTHS_KEYWORD)? {
-                    degrees = Some(degrees_arg(&value)?);
+                    degrees = (!value.is_none()).then(|| degrees_arg(&value)).transpose()?;
                     o.del_item(AZIMUTHS_KEYWORD)?;
                 }
             }

@@ -163,11 +163,25 @@ mod tests {
         assert!(!Lanes([1.0, 2.0, f64::NAN, 0.0]).is_finite());
     }
 
+    /// For every wheel count, balanced sets and irregular ones.
     #[test]
     fn the_ballbot_has_a_lanes_form() {
         use crate::model::Model;
-        use ballbot_core::{Ballbot, BallbotParams};
-        let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
-        assert!(model.lanes().is_some(), "batch stepping would fall back to one robot at a time");
+        use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS};
+        use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
+        for wheels in MIN_WHEELS..=MAX_WHEELS {
+            for irregular in [0.0, 17.0] {
+                let lanes = with_wheel_count!(wheels, W => {
+                    let degrees: [f64; W] =
+                        core::array::from_fn(|i| 360.0 * i as f64 / W as f64 + irregular * (i % 2) as f64);
+                    let model = Ballbot::new(BallbotParams::<f64>::default().with_wheel_azimuths_deg(degrees));
+                    model.unwrap().lanes().is_some()
+                }, else false);
+                assert!(
+                    lanes,
+                    "{wheels} wheels (+{irregular} deg): batch stepping would go one robot at a time"
+                );
+            }
+        }
     }
 }

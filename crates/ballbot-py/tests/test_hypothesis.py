@@ -27,7 +27,16 @@ from conftest import assert_bits_equal
 #: What bad input may raise.
 DOCUMENTED = (ValueError, TypeError, ballbot.IntegrationError, MemoryError)
 
-MODELS = {"Ballbot": ballbot.Ballbot(), "ThesisBallbot": ballbot.ThesisBallbot(), "Cart": ballbot.Cart()}
+MODELS = {
+    "Ballbot": ballbot.Ballbot(),
+    "ThesisBallbot": ballbot.ThesisBallbot(),
+    "Cart": ballbot.Cart(),
+    # Every shipped robot, and irregular wheel sets of three and five wheels.
+    **{f"robot {r['name']}": ballbot.Ballbot.from_robot(r["name"]) for r in ballbot.robots()},
+    "Ballbot, 3 irregular wheels": ballbot.Ballbot(wheel_azimuths_deg=[0.0, 100.0, 230.0]),
+    "Ballbot, 5 irregular wheels": ballbot.Ballbot(wheel_azimuths_deg=[10.0, 80.0, 170.0, 200.0, 300.0]),
+}
+ROBOT_NAMES = [r["name"] for r in ballbot.robots()]
 
 #: Any float: NaN, infinities, huge, tiny and subnormal ones included.
 any_float = st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True)
@@ -226,7 +235,7 @@ def test_pid(data: st.DataObject, gains: list[float], bandwidths: list[float]) -
     pid_gains = documented(
         lambda: ballbot.PidGains(gains[0], gains[1], gains[2], derivative_filter=gains[3], output_limit=gains[4])
     )
-    model = data.draw(st.sampled_from([MODELS["Ballbot"], MODELS["ThesisBallbot"], MODELS["Cart"], None]))
+    model = data.draw(st.sampled_from([*MODELS.values(), None]))
     g = pid_gains if pid_gains is not None else ballbot.PidGains(1.0)
     candidates = [
         documented(lambda: ballbot.BallbotPid(model, g, g)),  # type: ignore[arg-type]
@@ -248,6 +257,20 @@ def test_model_constructors(data: st.DataObject) -> None:
         chosen = data.draw(st.lists(st.sampled_from(names), max_size=3, unique=True))
         kwargs = {name: data.draw(any_float) for name in chosen}
         documented(lambda: cls(**kwargs))
+    # Any wheel set, given to the constructor or over a robot file.
+    degrees = data.draw(st.one_of(st.none(), hostile((3,), (4,), (6,), (2,), (7,))))
+    names = sorted(MODELS["Ballbot"].params)
+    chosen = data.draw(st.lists(st.sampled_from(names), max_size=2, unique=True))
+    kwargs = {name: data.draw(st.one_of(st.just(MODELS["Ballbot"].params[name]), any_float)) for name in chosen}
+    for build in (
+        lambda: ballbot.Ballbot(**kwargs, wheel_azimuths_deg=degrees),
+        lambda: ballbot.Ballbot.from_robot(data.draw(st.sampled_from(ROBOT_NAMES)), **kwargs, wheel_azimuths_deg=degrees),
+    ):
+        robot = documented(build)
+        if robot is not None:
+            assert robot.INPUT_SIZE == robot.wheel_azimuths.shape[0] == robot.wheel_speeds(np.zeros(10)).shape[0]
+            if degrees is not None:
+                assert robot.INPUT_SIZE == np.size(degrees)
     names = sorted(MODELS["Cart"].params)
     chosen = data.draw(st.lists(st.sampled_from(names), max_size=3, unique=True))
     kwargs = {name: data.draw(any_float) for name in chosen}
@@ -262,6 +285,7 @@ def test_envs(data: st.DataObject, vector: bool) -> None:
         for name, default in [("control_rate", 100.0), ("max_torque", 2.0), ("max_tilt", 0.35), ("initial_tilt", 0.05)]
     }
     options["substeps"] = data.draw(st.one_of(st.just(10), st.integers(-2, 3)))
+    options["robot"] = data.draw(st.sampled_from([None, *ROBOT_NAMES]))
     num_envs = data.draw(st.integers(1, 3))
     make: Callable[[], Any] = (
         (lambda: ballbot.envs.BalanceVectorEnv(num_envs, **options))
@@ -272,18 +296,19 @@ def test_envs(data: st.DataObject, vector: bool) -> None:
     if env is None:
         return
     n = num_envs if vector else 1
+    wheels = env.model.INPUT_SIZE
     state_shape = (n, 10) if vector else (10,)
-    action_shape = (n, 4) if vector else (4,)
+    action_shape = (n, wheels) if vector else (wheels,)
     documented(lambda: env.reset(seed=1, options={"state": data.draw(hostile(state_shape))}))
     env.reset(seed=1)
     for _ in range(3):
         documented(lambda: env.step(data.draw(hostile(action_shape))))
 
 
+#: Scales of finite states, by state size (the ballbots', the cart's).
 finite_states = {
-    "Ballbot": np.array([1.0, 1.0, 0.3, 0.3, 3.0, 0.5, 0.5, 1.0, 1.0, 2.0]),
-    "ThesisBallbot": np.array([1.0, 1.0, 0.3, 0.3, 3.0, 0.5, 0.5, 1.0, 1.0, 2.0]),
-    "Cart": np.array([3.0, 1.0, 1.0, 2.0, 0.5, 0.5]),
+    10: np.array([1.0, 1.0, 0.3, 0.3, 3.0, 0.5, 0.5, 1.0, 1.0, 2.0]),
+    6: np.array([3.0, 1.0, 1.0, 2.0, 0.5, 0.5]),
 }
 
 
@@ -293,7 +318,7 @@ def test_batch_equals_single_bitwise(name: str, data: st.DataObject, steps: int)
     n, m = model.STATE_SIZE, model.INPUT_SIZE
     rows = data.draw(st.integers(1, 11))  # whole groups of lanes and the rest
     unit = st.floats(-1.0, 1.0, allow_subnormal=True)
-    x = data.draw(hnp.arrays(np.float64, (rows, n), elements=unit)) * finite_states[name]
+    x = data.draw(hnp.arrays(np.float64, (rows, n), elements=unit)) * finite_states[n]
     tau = data.draw(hnp.arrays(np.float64, (rows, m), elements=unit))
     dt = data.draw(st.sampled_from([1e-4, 1e-3, 1e-2]))
     alone = x.copy()
