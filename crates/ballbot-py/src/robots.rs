@@ -20,17 +20,17 @@ pub fn load(name_or_path: &Path) -> PyResult<Robot> {
     })?;
     files::load(text, Path::new("")).map_err(|e| {
         let message = e.to_string();
-        let shipped = files::shipped_names().contains(&text);
-        // A bare word is a robot's name (the loader lists the shipped ones).
-        let is_name = !text.contains(['/', '\\', '.']);
-        match std::fs::File::open(name_or_path) {
-            Err(io) if !shipped && !(is_name && io.kind() == std::io::ErrorKind::NotFound) => match io.kind()
-            {
-                std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(message),
-                std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(message),
-                _ => PyOSError::new_err(message),
-            },
-            _ => PyValueError::new_err(message),
+        // A shipped robot, or a bare word that is no file: a robot's name
+        // (the loader's message lists the shipped ones).
+        let named = files::shipped_names().contains(&text) || !text.contains(['/', '\\', '.']);
+        let unreadable = std::fs::File::open(name_or_path)
+            .err()
+            .filter(|io| !(named && io.kind() == std::io::ErrorKind::NotFound));
+        match unreadable.map(|io| io.kind()) {
+            Some(std::io::ErrorKind::NotFound) => PyFileNotFoundError::new_err(message),
+            Some(std::io::ErrorKind::PermissionDenied) => PyPermissionError::new_err(message),
+            Some(_) => PyOSError::new_err(message),
+            None => PyValueError::new_err(message),
         }
     })
 }

@@ -6,7 +6,7 @@ called on numpy arrays:
 >>> import numpy as np, ballbot
 >>> robot = ballbot.Ballbot(body_mass=12.0)           # keyword parameters, SI units
 >>> A, B = robot.linearize()                          # at the upright
->>> K, _ = ballbot.lqr(A, B, np.eye(10), np.eye(4))
+>>> K, _ = ballbot.lqr(A, B, np.eye(10), np.eye(robot.INPUT_SIZE))
 >>> x0 = np.zeros(10); x0[3] = 0.05                   # tilted by 0.05 rad
 >>> times, states, torques, outcome = robot.simulate(x0, 5.0, ballbot.StateFeedback(K))
 

@@ -9,7 +9,7 @@ Ctrl-C during a long call raises ``KeyboardInterrupt`` within milliseconds.
 
 import os
 from collections.abc import Callable
-from typing import Any, ClassVar, Literal, final
+from typing import Any, ClassVar, Literal, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +18,19 @@ _FloatArray = npt.NDArray[np.float64]
 #: A controller callable: ``controller(t, x) -> tau``, ``t`` in s.
 _ControllerFn = Callable[[float, _FloatArray], npt.ArrayLike]
 _Method = Literal["rk4", "rk45"]
+_Path = str | os.PathLike[str]
+
+class _RobotDescription(TypedDict):
+    """A robot file: see ``robots()``."""
+
+    name: str
+    wheels: int
+    azimuths_deg: list[float]
+    zenith_deg: float
+    torque_limit: float
+    description: str
+    source: str
+    unstable_eigenvalue: float
 
 __all__ = [
     "Ballbot",
@@ -30,6 +43,8 @@ __all__ = [
     "ThesisBallbot",
     "dlqr",
     "lqr",
+    "robot",
+    "robots",
     "run_scenario",
 ]
 
@@ -58,10 +73,12 @@ class Outcome:
 
 @final
 class Ballbot:
-    """The four-omniwheel ballbot (see the module documentation for units)."""
+    """The omniwheel ballbot with 3 to 6 wheels (see the module documentation for units)."""
 
-    STATE_SIZE: ClassVar[int]
-    INPUT_SIZE: ClassVar[int]
+    @property
+    def STATE_SIZE(self) -> int: ...
+    @property
+    def INPUT_SIZE(self) -> int: ...
     def __new__(
         cls,
         *,
@@ -79,9 +96,17 @@ class Ballbot:
         wheel_transverse_inertia: float = ...,
         contact_zenith: float = ...,
         gravity: float = ...,
+        wheel_azimuths_deg: npt.ArrayLike | None = None,
     ) -> Ballbot: ...
+    @staticmethod
+    def from_robot(name_or_path: _Path, **overrides: Any) -> Ballbot: ...
     @property
     def params(self) -> dict[str, float]: ...
+    @property
+    def wheel_azimuths(self) -> _FloatArray: ...
+    @property
+    def is_balanced(self) -> bool: ...
+    def trim(self, heading: float = 0.0) -> _FloatArray: ...
     def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
     def step(
         self,
@@ -122,14 +147,16 @@ class Ballbot:
     ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
     def energy(self, x: npt.ArrayLike) -> tuple[float, float]: ...
     def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
-    def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float]]: ...
+    def __reduce__(self) -> tuple[Callable[[dict[str, float], list[float]], Ballbot], tuple[dict[str, float], list[float]]]: ...
 
 @final
 class ThesisBallbot:
     """The thesis's own ballbot model (for reproducing its numbers)."""
 
-    STATE_SIZE: ClassVar[int]
-    INPUT_SIZE: ClassVar[int]
+    @property
+    def STATE_SIZE(self) -> int: ...
+    @property
+    def INPUT_SIZE(self) -> int: ...
     def __new__(cls, **params: float) -> ThesisBallbot: ...
     @property
     def params(self) -> dict[str, float]: ...
@@ -179,8 +206,10 @@ class ThesisBallbot:
 class Cart:
     """The two-wheeled cart, free or without slip."""
 
-    STATE_SIZE: ClassVar[int]
-    INPUT_SIZE: ClassVar[int]
+    @property
+    def STATE_SIZE(self) -> int: ...
+    @property
+    def INPUT_SIZE(self) -> int: ...
     def __new__(cls, *, contact: Literal["no_slip", "free"] = "no_slip", **params: float) -> Cart: ...
     @property
     def params(self) -> dict[str, float]: ...
@@ -233,7 +262,9 @@ class Cart:
     def affine(self, x: npt.ArrayLike) -> tuple[_FloatArray, _FloatArray]: ...
     def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float | str]]: ...
 
-def run_scenario(path: str | os.PathLike[str], *, log: str | os.PathLike[str] | None = None) -> dict[str, Any]: ...
+def run_scenario(path: _Path, *, log: _Path | None = None) -> dict[str, Any]: ...
+def robots() -> list[_RobotDescription]: ...
+def robot(name_or_path: _Path) -> _RobotDescription: ...
 def lqr(
     A: npt.ArrayLike,
     B: npt.ArrayLike,
@@ -298,12 +329,14 @@ class PidGains:
 class BallbotPid:
     """The ballbot's PID balance controller with its wheel mixer."""
 
-    def __new__(cls, model: Ballbot, tilt: PidGains, heading: PidGains) -> BallbotPid: ...
+    def __new__(cls, model: Ballbot | ThesisBallbot, tilt: PidGains, heading: PidGains) -> BallbotPid: ...
     @staticmethod
-    def pole_placement(model: Ballbot, tilt_bandwidth: float, heading_bandwidth: float) -> BallbotPid: ...
+    def pole_placement(
+        model: Ballbot | ThesisBallbot, tilt_bandwidth: float, heading_bandwidth: float
+    ) -> BallbotPid: ...
     @staticmethod
     def position_hold(
-        model: Ballbot,
+        model: Ballbot | ThesisBallbot,
         tilt_bandwidth: float,
         heading_bandwidth: float,
         position_bandwidth: float,
