@@ -13,9 +13,9 @@ use std::io::Read;
 
 use ballbot_core::control::{lqr, BallbotPid, Controller, Linearize, StateFeedback};
 use ballbot_core::integrate::{rk4_step, Dopri5Options};
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::{STATES, THESIS_AZIMUTHS_DEG};
 use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Outcome, PlantIntegrator};
-use ballbot_core::{Ballbot, BallbotParams, Dynamics};
+use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, Dynamics};
 use serde_json::{json, Value};
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
@@ -43,6 +43,7 @@ fn matrix<const R: usize, const C: usize>(v: &Value, what: &str) -> Result<[[f64
     Ok(out)
 }
 
+/// The scalar parameters: the defaults with the request's values.
 fn params(v: &Value) -> Result<BallbotParams<f64>> {
     let mut values = BallbotParams::<f64>::default().to_array();
     for (value, name) in values.iter_mut().zip(BallbotParams::<f64>::NAMES) {
@@ -53,11 +54,19 @@ fn params(v: &Value) -> Result<BallbotParams<f64>> {
     Ok(BallbotParams::from_array(&values))
 }
 
+/// The wheel set (deg): the request's `wheel_azimuths_deg`, else the thesis's.
+fn wheel_set(v: &Value) -> Result<Vec<f64>> {
+    match v.as_array() {
+        Some(items) => items.iter().map(|d| number(d, "wheel_azimuths_deg")).collect(),
+        None => Ok(THESIS_AZIMUTHS_DEG.to_vec()),
+    }
+}
+
 /// One closed-loop run as the Python `simulate` describes it.
-fn run(model: &Ballbot<f64>, gain: &[[f64; STATES]; INPUTS], spec: &Value) -> Result<Value> {
+fn run<const W: usize>(model: &Ballbot<f64, W>, gain: &[[f64; STATES]; W], spec: &Value) -> Result<Value> {
     let get = |key: &str| spec.get(key).ok_or_else(|| format!("run needs {key}"));
     let control_rate = number(get("control_rate")?, "control_rate")?;
-    let mut settings = ClosedLoop::<f64, INPUTS>::new(number(get("t_final")?, "t_final")?);
+    let mut settings = ClosedLoop::<f64, W>::new(number(get("t_final")?, "t_final")?);
     settings.control_period = 1.0 / control_rate;
     settings.integrator = match spec.get("substeps").and_then(Value::as_u64) {
         Some(substeps) => PlantIntegrator::Rk4 { substeps: substeps as usize },
@@ -67,14 +76,14 @@ fn run(model: &Ballbot<f64>, gain: &[[f64; STATES]; INPUTS], spec: &Value) -> Re
             ..Dopri5Options::default()
         }),
     };
-    settings.input_limit = [number(get("torque_limit")?, "torque_limit")?; INPUTS];
+    settings.input_limit = [number(get("torque_limit")?, "torque_limit")?; W];
     settings.max_tilt = number(get("max_tilt")?, "max_tilt")?;
     let x0 = vector::<STATES>(get("x0")?, "x0")?;
     let bandwidths: Vec<f64> = match spec.get("bandwidths").and_then(Value::as_array) {
         Some(b) => b.iter().map(|v| number(v, "bandwidths")).collect::<Result<_>>()?,
         None => Vec::new(),
     };
-    let mut controller: Box<dyn Controller<f64, STATES, INPUTS>> =
+    let mut controller: Box<dyn Controller<f64, STATES, W>> =
         match (get("controller")?.as_str().unwrap_or_default(), bandwidths.as_slice()) {
             ("lqr", []) => Box::new(StateFeedback::new(*gain)),
             ("pole_placement", &[tilt, heading]) => {
@@ -108,7 +117,17 @@ fn main() -> Result<()> {
     let mut input = String::new();
     std::io::stdin().read_to_string(&mut input)?;
     let request: Value = serde_json::from_str(&input)?;
-    let model = Ballbot::new(params(&request["params"])?)?;
+    let degrees = wheel_set(&request["wheel_azimuths_deg"])?;
+    let out = with_wheel_count!(degrees.len(), W => {
+        let degrees: [f64; W] = core::array::from_fn(|i| degrees[i]);
+        answer(&request, Ballbot::new(params(&request["params"])?.with_wheel_azimuths_deg(degrees))?)?
+    }, else return Err(format!("no model with {} wheels", degrees.len()).into()));
+    println!("{out}");
+    Ok(())
+}
+
+/// Every quantity of `request` computed on `model`.
+fn answer<const W: usize>(request: &Value, model: Ballbot<f64, W>) -> Result<Value> {
     let dt = number(&request["dt"], "dt")?;
     let pairs =
         request["states"].as_array().zip(request["torques"].as_array()).ok_or("states and torques")?;
@@ -117,7 +136,7 @@ fn main() -> Result<()> {
     let mut columns: Vec<Vec<Value>> = vec![Vec::new(); names.len()];
     for (x, tau) in pairs.0.iter().zip(pairs.1) {
         let x = vector::<STATES>(x, "state")?;
-        let tau = vector::<INPUTS>(tau, "torque")?;
+        let tau = vector::<W>(tau, "torque")?;
         let (rk45, _) = Dopri5Options::default().integrate(&model, 0.0, &x, &tau, dt)?;
         let (a, b) = model.jacobians(&x, &tau);
         let (kinetic, potential) = model.energy(&x);
@@ -126,9 +145,9 @@ fn main() -> Result<()> {
             json!(rk4_step(&model, 0.0, &x, &tau, dt)),
             json!(rk45),
             json!(a),
-            json!(b),
+            json!(b.map(|row| row.to_vec())),
             json!([kinetic, potential]),
-            json!(model.wheel_speeds(&x)),
+            json!(model.wheel_speeds(&x).to_vec()),
             json!(model.tilt(&x)),
         ];
         for (column, value) in columns.iter_mut().zip(row) {
@@ -138,15 +157,14 @@ fn main() -> Result<()> {
     for (name, column) in names.iter().zip(columns) {
         out.insert(name.to_string(), Value::Array(column));
     }
-    let (a, b) = model.jacobians(&[0.0; STATES], &[0.0; INPUTS]);
+    let (a, b) = model.jacobians(&[0.0; STATES], &[0.0; W]);
     let q = matrix::<STATES, STATES>(&request["Q"], "Q")?;
-    let r = matrix::<INPUTS, INPUTS>(&request["R"], "R")?;
+    let r = matrix::<W, W>(&request["R"], "R")?;
     let solution = lqr(&a, &b, &q, &r, None)?;
-    out.insert("K".into(), json!(solution.k));
+    out.insert("K".into(), json!(solution.k.to_vec()));
     out.insert("S".into(), json!(solution.x));
     let runs = request["runs"].as_array().ok_or("runs")?;
     let runs: Vec<Value> = runs.iter().map(|spec| run(&model, &solution.k, spec)).collect::<Result<_>>()?;
     out.insert("runs".into(), Value::Array(runs));
-    println!("{}", Value::Object(out));
-    Ok(())
+    Ok(Value::Object(out))
 }

@@ -35,9 +35,11 @@ PARAMS = {
     "contact_zenith": 0.7,
     "gravity": 9.8,
 }
+#: Wheel sets (deg): the default (the thesis's four wheels, given as None)
+#: and an irregular three-wheel one, whose arrays are one torque shorter.
+WHEEL_SETS: dict[str, list[float] | None] = {"default": None, "three irregular": [0.0, 100.0, 230.0]}
 DT = 2e-3
 Q = np.diag([1.0, 1.0, 10.0, 10.0, 1.0, 0.5, 0.5, 1.0, 1.0, 0.1])
-R = np.diag([1.0, 2.0, 1.0, 2.0])
 X0 = [0.1, -0.2, 0.08, -0.06, 0.3, 0.0, 0.1, 0.0, -0.2, 0.0]
 
 #: Closed-loop runs: keyword arguments of ``simulate`` plus the controller.
@@ -90,27 +92,44 @@ def _rust_run_spec(run: dict[str, Any]) -> dict[str, Any]:
     return spec
 
 
+def weights(wheels: int) -> np.ndarray:
+    """The LQR input weight ``R`` for ``wheels`` torques."""
+    return np.diag([1.0, 2.0] * wheels)[:wheels, :wheels]
+
+
+@pytest.fixture(scope="module", params=list(WHEEL_SETS))
+def wheel_set(request: pytest.FixtureRequest) -> list[float] | None:
+    degrees: list[float] | None = WHEEL_SETS[request.param]
+    return degrees
+
+
 @pytest.fixture(scope="module")
-def cases() -> dict[str, Any]:
+def robot(wheel_set: list[float] | None) -> ballbot.Ballbot:
+    if wheel_set is None:
+        return ballbot.Ballbot(**PARAMS)
+    return ballbot.Ballbot(**PARAMS, wheel_azimuths_deg=wheel_set)
+
+
+@pytest.fixture(scope="module")
+def cases(robot: ballbot.Ballbot, wheel_set: list[float] | None) -> dict[str, Any]:
     rng = np.random.default_rng(7)
     scale = np.array([1.0, 1.0, 0.3, 0.3, 3.0, 0.5, 0.5, 1.0, 1.0, 2.0])
     states = rng.uniform(-1.0, 1.0, size=(12, 10)) * scale
-    torques = rng.uniform(-0.5, 0.5, size=(12, 4))
-    request = {
+    torques = rng.uniform(-0.5, 0.5, size=(12, robot.INPUT_SIZE))
+    request: dict[str, Any] = {
         "params": PARAMS,
         "dt": DT,
         "states": states.tolist(),
         "torques": torques.tolist(),
         "Q": Q.tolist(),
-        "R": R.tolist(),
+        "R": weights(robot.INPUT_SIZE).tolist(),
         "runs": [_rust_run_spec(run) for run in RUNS],
     }
+    # Left out for the default: the reference then uses the thesis's set,
+    # which checks the keyword's default too.
+    if wheel_set is not None:
+        request["wheel_azimuths_deg"] = wheel_set
     return {"states": states, "torques": torques, "rust": rust_reference(request)}
-
-
-@pytest.fixture(scope="module")
-def robot() -> ballbot.Ballbot:
-    return ballbot.Ballbot(**PARAMS)
 
 
 def test_every_parameter_differs_from_its_default() -> None:
@@ -137,7 +156,7 @@ def test_pointwise_quantities(robot: ballbot.Ballbot, cases: dict[str, Any]) -> 
 
 def test_lqr_gain(robot: ballbot.Ballbot, cases: dict[str, Any]) -> None:
     a, b = robot.linearize()
-    k, s = ballbot.lqr(a, b, Q, R)
+    k, s = ballbot.lqr(a, b, Q, weights(robot.INPUT_SIZE))
     assert_bits_equal(k, cases["rust"]["K"], "K")
     assert_bits_equal(s, cases["rust"]["S"], "S")
 
@@ -145,7 +164,7 @@ def test_lqr_gain(robot: ballbot.Ballbot, cases: dict[str, Any]) -> None:
 def _controller(robot: ballbot.Ballbot, run: dict[str, Any]) -> ballbot.StateFeedback | ballbot.BallbotPid:
     if run["controller"] == "lqr":
         a, b = robot.linearize()
-        return ballbot.StateFeedback(ballbot.lqr(a, b, Q, R)[0])
+        return ballbot.StateFeedback(ballbot.lqr(a, b, Q, weights(robot.INPUT_SIZE))[0])
     if run["controller"] == "pole_placement":
         return ballbot.BallbotPid.pole_placement(robot, *run["bandwidths"])
     return ballbot.BallbotPid.position_hold(robot, *run["bandwidths"])
@@ -168,9 +187,12 @@ def test_closed_loop_runs(robot: ballbot.Ballbot, cases: dict[str, Any], index: 
         assert_bits_equal(outcome.tilt, expected["outcome"]["tilt"], "outcome tilt")
 
 
-def test_runs_cover_completion_and_a_fall(cases: dict[str, Any]) -> None:
+def test_runs_cover_completion_and_a_fall(cases: dict[str, Any], wheel_set: list[float] | None) -> None:
     kinds = [run["outcome"]["kind"] for run in cases["rust"]["runs"]]
-    assert kinds == ["completed"] * 4 + ["fell"]
+    assert "completed" in kinds and kinds[-1] == "fell"
+    if wheel_set is None:
+        # The runs were chosen on the default robot: every one but the weak last completes.
+        assert kinds == ["completed"] * 4 + ["fell"]
     # The saturating LQR run really saturates.
     assert np.max(np.abs(cases["rust"]["runs"][0]["torques"])) == RUNS[0]["torque_limit"]
 
@@ -180,11 +202,12 @@ def test_python_controller_equals_native_state_feedback(robot: ballbot.Ballbot) 
     the same trajectory as the native controller: the callback path loses
     and adds nothing."""
     a, b = robot.linearize()
-    gain = ballbot.lqr(a, b, Q, R)[0].tolist()
+    wheels = robot.INPUT_SIZE
+    gain = ballbot.lqr(a, b, Q, weights(wheels))[0].tolist()
 
     def feedback(t: float, x: np.ndarray) -> list[float]:
-        u = [0.0] * 4
-        for i in range(4):
+        u = [0.0] * wheels
+        for i in range(wheels):
             for j in range(10):
                 u[i] -= gain[i][j] * (float(x[j]) - 0.0)
         return u
