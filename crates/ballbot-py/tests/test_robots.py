@@ -130,9 +130,19 @@ def test_a_robot_file_by_path(tmp_path: Path) -> None:
     assert env.action_space.shape == (5,) and env.max_torque == 3.5
 
 
-@pytest.mark.parametrize("name", NAMES)
+#: Wheel sets no shipped robot has, on the first robot's numbers.
+OTHER_SETS = {
+    **{f"{n} equal wheels": [360.0 * i / n for i in range(n)] for n in (5, 6)},
+    "5 irregular wheels": IRREGULAR[5],
+}
+
+
+@pytest.mark.parametrize("name", NAMES + list(OTHER_SETS))
 def test_shapes_follow_the_wheel_count(name: str) -> None:
-    model = robot(name)
+    if name in OTHER_SETS:
+        model = ballbot.Ballbot.from_robot(NAMES[0], wheel_azimuths_deg=OTHER_SETS[name])
+    else:
+        model = robot(name)
     w = model.INPUT_SIZE
     x = tilted(model, 0.05, -0.02)
     tau = np.linspace(-0.1, 0.1, w)
@@ -167,6 +177,10 @@ def test_shapes_follow_the_wheel_count(name: str) -> None:
         with pytest.raises(ValueError, match=re.escape(f"the controller's return value must have shape ({w},)")):
             model.simulate(x, 0.01, lambda t, s: bad)
         gain = np.zeros((wrong, 10))
+        if wrong > 6:  # more inputs than any ballbot: refused at once
+            with pytest.raises(ValueError, match=f"10 states and {wrong} inputs are not supported"):
+                ballbot.StateFeedback(gain)
+            continue
         with pytest.raises(ValueError, match=re.escape(f"gain has shape ({wrong}, 10); this model needs ({w}, 10)")):
             model.simulate(x, 0.01, ballbot.StateFeedback(gain))
 
