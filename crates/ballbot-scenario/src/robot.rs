@@ -35,9 +35,17 @@ use crate::error::{short_numbers, Location};
 
 include!(concat!(env!("OUT_DIR"), "/robots.rs"));
 
+/// The robot of a scenario that names none: the thesis's four-wheel robot
+/// (`BallbotParams::default`).
+pub const DEFAULT: &str = "thesis";
+
 /// The parameter that a robot file gives as `[wheels].zenith_deg` (degrees)
 /// rather than under `[params]`.
 const ZENITH: &str = "contact_zenith";
+
+/// Most QR sweeps of the eigenvalue computation ([`Robot::unstable_eigenvalue`]):
+/// a 10 x 10 matrix converges in a few dozen.
+const SCHUR_ITERATIONS: usize = 10_000;
 
 /// The largest robot file read (bytes): far above any real one, and a guard
 /// against reading a device or a huge file by mistake.
@@ -258,7 +266,7 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
         azimuths: azimuths_deg.iter().map(|d| d.get_ref().to_radians()).collect(),
         torque_limit: torque,
     };
-    robot.model_check().map_err(|e| {
+    robot.check().map_err(|e| {
         let (span, message) = match (e.field, e.wheel) {
             ("wheel_azimuths", Some(i)) => (
                 azimuths_deg.get(i - 1).map(Spanned::span),
@@ -303,8 +311,10 @@ impl Robot {
         Ok(p)
     }
 
-    /// Builds the model: validated parameters whose model is finite at rest.
-    fn model_check(&self) -> Result<(), ParamError> {
+    /// Checks that the robot builds a model: valid parameters
+    /// ([`BallbotParams::validate`]) whose model is finite at rest; the
+    /// error names the parameter (and the wheel).
+    pub fn check(&self) -> Result<(), ParamError> {
         with_wheel_count!(self.wheels(), W => {
             let azimuths: [f64; W] = core::array::from_fn(|i| self.azimuths[i]);
             Ballbot::new(BallbotParams::from_parts(&self.scalars, azimuths)).map(|_| ())
@@ -320,29 +330,42 @@ impl Robot {
     /// at its rest state ([`Ballbot::trim`]: the upright for an equally
     /// spaced wheel set), rad/s: the rate at which the upright robot falls.
     /// NaN if the robot's numbers build no model (possible only after its
-    /// fields were changed by hand: [`load`] validates them).
+    /// fields were changed by hand: [`load`] validates them) or the
+    /// eigenvalue iteration does not converge.
     pub fn unstable_eigenvalue(&self) -> f64 {
         with_wheel_count!(self.wheels(), W => {
             match self.params::<W>().ok().and_then(|p| Ballbot::new(p).ok()) {
                 Some(model) => {
                     let (a, _) = model.jacobians(&model.trim(0.0).to_array(), &[0.0; W]);
                     let m = nalgebra::SMatrix::<f64, STATES, STATES>::from_fn(|i, j| a[i][j]);
-                    m.complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
+                    // A bounded number of QR sweeps: a matrix that does not
+                    // converge (hostile numbers) gives NaN, never a hang.
+                    nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_ITERATIONS).map_or(f64::NAN, |schur| {
+                        schur.complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
+                    })
                 }
                 None => f64::NAN,
             }
         }, else f64::NAN)
     }
 
-    /// The wheel azimuths in degrees.
+    /// The contact zenith `theta_c` (deg).
+    pub fn zenith_deg(&self) -> f64 {
+        let i = BallbotParams::<f64>::NAMES.iter().position(|n| *n == ZENITH);
+        i.map_or(f64::NAN, |i| self.scalars[i].to_degrees())
+    }
+
+    /// The wheel azimuths in degrees, rounded to 1e-9 deg (which undoes the
+    /// rounding of the conversion to radians: 120, not 119.99999999999999).
     pub fn azimuths_deg(&self) -> Vec<f64> {
-        self.azimuths.iter().map(|a| a.to_degrees()).collect()
+        self.azimuths.iter().map(|a| (a.to_degrees() * 1e9).round() / 1e9).collect()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ballbot_core::models::ballbot::DEFAULT_WHEELS;
 
     const GOOD: &str = r#"
 name = "five"
@@ -385,8 +408,9 @@ torque = 2.0
 
     #[test]
     fn thesis_file_is_the_default_parameters() {
-        let thesis = load("thesis", Path::new("/nonexistent")).unwrap();
-        assert_eq!(thesis.params::<4>().unwrap(), BallbotParams::<f64>::default());
+        let thesis = load(DEFAULT, Path::new("/nonexistent")).unwrap();
+        assert_eq!(thesis.name, "thesis");
+        assert_eq!(thesis.params::<DEFAULT_WHEELS>().unwrap(), BallbotParams::<f64>::default());
         assert_eq!(thesis.scalars, BallbotParams::<f64>::default().to_array());
     }
 
