@@ -1,4 +1,4 @@
-//! Keyword parameters of the model classes built from `**kwargs`.
+//! The model classes' parameters as Python dicts, and overrides of them by keyword name.
 
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
