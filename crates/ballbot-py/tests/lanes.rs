@@ -2,7 +2,8 @@
 //! scalar (`Lanes`) that batch stepping evaluates the ballbot in gives each
 //! lane exactly the bits of the plain `f64` evaluation, for any four robots'
 //! states and torques, and `rk4_in_place` gives every row the bits of its
-//! own `rk4_step` loop whatever the number of rows.
+//! own `rk4_step` loop whatever the number of rows; on the default four
+//! wheels and on three at random azimuths.
 //!
 //! Bits are compared exactly, except that any NaN equals any NaN: the
 //! compiler may swap the operands of a commutative operation differently
@@ -19,6 +20,7 @@ use ballbot_core::integrate::rk4_step;
 use ballbot_core::models::ballbot::{INPUTS, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics, Real};
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 use proptest_config::config;
 
 /// A physical ballbot: a solid cylinder body and solid-disc wheels of
@@ -42,10 +44,27 @@ fn entry() -> impl Strategy<Value = f64> {
     prop_oneof![4 => -3.0..3.0, 1 => proptest::num::f64::ANY]
 }
 
-/// Four robots' states and torques.
-fn lanes_input() -> impl Strategy<Value = ([[f64; STATES]; LANES], [[f64; INPUTS]; LANES])> {
+/// A robot of [`robot`]'s numbers on three wheels at random azimuths:
+/// nearly always an irregular set, which takes the general generated path.
+fn three_wheeler() -> impl Strategy<Value = Ballbot<f64, 3>> {
+    (robot(), proptest::array::uniform3(0.0..360.0f64))
+        .prop_filter_map("a wheel set that spans the plane", |(model, degrees)| {
+            Ballbot::new(model.params().with_wheel_azimuths_deg(degrees)).ok()
+        })
+}
+
+/// Four robots' states and torques for `W` wheels.
+fn lanes_input<const W: usize>() -> impl Strategy<Value = ([[f64; STATES]; LANES], [[f64; W]; LANES])> {
     use proptest::array::uniform;
     (uniform(uniform(entry())), uniform(uniform(entry())))
+}
+
+/// Rows of states and torques for `W` wheels: whole groups of lanes and a rest.
+fn batch_rows<const W: usize>() -> impl Strategy<Value = Vec<([f64; STATES], [f64; W])>> {
+    proptest::collection::vec(
+        (proptest::array::uniform(entry()), proptest::array::uniform(entry())),
+        0..=3 * LANES + 1,
+    )
 }
 
 fn same(a: f64, b: f64) -> bool {
@@ -62,34 +81,96 @@ fn pack<const N: usize>(rows: &[[f64; N]; LANES]) -> [Lanes; N] {
     core::array::from_fn(|j| Lanes(core::array::from_fn(|k| rows[k][j])))
 }
 
+/// Each lane of the model in [`Lanes`] gives the bits of the `f64` model:
+/// the derivative and `steps` RK4 steps of `dt`.
+fn each_lane_is_f64<const W: usize>(
+    model: &Ballbot<f64, W>,
+    x: &[[f64; STATES]; LANES],
+    tau: &[[f64; W]; LANES],
+    dt: f64,
+    steps: usize,
+) -> Result<(), TestCaseError> {
+    let lanes = model.lanes().expect("the ballbot has a lanes form");
+    let (xl, tl) = (pack(x), pack(tau));
+    let x_dot = lanes.derivative(Lanes::lit(0.0), &xl, &tl);
+    let mut stepped = xl;
+    for _ in 0..steps {
+        stepped = rk4_step(&lanes, Lanes::lit(0.0), &stepped, &tl, Lanes::lit(dt));
+    }
+    for k in 0..LANES {
+        let want = model.derivative(0.0, &x[k], &tau[k]);
+        let got = lane(&x_dot, k);
+        prop_assert!(got.iter().zip(&want).all(|(a, b)| same(*a, *b)), "lane {}: {:?} vs {:?}", k, got, want);
+        let mut alone = x[k];
+        for _ in 0..steps {
+            alone = rk4_step(model, 0.0, &alone, &tau[k], dt);
+        }
+        let got = lane(&stepped, k);
+        prop_assert!(
+            got.iter().zip(&alone).all(|(a, b)| same(*a, *b)),
+            "lane {}: {:?} vs {:?}",
+            k,
+            got,
+            alone
+        );
+    }
+    Ok(())
+}
+
+/// `rk4_in_place` gives every row the bits of its own `rk4_step` loop and
+/// reports the rows that end non-finite.
+fn batch_rows_are_single<const W: usize>(
+    model: &Ballbot<f64, W>,
+    rows: &[([f64; STATES], [f64; W])],
+    dt: f64,
+    steps: usize,
+) -> Result<(), TestCaseError> {
+    let mut states: Vec<f64> = rows.iter().flat_map(|(x, _)| *x).collect();
+    let torques: Vec<f64> = rows.iter().flat_map(|(_, t)| *t).collect();
+    let stepped = rk4_in_place::<_, STATES, W>(model, &mut states, &torques, dt, steps, &mut Never).unwrap();
+    let mut want_bad = Vec::new();
+    for (i, (x, tau)) in rows.iter().enumerate() {
+        let mut alone = *x;
+        for _ in 0..steps {
+            alone = rk4_step(model, 0.0, &alone, tau, dt);
+        }
+        let got = &states[i * STATES..(i + 1) * STATES];
+        prop_assert!(
+            got.iter().zip(&alone).all(|(a, b)| same(*a, *b)),
+            "row {}: {:?} vs {:?}",
+            i,
+            got,
+            alone
+        );
+        if !alone.iter().all(|v| v.is_finite()) {
+            want_bad.push(i);
+        }
+    }
+    prop_assert_eq!(stepped, Stepped::All { non_finite: want_bad });
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(config(200))]
 
     #[test]
     fn each_lane_is_the_f64_evaluation(
         model in robot(),
-        (x, tau) in lanes_input(),
+        (x, tau) in lanes_input::<INPUTS>(),
         dt in 1e-4..1e-2,
         steps in 1usize..4,
     ) {
-        let lanes = model.lanes().expect("the ballbot has a lanes form");
-        let (xl, tl) = (pack(&x), pack(&tau));
-        let x_dot = lanes.derivative(Lanes::lit(0.0), &xl, &tl);
-        let mut stepped = xl;
-        for _ in 0..steps {
-            stepped = rk4_step(&lanes, Lanes::lit(0.0), &stepped, &tl, Lanes::lit(dt));
-        }
-        for k in 0..LANES {
-            let want = model.derivative(0.0, &x[k], &tau[k]);
-            let got = lane(&x_dot, k);
-            prop_assert!(got.iter().zip(&want).all(|(a, b)| same(*a, *b)), "lane {}: {:?} vs {:?}", k, got, want);
-            let mut alone = x[k];
-            for _ in 0..steps {
-                alone = rk4_step(&model, 0.0, &alone, &tau[k], dt);
-            }
-            let got = lane(&stepped, k);
-            prop_assert!(got.iter().zip(&alone).all(|(a, b)| same(*a, *b)), "lane {}: {:?} vs {:?}", k, got, alone);
-        }
+        each_lane_is_f64(&model, &x, &tau, dt, steps)?;
+    }
+
+    #[test]
+    fn each_lane_is_the_f64_evaluation_on_three_wheels(
+        model in three_wheeler(),
+        (x, tau) in lanes_input::<3>(),
+        dt in 1e-4..1e-2,
+        steps in 1usize..4,
+    ) {
+        each_lane_is_f64(&model, &x, &tau, dt, steps)?;
     }
 }
 
@@ -99,28 +180,20 @@ proptest! {
     #[test]
     fn batch_rows_are_single_steps(
         model in robot(),
-        rows in proptest::collection::vec(
-            (proptest::array::uniform(entry()), proptest::array::uniform(entry())),
-            0..=3 * LANES + 1,
-        ),
+        rows in batch_rows::<INPUTS>(),
         dt in 1e-4..1e-2,
         steps in 1usize..4,
     ) {
-        let mut states: Vec<f64> = rows.iter().flat_map(|(x, _): &([f64; STATES], [f64; INPUTS])| *x).collect();
-        let torques: Vec<f64> = rows.iter().flat_map(|(_, t)| *t).collect();
-        let stepped = rk4_in_place::<_, STATES, INPUTS>(&model, &mut states, &torques, dt, steps, &mut Never).unwrap();
-        let mut want_bad = Vec::new();
-        for (i, (x, tau)) in rows.iter().enumerate() {
-            let mut alone = *x;
-            for _ in 0..steps {
-                alone = rk4_step(&model, 0.0, &alone, tau, dt);
-            }
-            let got = &states[i * STATES..(i + 1) * STATES];
-            prop_assert!(got.iter().zip(&alone).all(|(a, b)| same(*a, *b)), "row {}: {:?} vs {:?}", i, got, alone);
-            if !alone.iter().all(|v| v.is_finite()) {
-                want_bad.push(i);
-            }
-        }
-        prop_assert_eq!(stepped, Stepped::All { non_finite: want_bad });
+        batch_rows_are_single(&model, &rows, dt, steps)?;
+    }
+
+    #[test]
+    fn batch_rows_are_single_steps_on_three_wheels(
+        model in three_wheeler(),
+        rows in batch_rows::<3>(),
+        dt in 1e-4..1e-2,
+        steps in 1usize..4,
+    ) {
+        batch_rows_are_single(&model, &rows, dt, steps)?;
     }
 }
