@@ -97,8 +97,7 @@ pub enum BuildError {
 impl BuildError {
     /// The `ValueError` of a robot whose wheel set was given as
     /// `wheel_azimuths_deg = degrees`.
-    pub fn to_py(&self, degrees: impl FnOnce() -> Vec<f64>) -> PyErr {
-        let degrees = degrees();
+    pub fn to_py(&self, degrees: &[f64]) -> PyErr {
         PyValueError::new_err(match self {
             Self::WheelCount(n) => format!(
                 "wheel_azimuths_deg = {degrees:?} has {n} entries; a ballbot has {MIN_WHEELS} to {MAX_WHEELS} \
@@ -137,7 +136,7 @@ pub fn degrees_arg(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
 /// `ValueError` naming what is wrong.
 pub fn build_deg(scalars: &[f64; PARAM_LEN], degrees: &[f64]) -> PyResult<Box<dyn Robot>> {
     let radians: Vec<f64> = degrees.iter().map(|d| d.to_radians()).collect();
-    build(scalars, &radians).map_err(|e| e.to_py(|| degrees.to_vec()))
+    build(scalars, &radians).map_err(|e| e.to_py(degrees))
 }
 
 crate::model_class! {
@@ -283,7 +282,7 @@ crate::model_class! {
             let scalars = core::array::from_fn(|i| v[i]);
             let robot = match degrees {
                 Some(degrees) => build_deg(&scalars, &degrees)?,
-                None => build(&scalars, &robot.azimuths).map_err(|e| e.to_py(|| robot.azimuths_deg()))?,
+                None => build(&scalars, &robot.azimuths).map_err(|e| e.to_py(&robot.azimuths_deg()))?,
             };
             Ok(Self { robot })
         }
@@ -343,7 +342,7 @@ crate::model_class! {
             let defaults = defaults().to_array().to_vec();
             let v = from_kwargs("Ballbot", &BallbotParams::<f64>::NAMES, defaults, Some(params))?;
             let robot = build(&core::array::from_fn(|i| v[i]), &wheel_azimuths)
-                .map_err(|e| e.to_py(|| wheel_azimuths.iter().map(|r| r.to_degrees()).collect()))?;
+                .map_err(|e| e.to_py(&wheel_azimuths.iter().map(|r| r.to_degrees()).collect::<Vec<_>>()))?;
             Ok(Self { robot })
         }
 
@@ -393,9 +392,7 @@ impl PyBallbot {
     /// order) on the wheel set `wheel_azimuths_deg` (default the thesis's).
     fn build(wheel_azimuths_deg: Option<&Bound<'_, PyAny>>, scalars: [f64; PARAM_LEN]) -> PyResult<Self> {
         let robot = match wheel_azimuths_deg {
-            None => {
-                build(&scalars, &defaults().wheel_azimuths).map_err(|e| e.to_py(|| THESIS_DEG.to_vec()))?
-            }
+            None => build(&scalars, &defaults().wheel_azimuths).map_err(|e| e.to_py(&THESIS_DEG))?,
             Some(degrees) => build_deg(&scalars, &degrees_arg(degrees)?)?,
         };
         Ok(Self { robot })
