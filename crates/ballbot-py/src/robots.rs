@@ -23,10 +23,13 @@ pub fn load(name_or_path: &Path) -> PyResult<Robot> {
         // A shipped robot, or a bare word that is no file: a robot's name
         // (the loader's message lists the shipped ones).
         let named = files::shipped_names().contains(&text) || !text.contains(['/', '\\', '.']);
-        let unreadable = std::fs::File::open(name_or_path)
-            .err()
-            .filter(|io| !(named && io.kind() == std::io::ErrorKind::NotFound));
-        match unreadable.map(|io| io.kind()) {
+        // Only a regular file is opened: opening a named pipe blocks.
+        let unreadable = match std::fs::metadata(name_or_path) {
+            Err(io) => Some(io.kind()),
+            Ok(meta) if meta.is_file() => std::fs::File::open(name_or_path).err().map(|io| io.kind()),
+            Ok(_) => None,
+        };
+        match unreadable.filter(|kind| !(named && *kind == std::io::ErrorKind::NotFound)) {
             Some(std::io::ErrorKind::NotFound) => PyFileNotFoundError::new_err(message),
             Some(std::io::ErrorKind::PermissionDenied) => PyPermissionError::new_err(message),
             Some(_) => PyOSError::new_err(message),

@@ -8,8 +8,11 @@ No robot name is typed here: the robots come from ``ballbot.robots()``."""
 from __future__ import annotations
 
 import math
+import os
 import pickle
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -108,6 +111,25 @@ def test_missing_robots_say_what_exists(tmp_path: Path) -> None:
         ballbot.Ballbot.from_robot(bad)
     with pytest.raises(TypeError):
         ballbot.Ballbot.from_robot(3)  # type: ignore[arg-type]
+
+
+def test_a_fifo_is_refused_without_blocking(tmp_path: Path) -> None:
+    """Opening a named pipe with no writer blocks: the path must be refused
+    from its metadata. Run in a child process, so a hang fails the test
+    (after a generous timeout) instead of stopping the suite."""
+    fifo = tmp_path / "robot.toml"
+    os.mkfifo(fifo)
+    code = (
+        "import sys, ballbot\n"
+        "for load in (ballbot.Ballbot.from_robot, ballbot.robot):\n"
+        "    try:\n"
+        "        load(sys.argv[1])\n"
+        "    except ValueError as e:\n"
+        "        print(e)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(fifo)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count("not a regular file") == 2, done.stdout
 
 
 def test_a_robot_file_by_path(tmp_path: Path) -> None:
