@@ -98,22 +98,34 @@ impl BuildError {
     /// The `ValueError` of a robot whose wheel set was given as
     /// `wheel_azimuths_deg = degrees`.
     pub fn to_py(&self, degrees: &[f64]) -> PyErr {
+        let shown = shown(degrees);
         PyValueError::new_err(match self {
             Self::WheelCount(n) => format!(
-                "wheel_azimuths_deg = {degrees:?} has {n} entries; a ballbot has {MIN_WHEELS} to {MAX_WHEELS} \
+                "wheel_azimuths_deg = {shown} has {n} entries; a ballbot has {MIN_WHEELS} to {MAX_WHEELS} \
                  wheels, one azimuth each"
             ),
             Self::Param(e) if e.field == "wheel_azimuths" => match e.wheel {
                 Some(i) => format!(
-                    "invalid wheel_azimuths_deg = {degrees:?}: wheel {i} ({} deg) {}",
+                    "invalid wheel_azimuths_deg = {shown}: wheel {i} ({} deg) {}",
                     Num(degrees.get(i - 1).copied().unwrap_or_else(|| e.value.to_degrees())),
                     e.reason
                 ),
-                None => format!("invalid wheel_azimuths_deg = {degrees:?}: {e}"),
+                None => format!("invalid wheel_azimuths_deg = {shown}: {e}"),
             },
             Self::Param(e) => e.to_string(),
         })
     }
+}
+
+/// A wheel set (deg) for a message: every entry of a set of up to one more
+/// than [`MAX_WHEELS`], the first ones of a longer one.
+fn shown(degrees: &[f64]) -> String {
+    let most = MAX_WHEELS + 1;
+    if degrees.len() <= most {
+        return format!("{degrees:?}");
+    }
+    let first: Vec<String> = degrees[..most].iter().map(|d| format!("{d:?}")).collect();
+    format!("[{}, ...]", first.join(", "))
 }
 
 /// The core ballbot with the scalar parameters `scalars` (in
@@ -125,11 +137,18 @@ pub fn build(scalars: &[f64; PARAM_LEN], azimuths: &[f64]) -> Result<Box<dyn Rob
     }, else Err(BuildError::WheelCount(azimuths.len())))
 }
 
-/// A wheel set given in degrees: a 1-D array-like of real numbers.
+/// A wheel set given in degrees: a 1-D array-like of real numbers, at
+/// most [`MAX_WHEELS`] of them (a longer one is refused before it is copied).
 pub fn degrees_arg(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let a = real_array(value, "wheel_azimuths_deg")?;
     check_shape("wheel_azimuths_deg", a.shape(), &[None])?;
-    Ok(a.as_array().iter().copied().collect())
+    let view = a.as_array();
+    if view.len() > MAX_WHEELS {
+        // One more than a message shows, so that it ends in "...".
+        let first: Vec<f64> = view.iter().take(MAX_WHEELS + 2).copied().collect();
+        return Err(BuildError::WheelCount(view.len()).to_py(&first));
+    }
+    Ok(view.iter().copied().collect())
 }
 
 /// The robot of `scalars` and the wheel set `degrees`, or the

@@ -368,6 +368,10 @@ def test_hostile_wheel_sets() -> None:
     assert "wheel 3 (120 deg) is the azimuth of an earlier wheel" in _error([0.0, 120.0, 120.0])
     assert "wheel 2 (NaN deg) must be finite" in _error([0.0, math.nan, 240.0])
     assert "must span the plane" in _error([0.0, 180.0, 0.01, 180.01])
+    # A huge set is refused with a short message.
+    with pytest.raises(ValueError, match=re.escape("has 1000000 entries; a ballbot has 3 to 6 wheels")) as raised:
+        ballbot.Ballbot(wheel_azimuths_deg=np.arange(10**6, dtype=np.float64))
+    assert len(str(raised.value)) < 200 and "[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, ...]" in str(raised.value)
     with pytest.raises(ValueError, match=re.escape("wheel_azimuths_deg must have shape (n,), got (1, 3)")):
         ballbot.Ballbot(wheel_azimuths_deg=[[0.0, 120.0, 240.0]])
     for junk in ("0 120 240", [0.0, "x", 240.0], 1j, [1j, 2j, 3j]):
