@@ -22,7 +22,7 @@ use crate::lanes::Lanes;
 use crate::model::{Methods, Model, ModelClass};
 use crate::params::{as_dict, from_kwargs};
 
-/// The spec's parameters, the constructor's defaults.
+/// The default robot of `docs/model.md`, the constructor's defaults.
 fn defaults() -> BallbotParams<f64> {
     BallbotParams::default()
 }
@@ -173,7 +173,7 @@ crate::model_class! {
     /// (m/s, rad/s). Input ``tau`` ``(INPUT_SIZE,)``: the wheel torques (N
     /// m), one per wheel in the order of the azimuths.
     ///
-    /// Keyword parameters, SI units, defaulting to the spec's robot:
+    /// Keyword parameters, SI units, defaulting to the robot of docs/model.md:
     ///
     // BEGIN generated parameter list (codegen: ballbot_codegen/params.py)
     /// - ``ball_radius`` = 0.25 m (> 0): Ball radius ``r_b``
