@@ -185,6 +185,10 @@ same for every wheel count); the wheel set is [`Self::wheel_azimuths`].""",
         "the wheel set: at least 3 wheels at distinct azimuths that span the plane",
     ),
     py_class="Ballbot",
+    # The wheel set (deg), one azimuth per wheel; None: the thesis's four.
+    py_keywords=(
+        Keyword("wheel_azimuths_deg", "Option<&Bound<'_, PyAny>>", "None", "npt.ArrayLike | None", "None"),
+    ),
 )
 
 # --- The thesis's model ---------------------------------------------------

@@ -9,7 +9,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
-use crate::model::Model;
+use crate::model::{Methods, Model, ModelClass};
 use crate::params::as_dict;
 
 /// `(f, g)` of the affine form as numpy arrays.
@@ -54,7 +54,7 @@ crate::model_class! {
     // END generated parameter list
     ///
     /// An unphysical value raises ``ValueError`` naming it.
-    PyCart(Cart<f64>, STATES, INPUTS, "Cart") {
+    PyCart(model: Cart<f64>, "Cart") {
         // BEGIN generated constructor (codegen: ballbot_codegen/params.py)
         #[new]
         #[pyo3(signature = (
@@ -186,3 +186,11 @@ impl Model<STATES, INPUTS> for Cart<f64> {
         None
     }
 }
+
+impl ModelClass for PyCart {
+    fn methods(&self) -> &dyn Methods {
+        &self.model
+    }
+}
+
+crate::impl_methods!(impl<> for Cart<f64>, STATES, INPUTS);

@@ -9,7 +9,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
-use crate::model::Model;
+use crate::model::{Methods, Model, ModelClass};
 use crate::params::as_dict;
 
 crate::model_class! {
@@ -48,7 +48,7 @@ crate::model_class! {
     // END generated parameter list
     ///
     /// An unphysical value raises ``ValueError`` naming it.
-    PyThesisBallbot(ThesisBallbot<f64>, STATES, INPUTS, "ThesisBallbot") {
+    PyThesisBallbot(model: ThesisBallbot<f64>, "ThesisBallbot") {
         // BEGIN generated constructor (codegen: ballbot_codegen/params.py)
         #[new]
         #[pyo3(signature = (
@@ -163,3 +163,11 @@ impl Model<STATES, INPUTS> for ThesisBallbot<f64> {
         None
     }
 }
+
+impl ModelClass for PyThesisBallbot {
+    fn methods(&self) -> &dyn Methods {
+        &self.model
+    }
+}
+
+crate::impl_methods!(impl<> for ThesisBallbot<f64>, STATES, INPUTS);
