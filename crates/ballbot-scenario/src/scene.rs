@@ -11,6 +11,7 @@
 use ballbot_core::models::ballbot::{q, rate, INPUTS, STATES, THESIS_AZIMUTHS_DEG};
 use ballbot_core::models::cart::{self, Cart, CartParams};
 use ballbot_core::{Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
+use nalgebra::{Unit, UnitQuaternion, Vector3};
 use serde_json::{json, Value};
 
 /// The 3-D view of a model with `N` states.
@@ -27,35 +28,19 @@ pub trait Scene<const N: usize> {
     fn update(&self, t: f64) -> Value;
 }
 
-/// A unit quaternion `(x, y, z, w)`.
-pub type Quat = [f64; 4];
-
-const IDENTITY: Quat = [0.0, 0.0, 0.0, 1.0];
-
-/// `a * b` (apply `b`, then `a`).
-pub fn quat_mul(a: &Quat, b: &Quat) -> Quat {
-    let [ax, ay, az, aw] = *a;
-    let [bx, by, bz, bw] = *b;
-    [
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    ]
-}
+/// A rotation, as the unit quaternion Foxglove's messages hold.
+pub type Quat = UnitQuaternion<f64>;
 
 /// The rotation by `angle` (rad) about the unit `axis`.
-pub fn axis_angle(axis: [f64; 3], angle: f64) -> Quat {
-    let (s, c) = (angle / 2.0).sin_cos();
-    [axis[0] * s, axis[1] * s, axis[2] * s, c]
+fn about(axis: [f64; 3], angle: f64) -> Quat {
+    Quat::from_axis_angle(&Unit::new_unchecked(Vector3::from(axis)), angle)
 }
 
 /// The body orientation `R = Rx(psi_x) Ry(psi_y) Rz(psi_z)`.
 pub fn body_orientation(x: &[f64; STATES]) -> Quat {
-    let qx = axis_angle([1.0, 0.0, 0.0], x[q::PSI_X]);
-    let qy = axis_angle([0.0, 1.0, 0.0], x[q::PSI_Y]);
-    let qz = axis_angle([0.0, 0.0, 1.0], x[q::PSI_Z]);
-    quat_mul(&quat_mul(&qx, &qy), &qz)
+    Quat::from_axis_angle(&Vector3::x_axis(), x[q::PSI_X])
+        * Quat::from_axis_angle(&Vector3::y_axis(), x[q::PSI_Y])
+        * Quat::from_axis_angle(&Vector3::z_axis(), x[q::PSI_Z])
 }
 
 /// Wheel centre `c_i` and axle `a_i` of wheel `i` (from 0) in the body frame.
@@ -66,23 +51,23 @@ fn wheel_geometry<const W: usize>(g: &BallbotGeometry<W>, i: usize) -> ([f64; 3]
     ([d * s * cb, d * s * sb, d * c], [c * cb, c * sb, -s])
 }
 
-/// The rotation taking `e_z` to the unit vector `a`.
+/// The rotation taking `e_z` to the unit vector `a`: about `e_z x a`, by
+/// `acos(a_z)`.
 fn z_to(a: [f64; 3]) -> Quat {
-    // e_z x a = (-a_y, a_x, 0); the angle between them is acos(a_z).
-    let n = (a[0] * a[0] + a[1] * a[1]).sqrt();
+    let (axis, n) = Unit::new_and_get(Vector3::new(-a[1], a[0], 0.0));
     if n < 1e-12 {
-        return if a[2] > 0.0 { IDENTITY } else { axis_angle([1.0, 0.0, 0.0], core::f64::consts::PI) };
+        return if a[2] > 0.0 { Quat::identity() } else { about([1.0, 0.0, 0.0], core::f64::consts::PI) };
     }
-    axis_angle([-a[1] / n, a[0] / n, 0.0], a[2].clamp(-1.0, 1.0).acos())
+    Quat::from_axis_angle(&axis, a[2].clamp(-1.0, 1.0).acos())
 }
 
 /// Rotation by the world angular velocity `w` (rad/s) over `dt` (s).
-fn turn(w: [f64; 3], dt: f64) -> Quat {
-    let rate = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+pub fn turn(w: [f64; 3], dt: f64) -> Quat {
+    let (axis, rate) = Unit::new_and_get(Vector3::from(w));
     if rate == 0.0 {
-        return IDENTITY;
+        return Quat::identity();
     }
-    axis_angle([w[0] / rate, w[1] / rate, w[2] / rate], rate * dt)
+    Quat::from_axis_angle(&axis, rate * dt)
 }
 
 /// What the scene draws of a ballbot (m, rad): the body as a cylinder,
@@ -184,7 +169,7 @@ pub fn stamp(t: f64) -> Value {
 fn pose(position: [f64; 3], q: Quat) -> Value {
     json!({
         "position": { "x": position[0], "y": position[1], "z": position[2] },
-        "orientation": { "x": q[0], "y": q[1], "z": q[2], "w": q[3] },
+        "orientation": { "x": q.i, "y": q.j, "z": q.k, "w": q.w },
     })
 }
 
@@ -198,7 +183,7 @@ fn transform(t: f64, parent: &str, child: &str, translation: [f64; 3], q: Quat) 
         "parent_frame_id": parent,
         "child_frame_id": child,
         "translation": { "x": translation[0], "y": translation[1], "z": translation[2] },
-        "rotation": { "x": q[0], "y": q[1], "z": q[2], "w": q[3] },
+        "rotation": { "x": q.i, "y": q.j, "z": q.k, "w": q.w },
     })
 }
 
@@ -240,7 +225,7 @@ fn integrate_angles<const K: usize>(angles: &mut [f64; K], r0: &[f64; K], r1: &[
 impl<'a, const W: usize> BallbotScene<'a, W> {
     /// At rest: ball and wheels unturned.
     pub fn new(model: &'a dyn BallbotKinematics<W>, geometry: BallbotGeometry<W>) -> Self {
-        Self { model, geometry, ball: IDENTITY, wheel_angles: [0.0; W] }
+        Self { model, geometry, ball: Quat::identity(), wheel_angles: [0.0; W] }
     }
 }
 
@@ -248,7 +233,7 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
     fn advance(&mut self, x0: &[f64; STATES], x1: &[f64; STATES], dt: f64) {
         let (w0, w1) = (self.model.ball_angular_velocity(x0), self.model.ball_angular_velocity(x1));
         let w = core::array::from_fn(|i| 0.5 * (w0[i] + w1[i]));
-        self.ball = quat_mul(&turn(w, dt), &self.ball);
+        self.ball = turn(w, dt) * self.ball;
         integrate_angles(
             &mut self.wheel_angles,
             &self.model.wheel_speeds(x0),
@@ -258,7 +243,7 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
     }
 
     fn is_finite(&self) -> bool {
-        self.ball.iter().chain(&self.wheel_angles).all(|v| v.is_finite())
+        self.ball.coords.iter().chain(&self.wheel_angles).all(|v| v.is_finite())
     }
 
     fn transforms(&self, t: f64, x: &[f64; STATES]) -> Vec<Value> {
@@ -269,8 +254,8 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
         ];
         for i in 0..W {
             let (c, a) = wheel_geometry(&self.geometry, i);
-            let spin = axis_angle([0.0, 0.0, 1.0], self.wheel_angles[i]);
-            out.push(transform(t, "body", &format!("wheel_{}", i + 1), c, quat_mul(&z_to(a), &spin)));
+            let spin = about([0.0, 0.0, 1.0], self.wheel_angles[i]);
+            out.push(transform(t, "body", &format!("wheel_{}", i + 1), c, z_to(a) * spin));
         }
         out
     }
@@ -287,8 +272,8 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
                 "ball",
                 "ball",
                 vec![
-                    json!({ "pose": pose([0.0; 3], IDENTITY), "size": { "x": d_ball, "y": d_ball, "z": d_ball }, "color": color(0.85, 0.35, 0.2, 1.0) }),
-                    json!({ "pose": pose([0.0, 0.0, p.ball_radius], IDENTITY), "size": { "x": 0.2 * d_ball, "y": 0.2 * d_ball, "z": 0.2 * d_ball }, "color": color(1.0, 1.0, 1.0, 1.0) }),
+                    json!({ "pose": pose([0.0; 3], Quat::identity()), "size": { "x": d_ball, "y": d_ball, "z": d_ball }, "color": color(0.85, 0.35, 0.2, 1.0) }),
+                    json!({ "pose": pose([0.0, 0.0, p.ball_radius], Quat::identity()), "size": { "x": 0.2 * d_ball, "y": 0.2 * d_ball, "z": 0.2 * d_ball }, "color": color(1.0, 1.0, 1.0, 1.0) }),
                 ],
                 vec![],
                 vec![],
@@ -299,7 +284,7 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
                 "body",
                 vec![],
                 vec![json!({
-                    "pose": pose([0.0, 0.0, p.body_com_height], IDENTITY),
+                    "pose": pose([0.0, 0.0, p.body_com_height], Quat::identity()),
                     "size": { "x": 2.0 * p.body_radius, "y": 2.0 * p.body_radius, "z": p.body_length },
                     "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.3, 0.45, 0.8, 0.8),
                 })],
@@ -314,12 +299,12 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
                 &frame,
                 vec![],
                 vec![json!({
-                    "pose": pose([0.0; 3], IDENTITY),
+                    "pose": pose([0.0; 3], Quat::identity()),
                     "size": { "x": d_wheel, "y": d_wheel, "z": p.wheel_width },
                     "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.2, 0.2, 1.0),
                 })],
                 vec![json!({
-                    "pose": pose([0.25 * d_wheel, 0.0, 0.0], IDENTITY),
+                    "pose": pose([0.25 * d_wheel, 0.0, 0.0], Quat::identity()),
                     "size": { "x": 0.5 * d_wheel, "y": 0.1 * d_wheel, "z": 1.05 * p.wheel_width },
                     "color": color(0.9, 0.8, 0.1, 1.0),
                 })],
@@ -337,7 +322,7 @@ fn floor(t: f64) -> Value {
         vec![],
         vec![],
         vec![
-            json!({ "pose": pose([0.0, 0.0, -0.005], IDENTITY), "size": { "x": 10.0, "y": 10.0, "z": 0.01 }, "color": color(0.55, 0.6, 0.55, 1.0) }),
+            json!({ "pose": pose([0.0, 0.0, -0.005], Quat::identity()), "size": { "x": 10.0, "y": 10.0, "z": 0.01 }, "color": color(0.55, 0.6, 0.55, 1.0) }),
         ],
     )
 }
@@ -373,18 +358,18 @@ impl Scene<{ cart::STATES }> for CartScene<'_> {
 
     fn transforms(&self, t: f64, x: &[f64; cart::STATES]) -> Vec<Value> {
         let p = &self.params;
-        let heading = axis_angle([0.0, 0.0, 1.0], x[0]);
+        let heading = about([0.0, 0.0, 1.0], x[0]);
         let mut out = vec![transform(t, "world", "cart", [x[1], x[2], p.wheel_radius], heading)];
         // Wheel frames: z along the axle (+y of the cart), spinning forward.
-        let axle = axis_angle([1.0, 0.0, 0.0], -core::f64::consts::FRAC_PI_2);
+        let axle = about([1.0, 0.0, 0.0], -core::f64::consts::FRAC_PI_2);
         for (i, side) in [-1.0, 1.0].into_iter().enumerate() {
-            let spin = axis_angle([0.0, 0.0, 1.0], self.wheel_angles[i]);
+            let spin = about([0.0, 0.0, 1.0], self.wheel_angles[i]);
             out.push(transform(
                 t,
                 "cart",
                 &format!("wheel_{}", i + 1),
                 [0.0, side * p.half_track, 0.0],
-                quat_mul(&axle, &spin),
+                axle * spin,
             ));
         }
         out
@@ -401,11 +386,11 @@ impl Scene<{ cart::STATES }> for CartScene<'_> {
                 "cart",
                 "cart",
                 vec![
-                    json!({ "pose": pose([p.com_x, p.com_y, 0.6 * r], IDENTITY), "size": { "x": 0.4 * r, "y": 0.4 * r, "z": 0.4 * r }, "color": color(1.0, 1.0, 1.0, 1.0) }),
+                    json!({ "pose": pose([p.com_x, p.com_y, 0.6 * r], Quat::identity()), "size": { "x": 0.4 * r, "y": 0.4 * r, "z": 0.4 * r }, "color": color(1.0, 1.0, 1.0, 1.0) }),
                 ],
                 vec![],
                 vec![
-                    json!({ "pose": pose([0.0, 0.0, 0.2 * r], IDENTITY), "size": { "x": 4.0 * r, "y": 1.6 * l, "z": 0.6 * r }, "color": color(0.3, 0.45, 0.8, 0.8) }),
+                    json!({ "pose": pose([0.0, 0.0, 0.2 * r], Quat::identity()), "size": { "x": 4.0 * r, "y": 1.6 * l, "z": 0.6 * r }, "color": color(0.3, 0.45, 0.8, 0.8) }),
                 ],
             ),
         ];
@@ -417,10 +402,10 @@ impl Scene<{ cart::STATES }> for CartScene<'_> {
                 &frame,
                 vec![],
                 vec![json!({
-                    "pose": pose([0.0; 3], IDENTITY), "size": { "x": 2.0 * r, "y": 2.0 * r, "z": 0.3 * l },
+                    "pose": pose([0.0; 3], Quat::identity()), "size": { "x": 2.0 * r, "y": 2.0 * r, "z": 0.3 * l },
                     "bottom_scale": 1.0, "top_scale": 1.0, "color": color(0.2, 0.2, 0.2, 1.0),
                 })],
-                vec![json!({ "pose": pose([0.5 * r, 0.0, 0.0], IDENTITY), "size": { "x": r, "y": 0.2 * r, "z": 0.32 * l }, "color": color(0.9, 0.8, 0.1, 1.0) })],
+                vec![json!({ "pose": pose([0.5 * r, 0.0, 0.0], Quat::identity()), "size": { "x": r, "y": 0.2 * r, "z": 0.32 * l }, "color": color(0.9, 0.8, 0.1, 1.0) })],
             ));
         }
         json!({ "deletions": [], "entities": entities })
@@ -432,8 +417,7 @@ mod tests {
     use super::*;
 
     fn rotate(q: &Quat, v: [f64; 3]) -> [f64; 3] {
-        let p = quat_mul(&quat_mul(q, &[v[0], v[1], v[2], 0.0]), &[-q[0], -q[1], -q[2], q[3]]);
-        [p[0], p[1], p[2]]
+        (q * Vector3::from(v)).into()
     }
 
     #[test]

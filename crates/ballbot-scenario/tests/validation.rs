@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use ballbot_core::models::ballbot::{INPUTS, STATES};
 use ballbot_core::{Ballbot, BallbotParams, BallbotState};
-use ballbot_scenario::scene::{axis_angle, quat_mul, Quat};
+use ballbot_scenario::scene::{turn, Quat};
 use ballbot_scenario::spec::TILT_HEADING;
 use ballbot_scenario::{run, RunOptions, RunOutcome, Scenario, ScenarioError};
 use serde_json::Value;
@@ -188,15 +188,12 @@ fn a_run_whose_numbers_overflow_stops_as_diverged_and_logs_only_finite_samples()
 /// The ball's orientation from the logged states alone: rotations by the
 /// mean of consecutive angular velocities over each period.
 fn ball_orientations(model: &Ballbot<f64>, states: &[[f64; STATES]], dt: f64) -> Vec<Quat> {
-    let mut q = [0.0, 0.0, 0.0, 1.0];
+    let mut q = Quat::identity();
     let mut out = vec![q];
     for w in states.windows(2) {
         let (a, b) = (model.ball_angular_velocity(&w[0]), model.ball_angular_velocity(&w[1]));
         let mean: [f64; 3] = core::array::from_fn(|i| 0.5 * (a[i] + b[i]));
-        let rate = mean.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if rate > 0.0 {
-            q = quat_mul(&axis_angle(mean.map(|v| v / rate), rate * dt), &q);
-        }
+        q = turn(mean, dt) * q;
         out.push(q);
     }
     out
@@ -225,7 +222,7 @@ fn transforms_are_logged_at_the_time_of_their_state() {
     let model = Ballbot::new(BallbotParams::default()).unwrap();
     let x: Vec<[f64; STATES]> = states.iter().map(|(_, x)| *x).collect();
     let expected = ball_orientations(&model, &x, dt);
-    let balls: Vec<(u64, Quat)> = msgs
+    let balls: Vec<(u64, [f64; 4])> = msgs
         .iter()
         .filter(|(topic, _, v)| topic == "/tf" && v["child_frame_id"] == "ball")
         .map(|(_, ns, v)| (*ns, ["x", "y", "z", "w"].map(|k| number(&v["rotation"][k]))))
@@ -234,7 +231,7 @@ fn transforms_are_logged_at_the_time_of_their_state() {
     let mut compared = 0;
     for (ns, q) in &balls {
         let k = states.iter().position(|(t, _)| t == ns).expect("a transform without a state");
-        let dot: f64 = q.iter().zip(&expected[k]).map(|(a, b)| a * b).sum();
+        let dot: f64 = q.iter().zip(expected[k].coords.iter()).map(|(a, b)| a * b).sum();
         assert!(1.0 - dot.abs() < 1e-12, "t = {ns} ns: logged {q:?}, from the states {:?}", expected[k]);
         compared += 1;
     }
