@@ -313,7 +313,10 @@ fn run_command(args: RunArgs) -> ExitCode {
         Err(e) => return fail(run_error_code(&e), e),
     };
     if args.json {
-        outln!("{}", summary_json(&scenario, &summary));
+        match serde_json::to_string(&summary) {
+            Ok(json) => outln!("{json}"),
+            Err(e) => return fail(exit::IO, format!("cannot write the summary as JSON: {e}")),
+        }
     } else {
         print_summary(&scenario, &summary, started.elapsed());
     }
@@ -325,31 +328,21 @@ fn run_command(args: RunArgs) -> ExitCode {
     }
 }
 
-fn summary_json(scenario: &Scenario, s: &RunSummary) -> serde_json::Value {
-    serde_json::json!({
-        "scenario": scenario.name,
-        "outcome": s.outcome.name(),
-        "detail": s.detail,
-        "t_end": s.t_end,
-        "settling_time": s.settling_time,
-        "peak_tilt_deg": s.peak_tilt_deg,
-        "peak_torque": s.peak_torque,
-        "final_position": s.final_position,
-        "final_state": s.final_state,
-        "samples": s.samples,
-        "log": s.log.as_ref().map(|(p, _)| p.display().to_string()),
-        "log_bytes": s.log.as_ref().map(|(_, n)| n),
-    })
-}
-
 fn print_summary(scenario: &Scenario, s: &RunSummary, wall: Duration) {
     outln!("scenario      {}: {}", scenario.name, scenario.description);
     outln!("outcome       {} ({:.3} s simulated in {:.2} s)", s.detail, s.t_end, wall.as_secs_f64());
-    match s.settling_time {
-        Some(t) => outln!("settling time {t:.3} s (body angles within 1e-3 rad of their targets after it)"),
-        None => outln!("settling time not settled (body angles not held within 1e-3 rad of their targets)"),
+    // A model without body angles (the cart) has no tilt to settle.
+    if let Some(peak_tilt) = s.peak_tilt_deg {
+        match s.settling_time {
+            Some(t) => {
+                outln!("settling time {t:.3} s (body angles within 1e-3 rad of their targets after it)")
+            }
+            None => {
+                outln!("settling time not settled (body angles not held within 1e-3 rad of their targets)")
+            }
+        }
+        outln!("peak tilt     {peak_tilt:.2} deg");
     }
-    outln!("peak tilt     {:.2} deg", s.peak_tilt_deg);
     outln!("peak torque   {:.3} N m", s.peak_torque);
     outln!("final position x = {:.4} m, y = {:.4} m", s.final_position[0], s.final_position[1]);
     if let Some((path, bytes)) = &s.log {

@@ -18,8 +18,9 @@ use crate::signals::{Signals, POLL};
 ///
 /// Summary keys: ``scenario``, ``outcome`` (``"completed"``, ``"fell"``,
 /// ``"diverged"``), ``detail``, ``t_end`` (s), ``settling_time`` (s or
-/// None), ``peak_tilt_deg``, ``peak_torque`` (N m), ``final_position``
-/// (m), ``final_state``, ``samples``, ``log``, ``log_bytes``. A malformed
+/// None), ``peak_tilt_deg`` (None for the cart, which has no body angles),
+/// ``peak_torque`` (N m), ``final_position`` (m), ``final_state``,
+/// ``samples``, ``log``, ``log_bytes``. A malformed
 /// scenario raises ``ValueError`` naming the file, line and column; so does
 /// a ``log`` path that cannot take a log (a folder, a symbolic link, a FIFO
 /// or device, the scenario itself), refused before anything runs; a log
@@ -80,19 +81,19 @@ pub fn run_scenario<'py>(
     if let Some(e) = raised {
         return Err(e);
     }
-    let d = PyDict::new(py);
-    d.set_item("scenario", &scenario.name)?;
-    d.set_item("outcome", summary.outcome.name())?;
-    d.set_item("detail", &summary.detail)?;
-    d.set_item("t_end", summary.t_end)?;
-    d.set_item("settling_time", summary.settling_time)?;
-    d.set_item("peak_tilt_deg", summary.peak_tilt_deg)?;
-    d.set_item("peak_torque", summary.peak_torque)?;
-    d.set_item("final_position", summary.final_position.to_vec())?;
+    summary_dict(py, &summary)
+}
+
+/// The summary as the dict of `ballbot run --json`, with ``final_state`` as
+/// a numpy array (its non-finite entries kept, where JSON has ``null``).
+fn summary_dict<'py>(
+    py: Python<'py>,
+    summary: &ballbot_scenario::RunSummary,
+) -> PyResult<Bound<'py, PyDict>> {
+    let json = serde_json::to_string(summary)
+        .map_err(|e| PyRuntimeError::new_err(format!("cannot convert the run's summary: {e}")))?;
+    let d = py.import("json")?.call_method1("loads", (json,))?.cast_into::<PyDict>()?;
     d.set_item("final_state", array1(py, &summary.final_state))?;
-    d.set_item("samples", summary.samples)?;
-    d.set_item("log", summary.log.as_ref().map(|(p, _)| p.clone()))?;
-    d.set_item("log_bytes", summary.log.as_ref().map(|(_, n)| *n))?;
     Ok(d)
 }
 

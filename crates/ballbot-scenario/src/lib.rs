@@ -9,14 +9,18 @@
 //! use ballbot_scenario::{run, RunOptions, Scenario};
 //! let scenario = Scenario::from_path("scenarios/lqr.toml".as_ref())?;
 //! let summary = run(&scenario, RunOptions { log: Some("lqr.mcap".as_ref()), ..Default::default() })?;
-//! println!("{}: peak tilt {:.1} deg", summary.outcome.name(), summary.peak_tilt_deg);
+//! if let Some(tilt) = summary.peak_tilt_deg {
+//!     println!("{}: peak tilt {tilt:.1} deg", summary.outcome.name());
+//! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod controller;
 pub mod error;
 pub mod log;
 pub mod model;
 pub mod output;
+pub mod record;
 pub mod robot;
 pub mod run;
 pub mod scene;

@@ -23,8 +23,12 @@ pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + Bod
     fn state_message(&self, t: f64, x: &[f64; N]) -> Value;
     /// The display state for the 3-D scene, at rest.
     fn scene(&self) -> Box<dyn Scene<N> + '_>;
-    /// Whether the robot is settled at `x` (`None`: not a balancing robot).
-    fn settled(&self, x: &[f64; N], heading_target: f64) -> Option<bool>;
+    /// True for a balancing robot: a model with body angles, whose tilt
+    /// and settling a summary reports.
+    fn has_body_angles(&self) -> bool;
+    /// Whether the robot is settled at `x`, holding `heading_target` (rad);
+    /// false for a model without body angles.
+    fn settled(&self, x: &[f64; N], heading_target: f64) -> bool;
     /// The position on the floor `(x, y)` (m).
     fn position(&self, x: &[f64; N]) -> [f64; 2];
     /// Applies an impulse (N s) at the body's centre of mass; `false` if
@@ -104,8 +108,12 @@ impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
         Box::new(BallbotScene::new(self, BallbotGeometry::of(self.params())))
     }
 
-    fn settled(&self, x: &[f64; STATES], heading: f64) -> Option<bool> {
-        Some(balanced(x, heading))
+    fn has_body_angles(&self) -> bool {
+        true
+    }
+
+    fn settled(&self, x: &[f64; STATES], heading: f64) -> bool {
+        balanced(x, heading)
     }
 
     fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
@@ -145,8 +153,12 @@ impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
         Box::new(BallbotScene::new(self, BallbotGeometry::of_thesis(self.params())))
     }
 
-    fn settled(&self, x: &[f64; STATES], heading: f64) -> Option<bool> {
-        Some(balanced(x, heading))
+    fn has_body_angles(&self) -> bool {
+        true
+    }
+
+    fn settled(&self, x: &[f64; STATES], heading: f64) -> bool {
+        balanced(x, heading)
     }
 
     fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
@@ -178,8 +190,12 @@ impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
         Box::new(CartScene::new(self))
     }
 
-    fn settled(&self, _x: &[f64; cart::STATES], _heading: f64) -> Option<bool> {
-        None
+    fn has_body_angles(&self) -> bool {
+        false
+    }
+
+    fn settled(&self, _x: &[f64; cart::STATES], _heading: f64) -> bool {
+        false
     }
 
     fn position(&self, x: &[f64; cart::STATES]) -> [f64; 2] {

@@ -1,0 +1,84 @@
+//! The scenario's controllers, with what each logs about itself.
+
+use ballbot_core::control::{BallbotPid, Controller, StateFeedback};
+use ballbot_core::models::ballbot::STATES;
+use serde_json::{json, Value};
+
+use crate::error::RunError;
+use crate::spec::ControllerSpec;
+
+/// A controller of the scenario, with what it logs about itself.
+pub trait Logged<const N: usize, const M: usize>: Controller<f64, N, M> {
+    /// Controller internals for the log, at state `x`.
+    fn terms(&self, x: &[f64; N]) -> Value;
+}
+
+/// Open-loop torques, each held from its time on (none before the first).
+struct Schedule<const M: usize>(Vec<(f64, [f64; M])>);
+
+impl<const N: usize, const M: usize> Controller<f64, N, M> for Schedule<M> {
+    fn update(&mut self, t: f64, _dt: f64, _x: &[f64; N]) -> [f64; M] {
+        // The last step that has started; the tolerance absorbs the
+        // rounding of sample times.
+        self.0.iter().rev().find(|(t0, _)| *t0 <= t + 1e-9).map_or([0.0; M], |(_, tau)| *tau)
+    }
+}
+
+impl<const N: usize, const M: usize> Logged<N, M> for Schedule<M> {
+    fn terms(&self, _x: &[f64; N]) -> Value {
+        json!({})
+    }
+}
+
+impl<const W: usize> Logged<STATES, W> for BallbotPid<f64, W> {
+    fn terms(&self, _x: &[f64; STATES]) -> Value {
+        let [tx, ty, h] = self.axis_terms();
+        json!({ "psi_x_pid": tx, "psi_y_pid": ty, "psi_z_pid": h })
+    }
+}
+
+impl<const N: usize, const M: usize> Logged<N, M> for StateFeedback<f64, N, M> {
+    fn terms(&self, x: &[f64; N]) -> Value {
+        let e: Vec<f64> = x.iter().zip(&self.x_ref).map(|(a, b)| a - b).collect();
+        json!({ "state_error": e })
+    }
+}
+
+/// The scenario's open-loop controller for a model with `M` inputs.
+pub fn open_loop<const N: usize, const M: usize>(
+    spec: &ControllerSpec,
+) -> Result<Box<dyn Logged<N, M>>, RunError> {
+    let steps = match spec {
+        ControllerSpec::None => vec![],
+        ControllerSpec::TorqueSchedule(s) => s
+            .iter()
+            .map(|(t, tau)| match <[f64; M]>::try_from(tau.as_slice()) {
+                Ok(tau) => Ok((*t, tau)),
+                Err(_) => {
+                    Err(RunError::Invalid(format!("a schedule step has {} torques: expected {M}", tau.len())))
+                }
+            })
+            .collect::<Result<_, _>>()?,
+        ControllerSpec::Pid(_) | ControllerSpec::Lqr { .. } => {
+            return Err(RunError::Invalid(
+                "pid and lqr balance a ballbot; the cart takes open-loop torques".into(),
+            ))
+        }
+    };
+    Ok(Box::new(Schedule(steps)))
+}
+
+/// The scenario's controller for a ballbot with `W` wheels.
+pub fn ballbot_controller<const W: usize>(
+    spec: &ControllerSpec,
+) -> Result<Box<dyn Logged<STATES, W>>, RunError> {
+    let rows = |n: usize| RunError::Invalid(format!("the controller drives {n} wheels: expected {W}"));
+    match spec {
+        ControllerSpec::Pid(p) => Ok(Box::new(p.build::<W>().ok_or_else(|| rows(p.mixer.len()))?)),
+        ControllerSpec::Lqr { gain, target } => {
+            let gain = <[[f64; STATES]; W]>::try_from(gain.as_slice()).map_err(|_| rows(gain.len()))?;
+            Ok(Box::new(StateFeedback::new(gain).with_reference(*target)))
+        }
+        ControllerSpec::None | ControllerSpec::TorqueSchedule(_) => open_loop(spec),
+    }
+}

@@ -1,0 +1,293 @@
+//! The MCAP log as a recorder: each of its channels consumes the run's
+//! records and writes its own messages.
+//!
+//! Messages go out in the order of the channels: at a sample the state,
+//! the control message, the frame transforms and scene, then the events.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use ballbot_core::display::Num;
+use serde_json::{json, Value};
+
+use super::{stride, Record, Recorder};
+use crate::controller::Logged;
+use crate::error::RunError;
+use crate::log::{Log, Topic};
+use crate::model::LoggedModel;
+use crate::scene::Scene;
+use crate::spec::{ModelSpec, Scenario};
+
+/// The log a channel writes to: none for a run without a log, whose
+/// channels still check what they would write.
+pub struct Out<'a>(Option<&'a mut Log>);
+
+impl Out<'_> {
+    /// True if messages are kept.
+    pub fn is_open(&self) -> bool {
+        self.0.is_some()
+    }
+
+    /// Writes `message` on `topic` at time `t` (s), if there is a log.
+    pub fn write(&mut self, topic: Topic, t: f64, message: &Value) -> Result<(), RunError> {
+        match &mut self.0 {
+            Some(log) => log.write(topic, t, message),
+            None => Ok(()),
+        }
+    }
+}
+
+/// One channel of the log (or a few written together), for a model with
+/// `N` states and `M` inputs.
+pub trait Channel<const N: usize, const M: usize> {
+    /// As [`Recorder::admits`]: whether what this channel writes of the
+    /// state `x` at `t` (s) is finite.
+    fn admits(&mut self, _t: f64, _x: &[f64; N], _controller: Option<&dyn Logged<N, M>>) -> bool {
+        true
+    }
+
+    /// Writes this channel's messages for `record` to `out`.
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError>;
+}
+
+/// True if no number in `v` stopped being finite: serde_json writes a
+/// non-finite f64 as `null`, which no schema of the log admits.
+fn finite_json(v: &Value) -> bool {
+    match v {
+        Value::Null => false,
+        Value::Array(a) => a.iter().all(finite_json),
+        Value::Object(o) => o.values().all(finite_json),
+        Value::Bool(_) | Value::Number(_) | Value::String(_) => true,
+    }
+}
+
+/// The model's state (`/ballbot/state` or `/cart/state`) every `every`
+/// samples, and the final state.
+struct StateChannel<'a, P> {
+    model: &'a P,
+    every: usize,
+    /// The message of the state last admitted.
+    admitted: Option<Value>,
+}
+
+impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Channel<N, M> for StateChannel<'_, P> {
+    fn admits(&mut self, t: f64, x: &[f64; N], _controller: Option<&dyn Logged<N, M>>) -> bool {
+        let message = self.model.state_message(t, x);
+        let finite = finite_json(&message);
+        self.admitted = Some(message);
+        finite
+    }
+
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        let (t, x) = match record {
+            Record::Sample(s) if s.k % self.every == 0 => (s.sample.t, &s.sample.x),
+            Record::End(e) if e.recorded => (e.t, e.x),
+            _ => return Ok(()),
+        };
+        let message = self.admitted.take().unwrap_or_else(|| self.model.state_message(t, x));
+        out.write(Topic::State, t, &message)
+    }
+}
+
+/// `/ballbot/control`: command, applied torques, saturation and the
+/// controller's terms, with the state.
+struct ControlChannel {
+    every: usize,
+    /// The controller's terms at the sample last admitted.
+    terms: Option<Value>,
+}
+
+impl<const N: usize, const M: usize> Channel<N, M> for ControlChannel {
+    fn admits(&mut self, _t: f64, x: &[f64; N], controller: Option<&dyn Logged<N, M>>) -> bool {
+        self.terms = controller.map(|c| c.terms(x));
+        self.terms.as_ref().map_or(true, finite_json)
+    }
+
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        let Record::Sample(step) = record else { return Ok(()) };
+        if step.k % self.every != 0 {
+            return Ok(());
+        }
+        let s = step.sample;
+        let terms = self.terms.take().unwrap_or_else(|| step.controller.terms(&s.x));
+        let control = json!({ "t": s.t, "command": &s.command[..], "applied": &s.applied[..], "saturated": &s.saturated[..], "terms": terms });
+        out.write(Topic::Control, s.t, &control)
+    }
+}
+
+/// `/tf` and `/scene`: the model's 3-D view every `every` samples and at
+/// the end; the view's display-only angles advance at every sample.
+struct SceneChannel<'a, const N: usize> {
+    scene: Box<dyn Scene<N> + 'a>,
+    every: usize,
+}
+
+impl<const N: usize> SceneChannel<'_, N> {
+    fn write(&self, t: f64, x: &[f64; N], out: &mut Out<'_>) -> Result<(), RunError> {
+        if !out.is_open() {
+            return Ok(());
+        }
+        for tf in self.scene.transforms(t, x) {
+            out.write(Topic::Transforms, t, &tf)?;
+        }
+        out.write(Topic::Scene, t, &self.scene.update(t))
+    }
+}
+
+impl<const N: usize, const M: usize> Channel<N, M> for SceneChannel<'_, N> {
+    fn admits(&mut self, _t: f64, _x: &[f64; N], _controller: Option<&dyn Logged<N, M>>) -> bool {
+        self.scene.is_finite()
+    }
+
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        match record {
+            Record::Sample(step) => {
+                // The scene is at the sample's time while it is logged.
+                if step.k % self.every == 0 {
+                    self.write(step.sample.t, &step.sample.x, out)?;
+                }
+                self.scene.advance(&step.sample.x, step.next, step.dt);
+                Ok(())
+            }
+            Record::End(e) if e.recorded => self.write(e.t, e.x, out),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// `[x, y, z]` for an event's detail.
+fn vector(v: &[f64; 3]) -> String {
+    format!("[{}, {}, {}]", Num(v[0]), Num(v[1]), Num(v[2]))
+}
+
+/// `/ballbot/events`: the start, the disturbances, each wheel's
+/// saturation starting and ending, and the end.
+struct EventChannel {
+    start: String,
+    saturated: Vec<bool>,
+}
+
+impl<const N: usize, const M: usize> Channel<N, M> for EventChannel {
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        let mut event = |t: f64, kind: &str, detail: String| {
+            out.write(Topic::Events, t, &json!({ "t": t, "kind": kind, "detail": detail }))
+        };
+        match record {
+            Record::Start { .. } => event(0.0, "start", self.start.clone()),
+            Record::Impulse { t, impulse } => {
+                event(*t, "impulse", format!("{} N s at the body's centre of mass", vector(impulse)))
+            }
+            Record::PushStart { t, force, duration } => {
+                event(*t, "push_start", format!("{} N for {} s", vector(force), Num(*duration)))
+            }
+            Record::PushEnd { t } => event(*t, "push_end", "push over".to_owned()),
+            Record::Sample(step) => {
+                let s = step.sample;
+                for (w, (was, is)) in self.saturated.iter_mut().zip(&s.saturated).enumerate() {
+                    if was != is {
+                        let kind = if *is { "saturation_start" } else { "saturation_end" };
+                        event(s.t, kind, format!("wheel {} torque {:.3} N m", w + 1, Num(s.command[w])))?;
+                        *was = *is;
+                    }
+                }
+                Ok(())
+            }
+            Record::End(e) => {
+                let kind = if matches!(e.outcome, crate::RunOutcome::Fell { .. }) { "fall" } else { "end" };
+                event(e.t, kind, e.detail.to_owned())
+            }
+        }
+    }
+}
+
+/// The MCAP log of a run (or, without a log, the checks of what it would
+/// hold): its channels, in the order their messages are written.
+pub struct LogRecorder<'a, const N: usize, const M: usize> {
+    log: Option<Log>,
+    channels: Vec<Box<dyn Channel<N, M> + 'a>>,
+}
+
+impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
+    /// The log of `scenario` run on `model`, written to `path` (none: no
+    /// log); `fail_after` as in [`Log::create`].
+    pub fn new<P: LoggedModel<N, M>>(
+        model: &'a P,
+        scenario: &Scenario,
+        path: Option<&Path>,
+        fail_after: Option<u64>,
+    ) -> Result<Self, RunError> {
+        let log = match path {
+            Some(path) => {
+                let (topic, name, schema) = model.state_channel();
+                Some(Log::create(path, (topic, name, &schema), metadata(scenario), fail_after)?)
+            }
+            None => None,
+        };
+        let dt = scenario.control_period;
+        let state_every = stride(scenario.output.state_period, dt);
+        let channels: Vec<Box<dyn Channel<N, M> + 'a>> = vec![
+            Box::new(StateChannel { model, every: state_every, admitted: None }),
+            Box::new(ControlChannel { every: state_every, terms: None }),
+            Box::new(SceneChannel { scene: model.scene(), every: stride(scenario.output.scene_period, dt) }),
+            Box::new(EventChannel {
+                start: format!("{}: {}", scenario.name, scenario.description),
+                saturated: vec![false; M],
+            }),
+        ];
+        Ok(Self { log, channels })
+    }
+
+    /// Completes the log ([`Log::finish`]): its path and size (bytes), or
+    /// `None` for a run without a log.
+    pub fn finish(self) -> Result<Option<(PathBuf, u64)>, RunError> {
+        self.log.map(Log::finish).transpose()
+    }
+}
+
+impl<const N: usize, const M: usize> Recorder<N, M> for LogRecorder<'_, N, M> {
+    fn admits(&mut self, t: f64, x: &[f64; N], controller: Option<&dyn Logged<N, M>>) -> bool {
+        self.channels.iter_mut().fold(true, |ok, c| c.admits(t, x, controller) & ok)
+    }
+
+    fn record(&mut self, record: &Record<'_, N, M>) -> Result<(), RunError> {
+        let mut out = Out(self.log.as_mut());
+        self.channels.iter_mut().try_for_each(|c| c.record(record, &mut out))
+    }
+}
+
+/// The metadata record of a log: the scenario text and resolved settings.
+fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
+    let params: serde_json::Map<String, Value> =
+        sc.model.parameters().into_iter().map(|(n, v)| (n.to_owned(), json!(v))).collect();
+    BTreeMap::from([
+        ("scenario".to_owned(), sc.text.clone()),
+        ("name".to_owned(), sc.name.clone()),
+        ("description".to_owned(), sc.description.clone()),
+        ("model".to_owned(), format!("{:?}", sc.model.kind()).to_lowercase()),
+        ("parameters".to_owned(), Value::Object(params).to_string()),
+        ("robot".to_owned(), robot_name(&sc.model)),
+        ("wheel_azimuths_deg".to_owned(), wheel_azimuths_deg(&sc.model).to_string()),
+        ("ballbot_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
+        (
+            "time".to_owned(),
+            "log time = simulation time in nanoseconds since the start of the run".to_owned(),
+        ),
+    ])
+}
+
+/// The robot a log's metadata names: the ballbot's robot, else the model kind.
+fn robot_name(model: &ModelSpec) -> String {
+    match model {
+        ModelSpec::Ballbot(robot) => robot.name.clone(),
+        ModelSpec::Thesis(_) | ModelSpec::Cart(..) => format!("{:?}", model.kind()).to_lowercase(),
+    }
+}
+
+/// The wheel azimuths (deg) of a ballbot, from +x toward +y; `[]` for the cart.
+fn wheel_azimuths_deg(model: &ModelSpec) -> Value {
+    match model {
+        ModelSpec::Ballbot(robot) => json!(robot.azimuths_deg()),
+        ModelSpec::Thesis(_) => json!(ballbot_core::models::ballbot::THESIS_AZIMUTHS_DEG),
+        ModelSpec::Cart(..) => json!([]),
+    }
+}

@@ -1,0 +1,167 @@
+//! What a run did, in numbers: the summary the CLI prints and Python returns.
+
+use std::path::PathBuf;
+
+use serde::ser::SerializeMap;
+use serde::{Serialize, Serializer};
+
+use super::{Record, Recorder};
+use crate::error::RunError;
+use crate::model::LoggedModel;
+use crate::run::RunOutcome;
+
+/// What a run did, in numbers. Serialises to the summary of `ballbot run
+/// --json` and of Python's `run_scenario`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// The scenario's name.
+    pub scenario: String,
+    /// How it ended (serialised as its [`RunOutcome::name`]).
+    #[serde(serialize_with = "outcome_name")]
+    pub outcome: RunOutcome,
+    /// A sentence on how it ended.
+    pub detail: String,
+    /// Simulated time reached (s).
+    pub t_end: f64,
+    /// Time after which the body angles stayed within
+    /// [`SETTLED`](crate::model::SETTLED) of their targets (s); `None` if
+    /// the run ended outside them, or for a model without body angles.
+    pub settling_time: Option<f64>,
+    /// Largest tilt (deg) of the initial state, the samples and the final
+    /// state; `None` for a model without body angles (the cart).
+    pub peak_tilt_deg: Option<f64>,
+    /// Largest applied wheel torque magnitude (N m).
+    pub peak_torque: f64,
+    /// Final position on the floor `(x, y)` (m).
+    pub final_position: [f64; 2],
+    /// Final state.
+    pub final_state: Vec<f64>,
+    /// Control samples taken.
+    pub samples: usize,
+    /// The log written, and its size in bytes (serialised as `log` and
+    /// `log_bytes`, `null` without a log).
+    #[serde(flatten, serialize_with = "log_keys")]
+    pub log: Option<(PathBuf, u64)>,
+}
+
+impl RunSummary {
+    /// True if the model has body angles: a balancing robot, with a tilt
+    /// and a settling time.
+    pub fn has_body_angles(&self) -> bool {
+        self.peak_tilt_deg.is_some()
+    }
+}
+
+fn outcome_name<S: Serializer>(outcome: &RunOutcome, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(outcome.name())
+}
+
+/// The log's path (as text, also when it is not valid UTF-8) and size.
+fn log_keys<S: Serializer>(log: &Option<(PathBuf, u64)>, s: S) -> Result<S::Ok, S::Error> {
+    let mut keys = s.serialize_map(Some(2))?;
+    keys.serialize_entry("log", &log.as_ref().map(|(path, _)| path.display().to_string()))?;
+    keys.serialize_entry("log_bytes", &log.as_ref().map(|(_, bytes)| bytes))?;
+    keys.end()
+}
+
+/// How a run ended, for its summary.
+struct Ending {
+    outcome: RunOutcome,
+    detail: String,
+    t: f64,
+    state: Vec<f64>,
+    position: [f64; 2],
+    settled: bool,
+}
+
+/// Gathers a [`RunSummary`] from the records of a run of `model`.
+pub struct SummaryRecorder<'a, P> {
+    model: &'a P,
+    scenario: String,
+    /// The controller's heading target (rad).
+    heading: f64,
+    /// Whether the model has body angles (tilt, settling).
+    body_angles: bool,
+    /// Largest tilt (rad) so far.
+    peak_tilt: f64,
+    /// Largest applied torque magnitude (N m) so far.
+    peak_torque: f64,
+    /// Time of the last sample not settled (s).
+    last_unsettled: f64,
+    samples: usize,
+    end: Option<Ending>,
+}
+
+impl<'a, P> SummaryRecorder<'a, P> {
+    /// The summary of the run of the scenario `name` on `model`, whose
+    /// controller holds the heading `heading` (rad).
+    pub fn new<const N: usize, const M: usize>(model: &'a P, name: &str, heading: f64) -> Self
+    where
+        P: LoggedModel<N, M>,
+    {
+        Self {
+            model,
+            scenario: name.to_owned(),
+            heading,
+            body_angles: model.has_body_angles(),
+            peak_tilt: 0.0,
+            peak_torque: 0.0,
+            last_unsettled: 0.0,
+            samples: 0,
+            end: None,
+        }
+    }
+
+    /// The summary, with the log written (`(path, bytes)`); `None` if the
+    /// run's end was not recorded.
+    pub fn finish(self, log: Option<(PathBuf, u64)>) -> Option<RunSummary> {
+        let end = self.end?;
+        Some(RunSummary {
+            scenario: self.scenario,
+            outcome: end.outcome,
+            detail: end.detail,
+            t_end: end.t,
+            settling_time: (self.body_angles && end.settled).then_some(self.last_unsettled),
+            peak_tilt_deg: self.body_angles.then(|| self.peak_tilt.to_degrees()),
+            peak_torque: self.peak_torque,
+            final_position: end.position,
+            final_state: end.state,
+            samples: self.samples,
+            log,
+        })
+    }
+}
+
+impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Recorder<N, M> for SummaryRecorder<'_, P> {
+    fn record(&mut self, record: &Record<'_, N, M>) -> Result<(), RunError> {
+        let model = self.model;
+        match record {
+            Record::Start { x0 } => self.peak_tilt = self.peak_tilt.max(model.tilt(x0)),
+            Record::Sample(step) => {
+                let s = step.sample;
+                self.peak_tilt = self.peak_tilt.max(model.tilt(&s.x));
+                self.peak_torque = s.applied.iter().fold(self.peak_torque, |m, u| m.max(u.abs()));
+                if self.body_angles && !model.settled(&s.x, self.heading) {
+                    self.last_unsettled = s.t;
+                }
+                self.samples = step.k + 1;
+            }
+            Record::End(e) => {
+                // A non-finite final tilt leaves the peak as it was.
+                self.peak_tilt = self.peak_tilt.max(model.tilt(e.x));
+                self.end = Some(Ending {
+                    outcome: e.outcome,
+                    detail: e.detail.to_owned(),
+                    t: e.t,
+                    state: e.x.to_vec(),
+                    position: model.position(e.x),
+                    settled: self.body_angles
+                        && e.outcome == RunOutcome::Completed
+                        && model.settled(e.x, self.heading),
+                });
+            }
+            Record::Impulse { .. } | Record::PushStart { .. } | Record::PushEnd { .. } => {}
+        }
+        Ok(())
+    }
+}
