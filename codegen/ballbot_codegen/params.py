@@ -133,7 +133,10 @@ with [`Ballbot::new`](crate::Ballbot::new), which validates them.
 [`Self::to_array`] and [`Self::NAMES`] hold the scalar parameters (the
 same for every wheel count); the wheel set is [`Self::wheel_azimuths`].""",
     default_doc="The spec's robot on the thesis's four wheels.",
-    imports=("crate::models::ballbot::{ParamError, DEFAULT_WHEELS, THESIS_AZIMUTHS_DEG}",),
+    imports=(
+        "crate::models::ballbot::{DEFAULT_WHEELS, THESIS_AZIMUTHS_DEG}",
+        "crate::models::ParamError",
+    ),
     generics="<T, const W: usize = DEFAULT_WHEELS>",
     impl_generics="<T: Real, const W: usize>",
     self_type="BallbotParams<T, W>",
@@ -199,7 +202,7 @@ all four wheels, with the thesis's symbols.
 2.2492 rad and `I_rot = 2.38` kg m^2 as printed (the readings of
 `thesis-notes.md` that reproduce every printed coefficient).""",
     default_doc="The thesis's values (section 1.4).",
-    imports=("crate::models::ballbot::ParamError",),
+    imports=("crate::models::ParamError",),
     params=(
         Param("ball_radius", "r_ball", "m",
               "Ball radius `r_ball`. Its only role in the thesis's equations, `I_ball / r_ball^2` with "
@@ -241,7 +244,7 @@ CART = Table(
     doc="Physical parameters of the cart, SI units; [`Default`] is a small cart.",
     default_doc="2 kg, 0.02 kg m^2, centre of mass 3 cm ahead of the axle, wheels of\n"
                 "3.5 cm radius 10 cm either side of the centre, no friction.",
-    imports=("crate::models::ballbot::ParamError",),
+    imports=("crate::models::ParamError",),
     params=(
         Param("mass", "m", "kg", "Total mass `m`", 2.0, (POSITIVE,)),
         Param("inertia", "I", "kg m^2", "Moment of inertia about the vertical axis through the centre of mass `I`",

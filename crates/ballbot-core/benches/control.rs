@@ -36,7 +36,7 @@ fn benches(c: &mut Criterion) {
     x0[2] = 0.25;
     x0[3] = -0.25;
     c.bench_function("closed_loop_lqr_10s_1khz_rk4", |b| {
-        b.iter(|| simulate(&model, &mut lqr, ClosedLoop::new(10.0), black_box(x0), |_| {}))
+        b.iter(|| simulate(&model, &mut lqr, ClosedLoop::new(10.0), black_box(x0), |_| {}).unwrap())
     });
 }
 

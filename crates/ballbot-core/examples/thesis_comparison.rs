@@ -151,7 +151,8 @@ where
                 tau.push(s.applied.to_vec());
             }
             n += 1;
-        });
+        })
+        .expect("the comparison's settings are valid");
     let (status, fell_at) = match outcome {
         Outcome::Completed => ("completed", None),
         Outcome::Fell { t, .. } => ("fell", Some(t)),

@@ -38,8 +38,9 @@ pub mod real;
 pub mod sim;
 pub mod system;
 
-pub use models::ballbot::{Ballbot, BallbotParams, BallbotState, ParamError};
+pub use models::ballbot::{Ballbot, BallbotParams, BallbotState};
 pub use models::cart::{Cart, CartParams, CartState, ContactModel};
 pub use models::thesis::{ThesisBallbot, ThesisParams};
+pub use models::ParamError;
 pub use real::Real;
 pub use system::Dynamics;

@@ -85,9 +85,7 @@ impl<T: Real, const M: usize> ClosedLoop<T, M> {
             }
             PlantIntegrator::Rk4 { .. } => Ok(()),
             PlantIntegrator::Dopri5(opts) if opts.max_steps > MAX_SUBSTEPS => {
-                Err(SettingsError::Integrator(IntegrationError::InvalidOptions(
-                    "max_steps must be at most sim::MAX_SUBSTEPS per control period",
-                )))
+                Err(SettingsError::Dopri5Steps(opts.max_steps))
             }
             PlantIntegrator::Dopri5(opts) => opts.validate().map_err(SettingsError::Integrator),
         }
@@ -139,6 +137,9 @@ pub enum SettingsError {
     MaxTilt(f64),
     /// RK4 substeps per control period outside `1..=MAX_SUBSTEPS`.
     Substeps(usize),
+    /// Dopri5 step attempts per control period (`max_steps`) beyond
+    /// [`MAX_SUBSTEPS`].
+    Dopri5Steps(usize),
     /// The Dopri5 options were rejected.
     Integrator(IntegrationError),
 }
@@ -152,7 +153,7 @@ impl SettingsError {
             Self::Duration(_) | Self::TooManySamples { .. } | Self::PartialPeriod { .. } => "duration",
             Self::InputLimit(_) => "input_limit",
             Self::MaxTilt(_) => "max_tilt",
-            Self::Substeps(_) | Self::Integrator(_) => "integrator",
+            Self::Substeps(_) | Self::Dopri5Steps(_) | Self::Integrator(_) => "integrator",
         }
     }
 }
@@ -194,6 +195,10 @@ impl fmt::Display for SettingsError {
             Self::Substeps(n) => {
                 write!(f, "{n} RK4 steps per control period: expected 1 to {MAX_SUBSTEPS}")
             }
+            Self::Dopri5Steps(n) => write!(
+                f,
+                "Dopri5 max_steps {n} per control period: expected at most {MAX_SUBSTEPS}"
+            ),
             Self::Integrator(e) => write!(f, "{e}"),
         }
     }
@@ -225,8 +230,6 @@ pub enum Outcome<T> {
         /// What the integrator reported.
         error: IntegrationError,
     },
-    /// The settings were rejected before the run.
-    InvalidSettings(SettingsError),
 }
 
 impl<T: Real> Outcome<T> {
@@ -252,7 +255,6 @@ impl<T: Real> fmt::Display for Outcome<T> {
             Self::IntegrationFailed { t, error } => {
                 write!(f, "integration failed after t = {:.3} s: {error}", Num(t.to_f64()))
             }
-            Self::InvalidSettings(why) => write!(f, "invalid simulation settings: {why}"),
         }
     }
 }
@@ -428,25 +430,22 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
 }
 
 /// Runs `plant` under `controller` from `x0` with `settings`; returns the
-/// outcome and the final state.
+/// outcome and the final state, or why the settings were rejected (nothing
+/// was run then).
 pub fn simulate<T, P, C, F, const N: usize, const M: usize>(
     plant: &P,
     controller: &mut C,
     settings: ClosedLoop<T, M>,
     x0: [T; N],
     observe: F,
-) -> (Outcome<T>, [T; N])
+) -> Result<(Outcome<T>, [T; N]), SettingsError>
 where
     T: Real,
     P: Dynamics<T, N, M> + BodyTilt<T, N>,
     C: Controller<T, N, M> + ?Sized,
     F: FnMut(&Sample<T, N, M>),
 {
-    match Simulation::new(settings, x0) {
-        Ok(mut sim) => {
-            let outcome = sim.run(plant, controller, observe);
-            (outcome, *sim.state())
-        }
-        Err(why) => (Outcome::InvalidSettings(why), x0),
-    }
+    let mut sim = Simulation::new(settings, x0)?;
+    let outcome = sim.run(plant, controller, observe);
+    Ok((outcome, *sim.state()))
 }

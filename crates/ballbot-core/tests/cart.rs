@@ -579,7 +579,7 @@ fn runs_in_the_closed_loop_simulator() {
     let tau = [0.2, 0.1];
     let settings = ClosedLoop { integrator: PlantIntegrator::Rk4 { substeps: 2 }, ..ClosedLoop::new(2.0) };
     let mut samples = 0;
-    let (outcome, x) = simulate(&model, &mut ConstantTorque(tau), settings, x0, |_| samples += 1);
+    let (outcome, x) = simulate(&model, &mut ConstantTorque(tau), settings, x0, |_| samples += 1).unwrap();
     assert!(outcome.is_completed(), "{outcome}");
     assert_eq!(samples, 2000);
     let want = trajectory(&model, x0, tau, &[2.0])[0];

@@ -10,7 +10,7 @@ use ballbot_core::control::{
 use ballbot_core::control::{Pid, RiccatiSolution};
 use ballbot_core::linalg::Mat;
 use ballbot_core::models::ballbot::{BallbotState, INPUTS, STATES};
-use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Outcome, PlantIntegrator, Sample};
+use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Outcome, PlantIntegrator, Sample, SettingsError};
 use ballbot_core::{Ballbot, BallbotParams};
 use common::{config, rel_err};
 use nalgebra::DMatrix;
@@ -369,7 +369,8 @@ fn run<C: Controller<f64, STATES, INPUTS>>(
         if s.x[2..5].iter().any(|p| p.abs() >= bound) {
             last_out = s.t;
         }
-    });
+    })
+    .unwrap();
     (outcome, x, peak, last_out)
 }
 
@@ -541,17 +542,17 @@ fn discrete_lqr_balances_at_its_sample_rate() {
         integrator: PlantIntegrator::Rk4 { substeps: 10 },
         ..settings(20.0)
     };
-    let (outcome, x) = simulate(&model(), &mut ctrl, s, pi_0(), |_| {});
+    let (outcome, x) = simulate(&model(), &mut ctrl, s, pi_0(), |_| {}).unwrap();
     assert!(outcome.is_completed(), "{outcome}");
     assert!(x.iter().all(|v| v.abs() < 1e-3), "{x:?}");
 }
 
 #[test]
-fn invalid_settings_and_divergence_are_outcomes() {
+fn invalid_settings_are_errors_and_divergence_an_outcome() {
     let mut ctrl = tilt_heading_lqr();
     let bad = ClosedLoop { control_period: 0.0, ..settings(1.0) };
-    let (outcome, _) = simulate(&model(), &mut ctrl, bad, pi_0(), |_| {});
-    assert!(matches!(outcome, Outcome::InvalidSettings(_)), "{outcome}");
+    let err = simulate(&model(), &mut ctrl, bad, pi_0(), |_| {}).unwrap_err();
+    assert_eq!(err, SettingsError::ControlPeriod(0.0), "{err}");
     // A controller that returns NaN ends the run, it does not panic.
     struct Broken;
     impl Controller<f64, STATES, INPUTS> for Broken {
@@ -559,7 +560,7 @@ fn invalid_settings_and_divergence_are_outcomes() {
             [f64::NAN; INPUTS]
         }
     }
-    let (outcome, _) = simulate(&model(), &mut Broken, settings(1.0), pi_0(), |_| {});
+    let (outcome, _) = simulate(&model(), &mut Broken, settings(1.0), pi_0(), |_| {}).unwrap();
     assert_eq!(outcome, Outcome::NonFinite { t: 0.0 });
     // No controller: the robot falls, reported with the time.
     struct Off;
@@ -568,7 +569,7 @@ fn invalid_settings_and_divergence_are_outcomes() {
             [0.0; INPUTS]
         }
     }
-    let (outcome, _) = simulate(&model(), &mut Off, settings(5.0), pi_0(), |_| {});
+    let (outcome, _) = simulate(&model(), &mut Off, settings(5.0), pi_0(), |_| {}).unwrap();
     assert!(matches!(outcome, Outcome::Fell { t, .. } if t > 0.1 && t < 2.0), "{outcome}");
 }
 
@@ -606,7 +607,8 @@ fn balance_run<const W: usize, C: Controller<f64, STATES, W>>(
         if model.tilt(&s.x) >= 1e-3 {
             settled = s.t;
         }
-    });
+    })
+    .unwrap();
     eprintln!("{what}: {outcome}, tilt < 1e-3 rad from t = {settled:.3} s, peak torque {peak:.3} N m (limit {torque_limit})");
     assert!(outcome.is_completed(), "{what}: {outcome}");
     assert!(settled < 10.0, "{what}: tilt above 1e-3 rad at t = {settled} s; final {x:?}");

@@ -22,8 +22,8 @@ fn rejected(s: ClosedLoop<f64, INPUTS>) -> SettingsError {
     // The run reports the same error as the validation (compared as text:
     // a NaN setting is not equal to itself).
     let x0 = [0.0; STATES];
-    let (outcome, _) = simulate(&model(), &mut StateFeedback::new([[0.0; STATES]; INPUTS]), s, x0, |_| {});
-    assert_eq!(format!("{outcome:?}"), format!("{:?}", Outcome::<f64>::InvalidSettings(err)));
+    let run = simulate(&model(), &mut StateFeedback::new([[0.0; STATES]; INPUTS]), s, x0, |_| {});
+    assert_eq!(format!("{:?}", run.unwrap_err()), format!("{err:?}"));
     err
 }
 
@@ -64,7 +64,7 @@ fn the_plant_steps_of_a_period_are_bounded() {
         ..settings(1.0, 1e-3)
     };
     assert_eq!(dopri(MAX_SUBSTEPS).validate(), Ok(()));
-    assert!(matches!(rejected(dopri(MAX_SUBSTEPS + 1)), SettingsError::Integrator(_)));
+    assert_eq!(rejected(dopri(MAX_SUBSTEPS + 1)), SettingsError::Dopri5Steps(MAX_SUBSTEPS + 1));
 }
 
 #[test]

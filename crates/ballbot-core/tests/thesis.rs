@@ -384,12 +384,13 @@ where
 
     let settings = ClosedLoop { integrator: PlantIntegrator::Rk4 { substeps: 2 }, ..ClosedLoop::new(20.0) };
     let mut lqr_ctrl = StateFeedback::new(expand_gain(&k6, &TILT_HEADING));
-    let (outcome, x) = simulate(model, &mut lqr_ctrl, settings, x0, |_| {});
+    let (outcome, x) = simulate(model, &mut lqr_ctrl, settings, x0, |_| {}).unwrap();
     assert!(outcome.is_completed(), "{outcome}");
 
     let gains = PidGains::new(5.0, 5.0, 5.0);
     let mut pid = BallbotPid::new(gains, gains, WheelMixer::for_model(&physical()).unwrap());
-    let (pid_outcome, _) = simulate(model, &mut pid, ClosedLoop { duration: 5.0, ..settings }, x0, |_| {});
+    let (pid_outcome, _) =
+        simulate(model, &mut pid, ClosedLoop { duration: 5.0, ..settings }, x0, |_| {}).unwrap();
     Exercised {
         open_loop_max_re: max_re(&a6),
         closed_loop_max_re: max_re(&closed),
@@ -444,6 +445,6 @@ fn a_non_finite_state_is_reported_not_a_panic() {
     // A state that leaves the finite range mid-run ends the run as an outcome.
     let settings = ClosedLoop::new(1.0);
     let mut blow_up = StateFeedback::new([[1e200; STATES]; INPUTS]);
-    let (outcome, _) = simulate(&model, &mut blow_up, settings, pi_0(), |_| {});
+    let (outcome, _) = simulate(&model, &mut blow_up, settings, pi_0(), |_| {}).unwrap();
     assert!(matches!(outcome, Outcome::NonFinite { .. }), "{outcome}");
 }

@@ -92,7 +92,7 @@ fn run(model: &Ballbot<f64>, gain: &[[f64; STATES]; INPUTS], spec: &Value) -> Re
         times.push(s.t);
         states.push(s.x.to_vec());
         torques.push(s.applied.to_vec());
-    });
+    })?;
     let end = times.len() as f64 * settings.control_period;
     times.push(end);
     states.push(x_end.to_vec());

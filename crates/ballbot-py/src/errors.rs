@@ -56,18 +56,16 @@ impl Outcome {
 }
 
 impl Outcome {
-    /// The outcome of a closed-loop run that ended at `end` (s), or the
-    /// `ValueError` of rejected settings.
-    pub fn from_core(outcome: &CoreOutcome<f64>, end: f64) -> PyResult<Self> {
+    /// The outcome of a closed-loop run that ended at `end` (s).
+    pub fn from_core(outcome: &CoreOutcome<f64>, end: f64) -> Self {
         let message = outcome.to_string();
         let (kind, t, tilt) = match *outcome {
             CoreOutcome::Completed => ("completed", end, None),
             CoreOutcome::Fell { t, tilt } => ("fell", t, Some(tilt)),
             CoreOutcome::NonFinite { t } => ("non_finite", t, None),
             CoreOutcome::IntegrationFailed { t, .. } => ("integration_failed", t, None),
-            CoreOutcome::InvalidSettings(why) => return Err(PyValueError::new_err(why.to_string())),
         };
-        Ok(Self { kind, t, tilt, message })
+        Self { kind, t, tilt, message }
     }
 
     /// A state that stopped being finite at `t` (s).

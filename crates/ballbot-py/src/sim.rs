@@ -267,7 +267,7 @@ pub fn simulate<'py, S: Model<N, M>, const N: usize, const M: usize>(
     };
     // The run stops at a sample, so it ends at a whole number of periods.
     let end = record.times.len() as f64 * period;
-    let outcome = Outcome::from_core(&outcome, end)?;
+    let outcome = Outcome::from_core(&outcome, end);
     if outcome.is_failure() {
         return Err(outcome.into_err(py));
     }

@@ -247,9 +247,6 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'_, '_, P, N, M> 
                 Err(Outcome::NonFinite { t } | Outcome::IntegrationFailed { t, .. }) => {
                     break RunOutcome::Diverged { t }
                 }
-                // Only `simulate` reports settings (Simulation::new checked them
-                // before the run); a step never does.
-                Err(Outcome::InvalidSettings(why)) => return Err(RunError::Invalid(why.to_string())),
             }
         };
         let (t, x) = diverged_at.unwrap_or((self.sim.t(), *self.sim.state()));

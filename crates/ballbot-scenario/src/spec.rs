@@ -685,7 +685,7 @@ impl Scenario {
                     );
                     (at(sim.max_tilt_deg.as_ref()), message)
                 }
-                SettingsError::Substeps(_) | SettingsError::Integrator(_) => {
+                SettingsError::Substeps(_) | SettingsError::Dopri5Steps(_) | SettingsError::Integrator(_) => {
                     (sim.integrator.span(), e.to_string())
                 }
                 SettingsError::Duration(_)

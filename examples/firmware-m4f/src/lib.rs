@@ -189,7 +189,6 @@ fn write_outcome<W: fmt::Write>(out: &mut W, outcome: &Outcome<f32>) -> fmt::Res
         Outcome::Fell { t, tilt } => write!(out, "fell at t = {t:e} s (tilt {tilt:e} rad)"),
         Outcome::NonFinite { t } => write!(out, "state became non-finite at t = {t:e} s"),
         Outcome::IntegrationFailed { t, .. } => write!(out, "plant integration failed at t = {t:e} s"),
-        Outcome::InvalidSettings(why) => write!(out, "invalid setting `{}`", why.setting()),
     }
 }
 

@@ -5,7 +5,8 @@
 //! do not edit. Regenerate with `scripts/codegen`, check with
 //! `scripts/codegen --check`.
 
-use crate::models::ballbot::{ParamError, DEFAULT_WHEELS, THESIS_AZIMUTHS_DEG};
+use crate::models::ballbot::{DEFAULT_WHEELS, THESIS_AZIMUTHS_DEG};
+use crate::models::ParamError;
 use crate::real::Real;
 
 use super::ballbot::PARAM_LEN;

@@ -5,7 +5,7 @@
 //! do not edit. Regenerate with `scripts/codegen`, check with
 //! `scripts/codegen --check`.
 
-use crate::models::ballbot::ParamError;
+use crate::models::ParamError;
 use crate::real::Real;
 
 use super::cart::PARAM_LEN;

@@ -45,9 +45,6 @@
 //! [`crate::control::linearize_at_equilibrium`], which refuses a point that
 //! is no equilibrium).
 
-use core::fmt;
-
-use crate::display::Num;
 use crate::generated::ballbot as gen;
 use crate::linalg::cholesky_solve;
 use crate::real::Real;
@@ -168,6 +165,8 @@ pub const fn rate(i: usize) -> usize {
 pub const MIN_WHEEL_SPREAD: f64 = 1e-4;
 
 pub use crate::generated::ballbot_params::BallbotParams;
+/// The models' parameter error, also here where it was first defined.
+pub use crate::models::ParamError;
 
 impl<T: Real> BallbotParams<T> {
     /// Parameters of the thesis's four-wheel robot from its primitive description: a solid cylinder
@@ -344,42 +343,6 @@ fn wheel_spread<T: Real>(directions: &[(T, T)]) -> T {
     let half_gap = ((xx - yy) * (xx - yy) * half * half + xy * xy).sqrt();
     (xx + yy) * half - half_gap
 }
-
-/// A parameter that does not describe a physical robot.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ParamError {
-    /// The offending field of [`BallbotParams`].
-    pub field: &'static str,
-    /// The wheel (numbered from 1) when the field is one wheel's entry.
-    pub wheel: Option<usize>,
-    /// Its value (converted to `f64`).
-    pub value: f64,
-    /// What it must be.
-    pub reason: &'static str,
-}
-
-impl ParamError {
-    pub(crate) fn new<T: Real>(field: &'static str, value: T, reason: &'static str) -> Self {
-        Self { field, wheel: None, value: value.to_f64(), reason }
-    }
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.wheel {
-            Some(i) => write!(
-                f,
-                "invalid parameter `{}` of wheel {i} = {}: {}",
-                self.field,
-                Num(self.value),
-                self.reason
-            ),
-            None => write!(f, "invalid parameter `{}` = {}: {}", self.field, Num(self.value), self.reason),
-        }
-    }
-}
-
-impl core::error::Error for ParamError {}
 
 /// The ballbot model with `W` wheels: validated parameters and their
 /// cached terms.

@@ -23,7 +23,7 @@
 
 use crate::generated::cart as gen;
 use crate::linalg::cholesky_solve;
-use crate::models::ballbot::ParamError;
+use crate::models::ParamError;
 use crate::real::Real;
 use crate::system::{BodyTilt, Dynamics, Linearize};
 

@@ -3,11 +3,13 @@
 
 pub mod ballbot;
 pub mod cart;
+mod param_error;
 pub mod thesis;
+
+pub use param_error::ParamError;
 
 use crate::real::Real;
 use crate::system::Dynamics;
-use ballbot::ParamError;
 
 /// `model` if its derivative at rest (zero state, zero input) is finite.
 ///

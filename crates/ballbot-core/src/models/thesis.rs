@@ -19,7 +19,8 @@
 
 use crate::generated::thesis as gen;
 use crate::linalg::{lu_solve, Mat};
-use crate::models::ballbot::{split_state, BallbotState, ParamError, INPUTS, STATES};
+use crate::models::ballbot::{split_state, BallbotState, INPUTS, STATES};
+use crate::models::ParamError;
 use crate::real::Real;
 use crate::system::{BodyTilt, Dynamics, Linearize};
 
