@@ -85,7 +85,8 @@ pub fn run_scenario<'py>(
 }
 
 /// The summary as the dict of `ballbot run --json`, with ``final_state`` as
-/// a numpy array (its non-finite entries kept, where JSON has ``null``).
+/// a numpy array (its non-finite entries kept, where JSON has ``null``) and
+/// ``log`` as a ``pathlib.Path`` (the path exactly, where JSON has text).
 fn summary_dict<'py>(
     py: Python<'py>,
     summary: &ballbot_scenario::RunSummary,
@@ -94,6 +95,7 @@ fn summary_dict<'py>(
         .map_err(|e| PyRuntimeError::new_err(format!("cannot convert the run's summary: {e}")))?;
     let d = py.import("json")?.call_method1("loads", (json,))?.cast_into::<PyDict>()?;
     d.set_item("final_state", array1(py, &summary.final_state))?;
+    d.set_item("log", summary.log.as_ref().map(|(path, _)| path))?;
     Ok(d)
 }
 

@@ -110,6 +110,25 @@ def test_run_scenario_writes_the_same_log_as_the_cli(tmp_path: Path, cli: Path) 
     assert (tmp_path / "py.mcap").read_bytes() == (tmp_path / "cli.mcap").read_bytes()
 
 
+def test_run_scenario_returns_the_summary_the_cli_prints(tmp_path: Path, cli: Path) -> None:
+    import json
+
+    for name, body_angles in [("cart-arc.toml", False), ("push-recovery.toml", True)]:
+        log = tmp_path / f"{name}.mcap"
+        summary = ballbot.run_scenario(SCENARIOS / name, log=log)
+        out = subprocess.run([cli, "run", SCENARIOS / name, "-o", log, "--json"], check=True,
+                             capture_output=True, text=True)
+        expected = json.loads(out.stdout)
+        final_state = summary.pop("final_state")
+        assert isinstance(final_state, np.ndarray)
+        assert final_state.tolist() == expected.pop("final_state")
+        assert summary.pop("log") == log and expected.pop("log") == str(log)
+        assert summary == expected
+        # The cart has no body angles: no tilt, nothing to settle.
+        assert (summary["peak_tilt_deg"] is not None) == body_angles, summary
+        assert (summary["settling_time"] is not None) == body_angles, summary
+
+
 def test_run_scenario_runs_every_model_and_reports_bad_files(tmp_path: Path) -> None:
     assert ballbot.run_scenario(SCENARIOS / "cart-arc.toml")["outcome"] == "completed"
     assert ballbot.run_scenario(SCENARIOS / "thesis-torque-wheels-1-2.toml")["log"] is None
