@@ -1,6 +1,6 @@
 //! What a run produces, and what consumes it.
 //!
-//! The run ([`crate::run`]) steps the simulation and applies the
+//! The run ([`crate::run()`]) steps the simulation and applies the
 //! disturbances; it hands each thing that happens, in order, as a
 //! [`Record`] to every [`Recorder`]: the MCAP log and its channels
 //! ([`channels`]), the summary ([`summary`]), the progress report
