@@ -101,7 +101,7 @@ fn run<const W: usize>(model: &Ballbot<f64, W>, gain: &[[f64; STATES]; W], spec:
         times.push(s.t);
         states.push(s.x.to_vec());
         torques.push(s.applied.to_vec());
-    });
+    })?;
     let end = times.len() as f64 * settings.control_period;
     times.push(end);
     states.push(x_end.to_vec());

@@ -148,7 +148,7 @@ pub(super) fn scenario(
                 );
                 (at(sim.max_tilt_deg.as_ref()), message)
             }
-            SettingsError::Substeps(_) | SettingsError::Integrator(_) => {
+            SettingsError::Substeps(_) | SettingsError::Dopri5Steps(_) | SettingsError::Integrator(_) => {
                 (sim.integrator.span(), e.to_string())
             }
             SettingsError::Duration(_)
