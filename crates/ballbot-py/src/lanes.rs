@@ -119,6 +119,16 @@ impl Real for Lanes {
     fn epsilon() -> Self {
         Self::lit(f64::EPSILON)
     }
+    /// The larger of each lane pair, as the f64 `max`.
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        self.zip(other, <f64 as Real>::max)
+    }
+    /// The smaller of each lane pair, as the f64 `min`.
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        self.zip(other, <f64 as Real>::min)
+    }
 }
 
 #[cfg(test)]
@@ -161,6 +171,26 @@ mod tests {
         assert_eq!(Lanes::lit(1.0).partial_cmp(&Lanes::lit(2.0)), Some(Ordering::Less));
         assert_eq!(a.partial_cmp(&b), None);
         assert!(!Lanes([1.0, 2.0, f64::NAN, 0.0]).is_finite());
+    }
+
+    /// A clamp written against `Real` (as a model would add one) clamps each
+    /// lane as the f64 clamp does, lanes on either side of the bounds and
+    /// inside them at once.
+    #[test]
+    fn a_clamp_in_lanes_is_the_f64_clamp_per_lane() {
+        fn clamp<R: Real>(x: R, lo: R, hi: R) -> R {
+            x.max(lo).min(hi)
+        }
+        let x = Lanes([-5.0, 0.25, 7.0, -0.0]);
+        let (lo, hi) = (Lanes([-1.0, -1.0, -1.0, 0.0]), Lanes([1.0, 2.0, 3.0, 1.0]));
+        let got = clamp(x, lo, hi);
+        for i in 0..LANES {
+            assert_eq!(got.0[i].to_bits(), clamp(x.0[i], lo.0[i], hi.0[i]).to_bits(), "lane {i}");
+        }
+        assert_eq!(got, Lanes([-1.0, 0.25, 3.0, -0.0]));
+        let (a, b) = (Lanes([1.0, -2.0, 3.0, -4.0]), Lanes([-1.0, 2.0, -3.0, 4.0]));
+        assert_eq!(a.max(b), Lanes([1.0, 2.0, 3.0, 4.0]));
+        assert_eq!(a.min(b), Lanes([-1.0, -2.0, -3.0, -4.0]));
     }
 
     /// For every wheel count, balanced sets and irregular ones.
