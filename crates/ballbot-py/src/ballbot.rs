@@ -19,8 +19,9 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::control::{design_pid, AnyPid, PidDesign};
 use crate::convert::{array1, check_shape, real_array, vector};
 use crate::lanes::Lanes;
-use crate::model::{Methods, Model, ModelClass};
+use crate::model::{Methods, ModelClass};
 use crate::params::{as_dict, from_kwargs};
+use crate::wrapped::Model;
 
 /// The default robot of `docs/model.md`, the constructor's defaults.
 fn defaults() -> BallbotParams<f64> {

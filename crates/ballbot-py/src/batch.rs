@@ -14,8 +14,8 @@ use ballbot_core::integrate::rk4_step;
 use ballbot_core::{Dynamics, Real};
 
 use crate::lanes::{Lanes, LANES};
-use crate::model::Model;
 use crate::signals::POLL;
+use crate::wrapped::Model;
 
 /// Robot-steps below which a batch stays on the calling thread: starting a
 /// thread and waking another core for it takes 50 to 500 us on a virtual

@@ -9,8 +9,9 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
-use crate::model::{Methods, Model, ModelClass};
+use crate::model::{Methods, ModelClass};
 use crate::params::as_dict;
+use crate::wrapped::Model;
 
 /// `(f, g)` of the affine form as numpy arrays.
 type Affine<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>);

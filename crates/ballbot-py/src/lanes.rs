@@ -196,7 +196,7 @@ mod tests {
     /// For every wheel count, balanced sets and irregular ones.
     #[test]
     fn the_ballbot_has_a_lanes_form() {
-        use crate::model::Model;
+        use crate::wrapped::Model;
         use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS};
         use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
         for wheels in MIN_WHEELS..=MAX_WHEELS {

@@ -6,7 +6,7 @@
 //! that carry a failed run's outcome. The Python side (`python/ballbot`)
 //! re-exports it and adds the Gymnasium environments.
 //!
-//! A model class is the core model, its [`model::Model`] impl (the model
+//! A model class is the core model, its [`wrapped::Model`] impl (the model
 //! in [`lanes::Lanes`] arithmetic for batch stepping) and [`model_class!`],
 //! which supplies every method written against the core's traits; see
 //! `ballbot.rs`.
@@ -25,6 +25,7 @@ pub mod scenario;
 pub mod signals;
 pub mod sim;
 pub mod thesis;
+pub mod wrapped;
 
 use pyo3::prelude::*;
 

@@ -6,10 +6,7 @@
 
 use std::borrow::Cow;
 
-use ballbot_core::control::Linearize;
 use ballbot_core::integrate::{rk4_step, Dopri5Options};
-use ballbot_core::sim::BodyTilt;
-use ballbot_core::Dynamics;
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -21,22 +18,9 @@ use crate::convert::{
     array1, array2, check_shape, in_use, pair, positive, real_array, shape_str, try_vec, vector,
 };
 use crate::errors::Outcome;
-use crate::lanes::Lanes;
 use crate::signals::Signals;
+use crate::wrapped::Model;
 use ballbot_core::display::Num;
-
-/// A core model the Python classes can wrap.
-pub trait Model<const N: usize, const M: usize>:
-    Dynamics<f64, N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
-{
-    /// The same model in [`Lanes`] arithmetic, which batch stepping uses to
-    /// advance [`crate::lanes::LANES`] robots per evaluation.
-    type Lanes: Dynamics<Lanes, N, M> + Sync;
-
-    /// The model with every parameter copied to all lanes; `None` makes
-    /// batch stepping use the `f64` model alone.
-    fn lanes(&self) -> Option<Self::Lanes>;
-}
 
 /// An integration method of `step` and `simulate`.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -14,8 +14,9 @@ use pyo3::types::PyTuple;
 use crate::control::{controller_arg, Control};
 use crate::convert::{array1, positive, real_array, try_vec, vector};
 use crate::errors::Outcome;
-use crate::model::{dopri5_options, interrupted, Method, Model};
+use crate::model::{dopri5_options, interrupted, Method};
 use crate::signals::Signals;
+use crate::wrapped::Model;
 use ballbot_core::display::Num;
 
 /// Most bytes a run's record may take (its times, states and torques):

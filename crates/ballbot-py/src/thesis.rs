@@ -9,8 +9,9 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
 use crate::lanes::Lanes;
-use crate::model::{Methods, Model, ModelClass};
+use crate::model::{Methods, ModelClass};
 use crate::params::as_dict;
+use crate::wrapped::Model;
 
 crate::model_class! {
     /// The thesis's own ballbot model (2021): its Appell derivation done

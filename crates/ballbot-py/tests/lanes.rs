@@ -15,7 +15,7 @@ mod proptest_config;
 
 use _ballbot::batch::{rk4_in_place, Never, Stepped};
 use _ballbot::lanes::{Lanes, LANES};
-use _ballbot::model::Model;
+use _ballbot::wrapped::Model;
 use ballbot_core::integrate::rk4_step;
 use ballbot_core::models::ballbot::{INPUTS, STATES};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics, Real};

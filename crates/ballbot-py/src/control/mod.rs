@@ -1,0 +1,17 @@
+//! LQR design and the controller objects `simulate` accepts.
+//!
+//! [`sizes`] runs code generic over the state and input counts for sizes
+//! known at run time; [`riccati`] holds `lqr` and `dlqr`; [`feedback`] the
+//! `StateFeedback` class, [`pid`] `PidGains` and `BallbotPid`; [`simulate`]
+//! turns `simulate`'s `controller` argument into a controller.
+
+mod feedback;
+mod pid;
+mod riccati;
+mod simulate;
+mod sizes;
+
+pub use feedback::StateFeedback;
+pub use pid::{design_pid, AnyPid, BallbotPid, Loops, PidDesign, PidGains};
+pub use riccati::{dlqr, lqr};
+pub use simulate::{controller_arg, Control};

@@ -1,0 +1,23 @@
+//! The trait of the core models the Python classes wrap: the core's
+//! traits, and the same model in [`Lanes`] arithmetic for batch stepping.
+//! Batch stepping ([`crate::batch`]) and the Python methods
+//! ([`crate::model`]) both take it; it depends on neither.
+
+use ballbot_core::control::Linearize;
+use ballbot_core::sim::BodyTilt;
+use ballbot_core::Dynamics;
+
+use crate::lanes::Lanes;
+
+/// A core model the Python classes can wrap.
+pub trait Model<const N: usize, const M: usize>:
+    Dynamics<f64, N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
+{
+    /// The same model in [`Lanes`] arithmetic, which batch stepping uses to
+    /// advance [`crate::lanes::LANES`] robots per evaluation.
+    type Lanes: Dynamics<Lanes, N, M> + Sync;
+
+    /// The model with every parameter copied to all lanes; `None` makes
+    /// batch stepping use the `f64` model alone.
+    fn lanes(&self) -> Option<Self::Lanes>;
+}
