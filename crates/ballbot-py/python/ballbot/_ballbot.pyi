@@ -71,14 +71,60 @@ class Outcome:
     def __ne__(self, value: object, /) -> bool: ...
     __hash__: ClassVar[None]  # type: ignore[assignment]
 
-@final
-class Ballbot:
-    """The omniwheel ballbot with 3 to 6 wheels (see the module documentation for units)."""
+class _Model:
+    """The methods every model class has, written once: a base of the stub
+    only (at run time each class has them itself)."""
 
     @property
     def STATE_SIZE(self) -> int: ...
     @property
     def INPUT_SIZE(self) -> int: ...
+    @property
+    def params(self) -> dict[str, float]: ...
+    def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
+    def step(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        method: _Method = "rk4",
+        *,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> _FloatArray: ...
+    def step_batch(
+        self,
+        x: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        dt: float,
+        *,
+        steps: int = 1,
+        out: _FloatArray | None = None,
+    ) -> _FloatArray: ...
+    def linearize(
+        self, x: npt.ArrayLike | None = None, tau: npt.ArrayLike | None = None
+    ) -> tuple[_FloatArray, _FloatArray]: ...
+    def tilt(self, x: npt.ArrayLike) -> float | _FloatArray: ...
+    def simulate(
+        self,
+        x0: npt.ArrayLike,
+        t_final: float,
+        controller: StateFeedback | BallbotPid | _ControllerFn | None = None,
+        *,
+        dt: float | None = None,
+        control_rate: float = 1000.0,
+        torque_limit: float | npt.ArrayLike | None = None,
+        method: _Method = "rk4",
+        max_tilt: float | None = None,
+        rtol: float = 1e-6,
+        atol: float = 1e-9,
+    ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
+    def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
+
+@final
+class Ballbot(_Model):
+    """The omniwheel ballbot with 3 to 6 wheels (see the module documentation for units)."""
+
     # BEGIN generated Ballbot constructor (codegen: ballbot_codegen/params.py)
     def __new__(
         cls,
@@ -103,62 +149,17 @@ class Ballbot:
     @staticmethod
     def from_robot(name_or_path: _Path, **overrides: Any) -> Ballbot: ...
     @property
-    def params(self) -> dict[str, float]: ...
-    @property
     def wheel_azimuths(self) -> _FloatArray: ...
     @property
     def is_balanced(self) -> bool: ...
     def trim(self, heading: float = 0.0) -> _FloatArray: ...
-    def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
-    def step(
-        self,
-        x: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        dt: float,
-        method: _Method = "rk4",
-        *,
-        rtol: float = 1e-6,
-        atol: float = 1e-9,
-    ) -> _FloatArray: ...
-    def step_batch(
-        self,
-        x: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        dt: float,
-        *,
-        steps: int = 1,
-        out: _FloatArray | None = None,
-    ) -> _FloatArray: ...
-    def linearize(
-        self, x: npt.ArrayLike | None = None, tau: npt.ArrayLike | None = None
-    ) -> tuple[_FloatArray, _FloatArray]: ...
-    def tilt(self, x: npt.ArrayLike) -> float | _FloatArray: ...
-    def simulate(
-        self,
-        x0: npt.ArrayLike,
-        t_final: float,
-        controller: StateFeedback | BallbotPid | _ControllerFn | None = None,
-        *,
-        dt: float | None = None,
-        control_rate: float = 1000.0,
-        torque_limit: float | npt.ArrayLike | None = None,
-        method: _Method = "rk4",
-        max_tilt: float | None = None,
-        rtol: float = 1e-6,
-        atol: float = 1e-9,
-    ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
     def energy(self, x: npt.ArrayLike) -> tuple[float, float]: ...
-    def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
     def __reduce__(self) -> tuple[Callable[[dict[str, float], list[float]], Ballbot], tuple[dict[str, float], list[float]]]: ...
 
 @final
-class ThesisBallbot:
+class ThesisBallbot(_Model):
     """The thesis's own ballbot model (for reproducing its numbers)."""
 
-    @property
-    def STATE_SIZE(self) -> int: ...
-    @property
-    def INPUT_SIZE(self) -> int: ...
     # BEGIN generated ThesisBallbot constructor (codegen: ballbot_codegen/params.py)
     def __new__(
         cls,
@@ -181,58 +182,13 @@ class ThesisBallbot:
         gravity: float = 9.806,
     ) -> ThesisBallbot: ...
     # END generated ThesisBallbot constructor
-    @property
-    def params(self) -> dict[str, float]: ...
-    def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
-    def step(
-        self,
-        x: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        dt: float,
-        method: _Method = "rk4",
-        *,
-        rtol: float = 1e-6,
-        atol: float = 1e-9,
-    ) -> _FloatArray: ...
-    def step_batch(
-        self,
-        x: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        dt: float,
-        *,
-        steps: int = 1,
-        out: _FloatArray | None = None,
-    ) -> _FloatArray: ...
-    def linearize(
-        self, x: npt.ArrayLike | None = None, tau: npt.ArrayLike | None = None
-    ) -> tuple[_FloatArray, _FloatArray]: ...
-    def tilt(self, x: npt.ArrayLike) -> float | _FloatArray: ...
-    def simulate(
-        self,
-        x0: npt.ArrayLike,
-        t_final: float,
-        controller: StateFeedback | BallbotPid | _ControllerFn | None = None,
-        *,
-        dt: float | None = None,
-        control_rate: float = 1000.0,
-        torque_limit: float | npt.ArrayLike | None = None,
-        method: _Method = "rk4",
-        max_tilt: float | None = None,
-        rtol: float = 1e-6,
-        atol: float = 1e-9,
-    ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
     def energy(self, x: npt.ArrayLike) -> tuple[float, float]: ...
-    def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
     def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float]]: ...
 
 @final
-class Cart:
+class Cart(_Model):
     """The two-wheeled cart, free or without slip."""
 
-    @property
-    def STATE_SIZE(self) -> int: ...
-    @property
-    def INPUT_SIZE(self) -> int: ...
     # BEGIN generated Cart constructor (codegen: ballbot_codegen/params.py)
     def __new__(
         cls,
@@ -249,53 +205,12 @@ class Cart:
     ) -> Cart: ...
     # END generated Cart constructor
     @property
-    def params(self) -> dict[str, float]: ...
-    def derivative(self, x: npt.ArrayLike, tau: npt.ArrayLike) -> _FloatArray: ...
-    def step(
-        self,
-        x: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        dt: float,
-        method: _Method = "rk4",
-        *,
-        rtol: float = 1e-6,
-        atol: float = 1e-9,
-    ) -> _FloatArray: ...
-    def step_batch(
-        self,
-        x: npt.ArrayLike,
-        tau: npt.ArrayLike,
-        dt: float,
-        *,
-        steps: int = 1,
-        out: _FloatArray | None = None,
-    ) -> _FloatArray: ...
-    def linearize(
-        self, x: npt.ArrayLike | None = None, tau: npt.ArrayLike | None = None
-    ) -> tuple[_FloatArray, _FloatArray]: ...
-    def tilt(self, x: npt.ArrayLike) -> float | _FloatArray: ...
-    def simulate(
-        self,
-        x0: npt.ArrayLike,
-        t_final: float,
-        controller: StateFeedback | BallbotPid | _ControllerFn | None = None,
-        *,
-        dt: float | None = None,
-        control_rate: float = 1000.0,
-        torque_limit: float | npt.ArrayLike | None = None,
-        method: _Method = "rk4",
-        max_tilt: float | None = None,
-        rtol: float = 1e-6,
-        atol: float = 1e-9,
-    ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
-    @property
     def contact(self) -> Literal["no_slip", "free"]: ...
     @staticmethod
     def rolling(
         alpha: float = 0.0, x: float = 0.0, y: float = 0.0, forward_speed: float = 0.0, turn_rate: float = 0.0
     ) -> _FloatArray: ...
     def energy(self, x: npt.ArrayLike) -> float: ...
-    def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
     def affine(self, x: npt.ArrayLike) -> tuple[_FloatArray, _FloatArray]: ...
     def __getnewargs_ex__(self) -> tuple[tuple[()], dict[str, float | str]]: ...
 
