@@ -298,7 +298,7 @@ crate::model_class! {
                 }
             }
             let names = &BallbotParams::<f64>::NAMES;
-            let v = from_kwargs("Ballbot.from_robot", names, robot.scalars.to_vec(), overrides.as_ref())?;
+            let v = from_kwargs("Ballbot.from_robot", names, &[AZIMUTHS_KEYWORD], robot.scalars.to_vec(), overrides.as_ref())?;
             let scalars = core::array::from_fn(|i| v[i]);
             let robot = match degrees {
                 Some(degrees) => build_deg(&scalars, &degrees)?,
@@ -360,7 +360,7 @@ crate::model_class! {
         #[staticmethod]
         fn _restore(params: &Bound<'_, PyDict>, wheel_azimuths: Vec<f64>) -> PyResult<Self> {
             let defaults = defaults().to_array().to_vec();
-            let v = from_kwargs("Ballbot", &BallbotParams::<f64>::NAMES, defaults, Some(params))?;
+            let v = from_kwargs("Ballbot", &BallbotParams::<f64>::NAMES, &[], defaults, Some(params))?;
             let robot = build(&core::array::from_fn(|i| v[i]), &wheel_azimuths)
                 .map_err(|e| e.to_py(&wheel_azimuths.iter().map(|r| r.to_degrees()).collect::<Vec<_>>()))?;
             Ok(Self { robot })

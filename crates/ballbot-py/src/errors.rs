@@ -1,8 +1,14 @@
-//! How runs end (`Outcome`) and the exceptions that carry a failed one.
+//! How runs end (`Outcome`), the exceptions that carry a failed one, and
+//! those of input files that cannot be read or are malformed.
+
+use std::io::ErrorKind;
+use std::path::Path;
 
 use ballbot_core::integrate::IntegrationError as CoreIntegrationError;
 use ballbot_core::sim::Outcome as CoreOutcome;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError, PyRuntimeError, PyValueError,
+};
 use pyo3::prelude::*;
 
 pyo3::create_exception!(
@@ -12,6 +18,50 @@ pyo3::create_exception!(
     "An integration failed: the state became non-finite, or the adaptive \
      integrator gave up. The ``outcome`` attribute holds the ``Outcome``."
 );
+
+pyo3::create_exception!(
+    ballbot,
+    ScenarioError,
+    PyValueError,
+    "A scenario file that cannot be run: malformed, or asking for something \
+     impossible. ``path`` is the file, ``line`` and ``column`` (from 1) where \
+     in it (None when the problem has no place), ``message`` what is wrong and \
+     what was expected; ``str()`` is ``path:line:column: message``."
+);
+
+/// The `ScenarioError` of `error`, its place as attributes.
+pub fn scenario_error(py: Python<'_>, error: ballbot_scenario::ScenarioError) -> PyErr {
+    let err = ScenarioError::new_err(error.to_string());
+    let (line, column) = error.location.map(|l| (l.line, l.column)).unzip();
+    let value = err.value(py);
+    let set = value
+        .setattr("path", &error.file)
+        .and_then(|()| value.setattr("line", line))
+        .and_then(|()| value.setattr("column", column))
+        .and_then(|()| value.setattr("message", &error.message));
+    match set {
+        Ok(()) => err,
+        Err(e) => e,
+    }
+}
+
+/// The `OSError` (with `message`) of an input file at `path` that cannot be
+/// opened: `FileNotFoundError` for nothing there, `IsADirectoryError` for a
+/// folder, `PermissionError`; None for a file that opens (what is wrong is
+/// in it) and for a FIFO or device, which is never opened (it may block).
+pub fn unreadable(path: &Path, message: &str) -> Option<PyErr> {
+    let kind = match std::fs::metadata(path) {
+        Err(io) => io.kind(),
+        Ok(meta) if meta.is_dir() => return Some(PyIsADirectoryError::new_err(message.to_owned())),
+        Ok(meta) if meta.is_file() => std::fs::File::open(path).err()?.kind(),
+        Ok(_) => return None,
+    };
+    Some(match kind {
+        ErrorKind::NotFound => PyFileNotFoundError::new_err(message.to_owned()),
+        ErrorKind::PermissionDenied => PyPermissionError::new_err(message.to_owned()),
+        _ => PyOSError::new_err(message.to_owned()),
+    })
+}
 
 /// How a simulation or an integration ended.
 ///

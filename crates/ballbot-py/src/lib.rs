@@ -44,6 +44,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<control::BallbotPid>()?;
     m.add_class::<errors::Outcome>()?;
     m.add("IntegrationError", m.py().get_type::<errors::IntegrationError>())?;
+    m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
     m.add_function(wrap_pyfunction!(control::lqr, m)?)?;
     m.add_function(wrap_pyfunction!(control::dlqr, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;

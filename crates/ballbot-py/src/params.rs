@@ -5,10 +5,12 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// `defaults` with the keyword arguments `kwargs` applied by name; an
-/// unknown name raises `TypeError` listing the known ones.
+/// unknown name raises `TypeError` listing the known ones and `also`, the
+/// keywords the caller took out of `kwargs` before.
 pub(crate) fn from_kwargs(
     class: &str,
     names: &[&str],
+    also: &[&str],
     mut values: Vec<f64>,
     kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Vec<f64>> {
@@ -18,7 +20,7 @@ pub(crate) fn from_kwargs(
             let Some(i) = names.iter().position(|n| *n == key) else {
                 return Err(PyTypeError::new_err(format!(
                     "{class}() got an unexpected keyword argument '{key}'; parameters: {}",
-                    names.join(", ")
+                    names.iter().chain(also).copied().collect::<Vec<_>>().join(", ")
                 )));
             };
             values[i] = value.extract().map_err(|_| {

@@ -5,14 +5,17 @@ use std::path::{Path, PathBuf};
 
 use ballbot_core::BallbotParams;
 use ballbot_scenario::robot::{self as files, Robot};
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyPermissionError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+use crate::errors::unreadable;
 
 /// The shipped robot named `name_or_path`, else the robot file at that path
 /// (relative to the working directory). A name that is neither raises
 /// `ValueError` listing the shipped names; a path that cannot be read the
-/// `OSError` of why (`FileNotFoundError` for none there); a malformed or
+/// `OSError` of why (`FileNotFoundError` for none there, `IsADirectoryError`
+/// for a folder); a malformed or
 /// unphysical file `ValueError` naming the file, key and rule.
 pub fn load(name_or_path: &Path) -> PyResult<Robot> {
     let text = name_or_path.to_str().ok_or_else(|| {
@@ -22,19 +25,10 @@ pub fn load(name_or_path: &Path) -> PyResult<Robot> {
         let message = e.to_string();
         // A shipped robot, or a bare word that is no file: a robot's name
         // (the loader's message lists the shipped ones).
-        let named = files::shipped_names().contains(&text) || !text.contains(['/', '\\', '.']);
-        // Only a regular file is opened: opening a named pipe blocks.
-        let unreadable = match std::fs::metadata(name_or_path) {
-            Err(io) => Some(io.kind()),
-            Ok(meta) if meta.is_file() => std::fs::File::open(name_or_path).err().map(|io| io.kind()),
-            Ok(_) => None,
-        };
-        match unreadable.filter(|kind| !(named && *kind == std::io::ErrorKind::NotFound)) {
-            Some(std::io::ErrorKind::NotFound) => PyFileNotFoundError::new_err(message),
-            Some(std::io::ErrorKind::PermissionDenied) => PyPermissionError::new_err(message),
-            Some(_) => PyOSError::new_err(message),
-            None => PyValueError::new_err(message),
-        }
+        let named = files::shipped_names().contains(&text)
+            || (!text.contains(['/', '\\', '.']) && !name_or_path.exists());
+        let unreadable = if named { None } else { unreadable(name_or_path, &message) };
+        unreadable.unwrap_or_else(|| PyValueError::new_err(message))
     })
 }
 

@@ -5,23 +5,26 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::thread;
 
-use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::array1;
+use crate::errors::{scenario_error, unreadable};
 use crate::signals::{Signals, POLL};
 
-/// Runs the scenario file ``path`` exactly as ``ballbot run`` does and
+/// Runs the scenario file ``path`` (or the shipped scenario of that name,
+/// as listed by ``ballbot list``) exactly as ``ballbot run`` does and
 /// returns its summary as a dict; writes the MCAP log to ``log`` if given
 /// (the same bytes the CLI writes for the same file).
 ///
 /// Summary keys: ``scenario``, ``outcome`` (``"completed"``, ``"fell"``,
 /// ``"diverged"``), ``detail``, ``t_end`` (s), ``settling_time`` (s or
 /// None), ``peak_tilt_deg``, ``peak_torque`` (N m), ``final_position``
-/// (m), ``final_state``, ``samples``, ``log``, ``log_bytes``. A malformed
-/// scenario raises ``ValueError`` naming the file, line and column; so does
-/// a ``log`` path that cannot take a log (a folder, a symbolic link, a FIFO
+/// (m), ``final_state``, ``samples``, ``log``, ``log_bytes``. A missing
+/// scenario raises ``FileNotFoundError`` (a folder ``IsADirectoryError``);
+/// a malformed one ``ScenarioError`` (a ``ValueError``) with its ``path``,
+/// ``line``, ``column`` and ``message``; a ``log`` path that cannot take a log (a folder, a symbolic link, a FIFO
 /// or device, the scenario itself), refused before anything runs; a log
 /// that cannot be written (a full disk) raises ``OSError``, leaving no
 /// partial file and any file already at ``log`` untouched. Runs without the
@@ -37,8 +40,14 @@ pub fn run_scenario<'py>(
     path: PathBuf,
     log: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let scenario =
-        ballbot_scenario::Scenario::from_path(&path).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let path =
+        ballbot_scenario::shipped::find(&path).map_err(|e| PyFileNotFoundError::new_err(e.to_string()))?;
+    let scenario = ballbot_scenario::Scenario::from_path(&path).map_err(|e| {
+        // Only the scenario file itself can be unreadable: a robot file it
+        // names is reported with its place in the scenario.
+        let own = e.location.is_none() && e.file == path.display().to_string();
+        own.then(|| unreadable(&path, &e.to_string())).flatten().unwrap_or_else(|| scenario_error(py, e))
+    })?;
     if let Some(log) = &log {
         ballbot_scenario::output::check_output(log, &[&path]).map_err(run_error)?;
     }

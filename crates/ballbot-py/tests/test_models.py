@@ -145,3 +145,36 @@ def test_run_scenario_refuses_log_paths_that_cannot_take_a_log(tmp_path: Path) -
     assert scenario.read_bytes() == (SCENARIOS / "cart-arc.toml").read_bytes()
     assert target.read_text() == "keep me" and link.is_symlink() and folder.is_dir()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["adir", "fifo.mcap", "link.mcap", "mine.toml", "target.txt"]
+
+
+def test_run_scenario_takes_shipped_names_as_the_cli_does(tmp_path: Path) -> None:
+    by_name = ballbot.run_scenario("cart-arc")
+    assert by_name["scenario"] == "cart-arc" and by_name["outcome"] == "completed"
+    with_suffix = ballbot.run_scenario("cart-arc.toml")
+    assert with_suffix["t_end"] == by_name["t_end"] and (with_suffix["final_state"] == by_name["final_state"]).all()
+    with pytest.raises(FileNotFoundError, match="no_such_scenario: no such file, and no shipped scenario.*cart-arc"):
+        ballbot.run_scenario("no_such_scenario")
+    with pytest.raises(FileNotFoundError, match="missing.toml"):
+        ballbot.run_scenario(tmp_path / "missing.toml")
+    with pytest.raises(IsADirectoryError, match="folder"):
+        ballbot.run_scenario(tmp_path)
+
+
+def test_scenario_errors_carry_their_file_line_and_column(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('description = "x"\n[model]\nkind = "ballbot"\n[simulation]\nduration = -1.0\n'
+                   'integrator = { kind = "rk4" }\n')
+    with pytest.raises(ballbot.ScenarioError) as raised:
+        ballbot.run_scenario(bad)
+    error = raised.value
+    assert isinstance(error, ValueError)
+    assert (error.path, error.line, error.column) == (str(bad), 5, 12)
+    assert error.message.startswith("duration = -1: expected a positive time")
+    assert str(error) == f"{bad}:5:12: {error.message}"
+    # A problem without a place in the file: no line or column.
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (2 << 20))
+    with pytest.raises(ballbot.ScenarioError) as raised:
+        ballbot.run_scenario(big)
+    assert (raised.value.path, raised.value.line, raised.value.column) == (str(big), None, None)
+    assert "larger than" in raised.value.message

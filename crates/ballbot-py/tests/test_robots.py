@@ -85,7 +85,7 @@ def test_from_robot_overrides() -> None:
         assert heavier.params == {**base.params, "body_mass": 2 * base.params["body_mass"]}
         turned = ballbot.Ballbot.from_robot(name, wheel_azimuths_deg=[10.0, 130.0, 250.0, 300.0])
         assert turned.INPUT_SIZE == 4 and turned.params == base.params
-        with pytest.raises(TypeError, match=r"unexpected keyword argument 'body_weight'.*body_mass"):
+        with pytest.raises(TypeError, match=r"unexpected keyword argument 'body_weight'.*body_mass.*wheel_azimuths_deg"):
             ballbot.Ballbot.from_robot(name, body_weight=1.0)
         with pytest.raises(TypeError, match="'body_mass' must be a number, got str"):
             ballbot.Ballbot.from_robot(name, body_mass="heavy")
@@ -111,6 +111,9 @@ def test_missing_robots_say_what_exists(tmp_path: Path) -> None:
         ballbot.Ballbot.from_robot(bad)
     with pytest.raises(TypeError):
         ballbot.Ballbot.from_robot(3)  # type: ignore[arg-type]
+    for load in (ballbot.Ballbot.from_robot, ballbot.robot):
+        with pytest.raises(IsADirectoryError, match="folder"):
+            load(tmp_path)
 
 
 def test_a_fifo_is_refused_without_blocking(tmp_path: Path) -> None:

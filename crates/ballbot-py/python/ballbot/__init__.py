@@ -21,7 +21,8 @@ environment ``ballbot/Balance-v0``.
 Errors: bad arguments raise ``ValueError`` (wrong shape or value, naming
 the argument; also an array another thread's call is writing) or
 ``TypeError`` (wrong type or dtype); a failed integration raises
-``IntegrationError``; a record too large for the process ``MemoryError``.
+``IntegrationError``; a malformed scenario file ``ScenarioError`` (a
+``ValueError`` with the file's ``path``, ``line``, ``column``); a record too large for the process ``MemoryError``.
 Ctrl-C during a long call raises ``KeyboardInterrupt`` within milliseconds.
 """
 
@@ -34,6 +35,7 @@ from ballbot._ballbot import (
     IntegrationError,
     Outcome,
     PidGains,
+    ScenarioError,
     StateFeedback,
     ThesisBallbot,
     dlqr,
@@ -55,6 +57,7 @@ __all__ = [
     "IntegrationError",
     "Outcome",
     "PidGains",
+    "ScenarioError",
     "StateFeedback",
     "ThesisBallbot",
     "dlqr",

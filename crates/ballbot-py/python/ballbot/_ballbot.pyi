@@ -37,6 +37,7 @@ __all__ = [
     "BallbotPid",
     "Cart",
     "IntegrationError",
+    "ScenarioError",
     "Outcome",
     "PidGains",
     "StateFeedback",
@@ -52,6 +53,14 @@ class IntegrationError(RuntimeError):
     """An integration failed; ``outcome`` says how and when."""
 
     outcome: Outcome
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be run; ``str()`` is ``path:line:column: message``."""
+
+    path: str
+    line: int | None
+    column: int | None
+    message: str
 
 @final
 class Outcome:
