@@ -46,3 +46,9 @@ pub use models::cart::{Cart, CartParams, CartState, ContactModel};
 pub use models::thesis::{ThesisBallbot, ThesisParams};
 pub use real::Real;
 pub use system::Dynamics;
+
+/// The repository's README, whose Rust example compiles and runs as this
+/// doctest (its Python example runs in the Python package's tests).
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct Readme;
