@@ -115,9 +115,10 @@ def test_leaving_the_arena_terminates() -> None:
     assert obs[0] == 0.5  # clipped to the bound
 
 
-def test_render_mode_must_be_none() -> None:
-    with pytest.raises(ValueError, match="render_mode must be None"):
-        BalanceEnv(render_mode="human")
+def test_render_mode_must_be_known() -> None:
+    for env in (BalanceEnv, BalanceVectorEnv):
+        with pytest.raises(ValueError, match=r"render_mode must be None or one of \['rgb_array'\], got 'human'"):
+            env(render_mode="human")
 
 
 def test_vector_env_equals_single_envs(rng: np.random.Generator) -> None:

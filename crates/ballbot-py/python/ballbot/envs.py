@@ -31,7 +31,15 @@ The task (both environments):
   (shape ``(10,)``, or ``(num_envs, 10)`` for the vector environment).
 
 Each control period of ``1 / control_rate`` s is integrated by ``substeps``
-RK4 steps. No rendering: ``render_mode`` must be None.
+RK4 steps.
+
+Rendering: ``render_mode="rgb_array"`` (or None, the default, for none)
+makes ``render()`` return side and top views of the robot (ball, body,
+wheels at their azimuths; see :mod:`ballbot.render`) as an ``(H, W, 3)``
+uint8 array, drawn with matplotlib (``pip install 'ballbot[render]'``); the
+vector environment returns a tuple of them, one per robot.
+``gymnasium.wrappers.RecordVideo`` records them at ``render_fps =
+control_rate``.
 """
 
 from __future__ import annotations
@@ -50,15 +58,20 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ballbot import render as _render
 from ballbot._ballbot import Ballbot, robot as _robot
 
-__all__ = ["ENV_ID", "BalanceEnv", "BalanceVectorEnv"]
+__all__ = ["ENV_ID", "RENDER_MODES", "BalanceEnv", "BalanceVectorEnv"]
 
 #: The registered environment id.
 ENV_ID = "ballbot/Balance-v0"
 
 _FloatArray = npt.NDArray[np.float64]
 _BoolArray = npt.NDArray[np.bool_]
+_Frame = npt.NDArray[np.uint8]
+
+#: The render modes of both environments.
+RENDER_MODES = ["rgb_array"]
 
 
 def _real_array(value: Any, name: str, shape: tuple[int, ...]) -> _FloatArray:
@@ -113,8 +126,10 @@ class _Task:
             raise ValueError(f"max_tilt must be below pi/2, got {max_tilt}")
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
             raise ValueError(f"substeps must be an integer of at least 1, got {substeps!r}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}")
         if render_mode is not None:
-            raise ValueError(f"render_mode must be None (the ballbot environments do not render), got {render_mode!r}")
+            _render._matplotlib()  # ImportError now, saying how to install it, not at the first frame
         self.model = model
         self.states = model.STATE_SIZE
         self.inputs = model.INPUT_SIZE
@@ -163,6 +178,12 @@ class _Task:
         terminated = (tilt > self.max_tilt) | outside | ~np.all(np.isfinite(states), axis=1)
         return np.clip(obs, -self.high, self.high), tilt, terminated
 
+    def frames(self, states: _FloatArray | None) -> list[_Frame]:
+        """The pictures of the rows of ``states``."""
+        if states is None:
+            raise RuntimeError("call reset() before render()")
+        return [_render.draw(self.model, row, arena=self.arena) for row in states]
+
     def reward(self, states: _FloatArray, tilt: _FloatArray, actions: _FloatArray) -> _FloatArray:
         distance2 = states[:, 0] ** 2 + states[:, 1] ** 2
         reward: _FloatArray = (
@@ -191,10 +212,10 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
         arena: half-width of the square the ball must stay in (m).
         initial_tilt: largest initial ``|psi_x|``, ``|psi_y|`` (rad).
         max_episode_seconds: simulated time before truncation (s).
-        render_mode: must be None.
+        render_mode: None (no rendering) or ``"rgb_array"``.
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 100.0}
 
     def __init__(
         self,
@@ -225,6 +246,7 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
         self.observation_space = self._task.observation_space
         self.action_space = self._task.action_space
         self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_fps": control_rate}
         self._states: _FloatArray | None = None
         self._steps = 0
 
@@ -263,6 +285,13 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
         info = {"tilt": float(tilt[0]), "time": self._steps * self._task.substeps * self._task.h}
         return obs[0], reward, done, truncated, info
 
+    def render(self) -> _Frame | None:
+        """The robot's side and top views ``(H, W, 3)`` uint8 in
+        ``render_mode="rgb_array"``; None without a render mode."""
+        if self.render_mode is None:
+            return None
+        return self._task.frames(self._states)[0]
+
 
 class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
     """``num_envs`` balancing ballbots stepped together by batch stepping.
@@ -274,7 +303,11 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
     :class:`BalanceEnv` gives from the same state and actions.
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata: dict[str, Any] = {
+        "render_modes": RENDER_MODES,
+        "render_fps": 100.0,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
 
     def __init__(
         self,
@@ -307,6 +340,7 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         )
         self.num_envs = num_envs
         self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_fps": control_rate}
         self.single_observation_space = self._task.observation_space
         self.single_action_space = self._task.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -364,6 +398,13 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         truncated[done] = False
         self._done = terminated | truncated
         return obs, reward, terminated, truncated, {}
+
+    def render(self) -> tuple[_Frame, ...] | None:
+        """Each robot's side and top views ``(H, W, 3)`` uint8, in order, in
+        ``render_mode="rgb_array"``; None without a render mode."""
+        if self.render_mode is None:
+            return None
+        return tuple(self._task.frames(self._states if self._started else None))
 
 
 if ENV_ID not in gym.registry:
