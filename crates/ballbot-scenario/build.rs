@@ -1,11 +1,12 @@
-//! Embeds every robot file of the repository's `robots/` folder, so that a
-//! new `robots/NAME.toml` ships with no code change.
+//! Embeds every robot file of the crate's `robots/` folder (the
+//! repository's `robots/` links to it), so that a new `robots/NAME.toml`
+//! ships with no code change, and a packaged crate holds its robots.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 fn main() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots");
     // A folder here makes Cargo rerun this script when any file in it changes.
     println!("cargo:rerun-if-changed={}", dir.display());
     let mut files: Vec<_> = std::fs::read_dir(&dir)
