@@ -17,6 +17,7 @@ pub mod cart;
 pub mod control;
 mod convert;
 pub mod errors;
+pub mod integrator;
 pub mod lanes;
 pub mod model;
 mod params;

@@ -6,7 +6,7 @@
 
 use std::borrow::Cow;
 
-use ballbot_core::integrate::{rk4_step, Dopri5Options};
+use ballbot_core::integrate::rk4_step;
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -18,60 +18,10 @@ use crate::convert::{
     array1, array2, check_shape, in_use, pair, positive, real_array, shape_str, try_vec, vector,
 };
 use crate::errors::Outcome;
-use crate::signals::Signals;
+use crate::integrator::{dopri5_options, Method};
+use crate::signals::{interrupted, Signals};
 use crate::wrapped::Model;
 use ballbot_core::display::Num;
-
-/// An integration method of `step` and `simulate`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Method {
-    /// Classic fixed-step fourth-order Runge-Kutta.
-    Rk4,
-    /// Adaptive Dormand-Prince 5(4), scipy's `RK45`.
-    Rk45,
-}
-
-impl Method {
-    /// Parses `"rk4"` or `"rk45"`.
-    pub fn parse(name: &str) -> PyResult<Self> {
-        match name {
-            "rk4" => Ok(Self::Rk4),
-            "rk45" => Ok(Self::Rk45),
-            other => Err(PyValueError::new_err(format!("method must be 'rk4' or 'rk45', got {other:?}"))),
-        }
-    }
-}
-
-/// Smallest relative tolerance: 100 machine epsilons, as scipy's `RK45`
-/// uses; below it the error estimate is rounding noise that no step meets.
-pub const MIN_RTOL: f64 = 100.0 * f64::EPSILON;
-
-/// Smallest absolute tolerance. Any smaller one means nothing for SI
-/// quantities (it is below the Planck length in metres), and the adaptive
-/// step control squares `error / atol`, which overflows from about 1e-150
-/// for the ballbot's derivatives.
-pub const MIN_ATOL: f64 = 1e-30;
-
-/// Tolerances of the adaptive method, checked under their Python names.
-pub fn dopri5_options(rtol: f64, atol: f64) -> PyResult<Dopri5Options<f64>> {
-    let rtol = positive("rtol", rtol)?;
-    let atol = positive("atol", atol)?;
-    if rtol < MIN_RTOL {
-        return Err(PyValueError::new_err(format!(
-            "rtol = {} is below what float64 can meet: at least 100 machine epsilons ({:.2e})",
-            Num(rtol),
-            MIN_RTOL
-        )));
-    }
-    if atol < MIN_ATOL {
-        return Err(PyValueError::new_err(format!(
-            "atol = {} is below {:e}, the smallest absolute tolerance the step control can work with",
-            Num(atol),
-            MIN_ATOL
-        )));
-    }
-    Ok(Dopri5Options { rtol, atol, ..Dopri5Options::default() })
-}
 
 /// `x_dot = f(x, tau)`.
 pub fn derivative<'py, S: Model<N, M>, const N: usize, const M: usize>(
@@ -251,12 +201,6 @@ pub fn step_batch<'py, S: Model<N, M>, const N: usize, const M: usize>(
         return Err(Outcome::non_finite(steps as f64 * dt, message).into_err(py));
     }
     Ok(target)
-}
-
-/// The `KeyboardInterrupt` of work stopped by a signal whose handler's
-/// exception went missing (it cannot: [`Signals`] stops only on one).
-pub(crate) fn interrupted() -> PyErr {
-    pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
 }
 
 /// The methods every model class offers, for a model whose state and

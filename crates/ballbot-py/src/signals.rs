@@ -80,3 +80,9 @@ impl crate::batch::Stop for Signals {
         Signals::check_now(self)
     }
 }
+
+/// The `KeyboardInterrupt` of work stopped by a signal whose handler's
+/// exception went missing (it cannot: [`Signals`] stops only on one).
+pub(crate) fn interrupted() -> PyErr {
+    pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
+}
