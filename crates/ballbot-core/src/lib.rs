@@ -47,3 +47,9 @@ pub use models::thesis::{ThesisBallbot, ThesisParams};
 pub use models::ParamError;
 pub use real::Real;
 pub use system::Dynamics;
+
+/// The repository's README, whose Rust example compiles and runs as this
+/// doctest (its Python example runs in the Python package's tests).
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct Readme;

@@ -19,8 +19,9 @@ use pyo3::types::{PyDict, PyTuple};
 use crate::control::{design_pid, AnyPid, PidDesign};
 use crate::convert::{array1, check_shape, real_array, vector};
 use crate::lanes::Lanes;
-use crate::model::{Methods, Model, ModelClass};
+use crate::model::{Methods, ModelClass};
 use crate::params::{as_dict, from_kwargs};
+use crate::wrapped::Model;
 
 /// The default robot of `docs/model.md`, the constructor's defaults.
 fn defaults() -> BallbotParams<f64> {
@@ -297,7 +298,7 @@ crate::model_class! {
                 }
             }
             let names = &BallbotParams::<f64>::NAMES;
-            let v = from_kwargs("Ballbot.from_robot", names, robot.scalars.to_vec(), overrides.as_ref())?;
+            let v = from_kwargs("Ballbot.from_robot", names, &[AZIMUTHS_KEYWORD], robot.scalars.to_vec(), overrides.as_ref())?;
             let scalars = core::array::from_fn(|i| v[i]);
             let robot = match degrees {
                 Some(degrees) => build_deg(&scalars, &degrees)?,
@@ -359,7 +360,7 @@ crate::model_class! {
         #[staticmethod]
         fn _restore(params: &Bound<'_, PyDict>, wheel_azimuths: Vec<f64>) -> PyResult<Self> {
             let defaults = defaults().to_array().to_vec();
-            let v = from_kwargs("Ballbot", &BallbotParams::<f64>::NAMES, defaults, Some(params))?;
+            let v = from_kwargs("Ballbot", &BallbotParams::<f64>::NAMES, &[], defaults, Some(params))?;
             let robot = build(&core::array::from_fn(|i| v[i]), &wheel_azimuths)
                 .map_err(|e| e.to_py(&wheel_azimuths.iter().map(|r| r.to_degrees()).collect::<Vec<_>>()))?;
             Ok(Self { robot })

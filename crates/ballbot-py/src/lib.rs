@@ -6,7 +6,7 @@
 //! that carry a failed run's outcome. The Python side (`python/ballbot`)
 //! re-exports it and adds the Gymnasium environments.
 //!
-//! A model class is the core model, its [`model::Model`] impl (the model
+//! A model class is the core model, its [`wrapped::Model`] impl (the model
 //! in [`lanes::Lanes`] arithmetic for batch stepping) and [`model_class!`],
 //! which supplies every method written against the core's traits; see
 //! `ballbot.rs`.
@@ -17,6 +17,7 @@ pub mod cart;
 pub mod control;
 mod convert;
 pub mod errors;
+pub mod integrator;
 pub mod lanes;
 pub mod model;
 mod params;
@@ -25,6 +26,7 @@ pub mod scenario;
 pub mod signals;
 pub mod sim;
 pub mod thesis;
+pub mod wrapped;
 
 use pyo3::prelude::*;
 
@@ -43,6 +45,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<control::BallbotPid>()?;
     m.add_class::<errors::Outcome>()?;
     m.add("IntegrationError", m.py().get_type::<errors::IntegrationError>())?;
+    m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
     m.add_function(wrap_pyfunction!(control::lqr, m)?)?;
     m.add_function(wrap_pyfunction!(control::dlqr, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;

@@ -14,8 +14,10 @@ use pyo3::types::PyTuple;
 use crate::control::{controller_arg, Control};
 use crate::convert::{array1, positive, real_array, try_vec, vector};
 use crate::errors::Outcome;
-use crate::model::{dopri5_options, interrupted, Method, Model};
+use crate::integrator::{dopri5_options, Method};
+use crate::signals::interrupted;
 use crate::signals::Signals;
+use crate::wrapped::Model;
 use ballbot_core::display::Num;
 
 /// Most bytes a run's record may take (its times, states and torques):
