@@ -8,16 +8,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::{bin, scenarios, stderr};
+
 /// Long enough to mean a hang, never a speed limit.
 const HANG: Duration = Duration::from_secs(120);
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ballbot"))
-}
-
-fn scenarios() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
-}
 
 /// A fresh, empty folder for one test, removed with everything in it when
 /// dropped.
@@ -82,10 +77,6 @@ fn read_log(path: &Path) -> Vec<(String, serde_json::Value)> {
         .collect();
     assert_eq!(summary.stats.unwrap().message_count, msgs.len() as u64);
     msgs
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 #[test]

@@ -2,19 +2,9 @@
 //! model, and plain messages for what cannot be plotted.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ballbot"))
-}
-
-fn scenarios() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{bin, scenarios, stderr};
 
 /// The texts of an SVG's `<text>` elements (plotters writes each on a line
 /// of its own between the tags).

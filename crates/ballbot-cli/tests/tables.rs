@@ -2,11 +2,10 @@
 //! lengths, `lqr` gains without signed zeros.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ballbot"))
-}
+mod common;
+use common::bin;
 
 fn stdout(out: &Output) -> String {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
