@@ -1,7 +1,9 @@
-//! Every shipped robot (`robots/*.toml`, iterated, never named here): its
-//! linearisation against an independent planar model, its wheel set's
-//! symmetry, and balancing from a 0.1 rad tilt under both controllers; and
-//! a robot file the project does not ship, run with no code change.
+//! Every shipped robot (`robots/*.toml`, iterated, never named here): the
+//! unstable eigenvalue the loader reports (the core's tests check the
+//! linearisation itself against an independent planar model for every
+//! robot file), its wheel set's symmetry, and balancing from a 0.1 rad tilt
+//! under both controllers; and a robot file the project does not ship, run
+//! with no code change.
 
 use std::path::Path;
 
@@ -12,31 +14,6 @@ use ballbot_scenario::log::Messages;
 use ballbot_scenario::robot::{self, Robot};
 use ballbot_scenario::{run, RunOptions, RunOutcome, Scenario};
 use serde_json::Value;
-
-/// The unstable eigenvalue (rad/s) of the sagittal-plane model of an
-/// equally spaced set of `W` wheels: ball, body and wheel masses in one
-/// plane, the wheels' spin lumped into a virtual wheel of inertia
-/// `(n/2) cos^2(theta_c) J_ws` (see `robots/README.md`).
-fn planar_unstable_eigenvalue<const W: usize>(p: &BallbotParams<f64, W>) -> f64 {
-    let n = W as f64;
-    let (r, rw, l) = (p.ball_radius, p.wheel_radius, p.body_com_height);
-    let (s, c) = p.contact_zenith.sin_cos();
-    let d = r + rw; // ball centre to wheel centre
-    let (mw, jws, jwt) = (p.wheel_mass, p.wheel_spin_inertia, p.wheel_transverse_inertia);
-    let j_virtual = n / 2.0 * c * c * jws;
-    // Kinetic energy 1/2 [m_xx x_dot^2 + 2 m_xp x_dot phi_dot + m_pp phi_dot^2] at phi = 0.
-    let ball = p.ball_mass + p.ball_inertia_factor * p.ball_mass;
-    let m_xx = ball + p.body_mass + n * mw + j_virtual / (rw * rw);
-    let m_xp = p.body_mass * l + n * mw * d * c - j_virtual * d / (rw * rw);
-    let wheel_arms = n / 2.0 * (d * s).powi(2) + n * (d * c).powi(2);
-    let m_pp = p.body_mass * l * l
-        + p.body_inertia_y
-        + mw * wheel_arms
-        + jwt * (n - n / 2.0 * c * c)
-        + j_virtual * d * d / (rw * rw);
-    let gravity = p.gravity * (p.body_mass * l + n * mw * d * c);
-    (gravity * m_xx / (m_xx * m_pp - m_xp * m_xp)).sqrt()
-}
 
 /// The eigenvalues of the robot's linearisation at the upright, with its
 /// wheel set turned by `turn` (rad), sorted by real then imaginary part.
@@ -54,17 +31,6 @@ fn eigenvalues(robot: &Robot, turn: f64) -> Vec<(f64, f64)> {
 }
 
 #[test]
-fn the_planar_model_gives_each_robots_unstable_eigenvalue() {
-    for robot in robot::shipped() {
-        let planar = with_wheel_count!(robot.wheels(), W => planar_unstable_eigenvalue(&robot.params::<W>().unwrap()),
-            else unreachable!());
-        let full = robot.unstable_eigenvalue();
-        eprintln!("{}: planar {planar}, 3-D {full} rad/s", robot.name);
-        assert!((planar - full).abs() < 1e-9 * planar, "{}: planar {planar} vs 3-D {full}", robot.name);
-    }
-}
-
-#[test]
 fn turning_the_wheel_set_leaves_the_eigenvalues_unchanged() {
     for robot in robot::shipped() {
         let upright = eigenvalues(&robot, 0.0);
@@ -76,7 +42,7 @@ fn turning_the_wheel_set_leaves_the_eigenvalues_unchanged() {
                 assert!(gap < 1e-9 * scale, "{} turned by {turn} rad: {a:?} vs {b:?}", robot.name);
             }
         }
-        // The largest is the unstable tilt pole.
+        // The largest is the unstable tilt pole, the one the loader reports.
         let largest = upright.last().unwrap().0;
         assert!((largest - robot.unstable_eigenvalue()).abs() < 1e-12 * largest, "{}", robot.name);
     }
