@@ -174,11 +174,19 @@ class Function:
             raise ValueError(f"{self.name}: arguments {unused} are not used")
         prelude = []
         for arg in self.args:
-            for sym, index, kind in arg.bindings:
-                if sym in used:
-                    names[sym] = str(sym)
-                    call = "" if kind == "value" else f".{kind}()"
-                    prelude.append(f"    let {sym} = {arg.name}[{index}]{call};")
+            used_bindings = [(sym, index, kind) for sym, index, kind in arg.bindings if sym in used]
+            # A sine and cosine of the same entry come from one `sin_cos` call.
+            trig = {(index, kind): sym for sym, index, kind in used_bindings if kind != "value"}
+            for sym, index, kind in used_bindings:
+                names[sym] = str(sym)
+                if kind == "value":
+                    prelude.append(f"    let {sym} = {arg.name}[{index}];")
+                elif (index, "sin") in trig and (index, "cos") in trig:
+                    if kind == "sin":
+                        cos = trig[(index, "cos")]
+                        prelude.append(f"    let ({sym}, {cos}) = {arg.name}[{index}].sin_cos();")
+                else:
+                    prelude.append(f"    let {sym} = {arg.name}[{index}].{kind}();")
         printer = Printer(names)
         for sym, value in derived:
             prelude.append(f"    let {sym} = {printer(value)};")

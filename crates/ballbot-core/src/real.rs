@@ -33,6 +33,11 @@ pub trait Real:
     fn sin(self) -> Self;
     /// Cosine (radians).
     fn cos(self) -> Self;
+    /// Sine and cosine of one angle (radians), bit for bit `(sin, cos)`.
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
     /// Arc cosine (radians); NaN outside [-1, 1].
     fn acos(self) -> Self;
     /// Square root; NaN for negative input.

@@ -96,6 +96,11 @@ impl Real for Lanes {
         self.map(<f64 as Real>::cos)
     }
     #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let pairs = self.0.map(<f64 as Real>::sin_cos);
+        (Self(pairs.map(|p| p.0)), Self(pairs.map(|p| p.1)))
+    }
+    #[inline(always)]
     fn acos(self) -> Self {
         self.map(<f64 as Real>::acos)
     }

@@ -79,8 +79,7 @@ pub fn mass_matrix<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3]) -> [[T; 3]; 3] {
     let k_1 = k[1];
     let k_2 = k[2];
     let k_3 = k[3];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let t0 = -(c_alpha * k_1) - k_2 * s_alpha;
     let t1 = c_alpha * k_2 - k_1 * s_alpha;
     [
@@ -97,8 +96,7 @@ pub fn mass_matrix<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3]) -> [[T; 3]; 3] {
 pub fn velocity_terms<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -> [T; 3] {
     let k_1 = k[1];
     let k_2 = k[2];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let t0 = alpha_dot * alpha_dot;
     [T::lit(0.0), t0 * (k_1 * s_alpha - c_alpha * k_2), -(t0 * (c_alpha * k_1 + k_2 * s_alpha))]
@@ -111,8 +109,7 @@ pub fn velocity_terms<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -
 pub fn input_matrix<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3]) -> [[T; 2]; 3] {
     let k_4 = k[4];
     let k_5 = k[5];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let t0 = c_alpha * k_5;
     let t1 = k_5 * s_alpha;
     [
@@ -129,8 +126,7 @@ pub fn input_matrix<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3]) -> [[T; 2]; 3] {
 pub fn friction_force<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -> [T; 3] {
     let k_6 = k[6];
     let k_7 = k[7];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
@@ -148,8 +144,7 @@ pub fn friction_force<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -
 /// Operations: 5 (0 intermediate terms).
 #[inline]
 pub fn no_slip_constraint<T: Real>(q: &[T; 3], q_dot: &[T; 3]) -> ([T; 3], T) {
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
@@ -165,8 +160,7 @@ pub fn kinetic_energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -
     let k_2 = k[2];
     let k_8 = k[8];
     let k_9 = k[9];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
@@ -183,8 +177,7 @@ pub fn kinetic_energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -
 pub fn wheel_speeds<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -> [T; 2] {
     let k_4 = k[4];
     let k_5 = k[5];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
@@ -207,8 +200,7 @@ pub fn free_drift<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) -> [T
     let k_15 = k[15];
     let k_16 = k[16];
     let k_17 = k[17];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
@@ -237,8 +229,7 @@ pub fn free_input_gain<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3]) -> [[T; 2]; 3] {
     let k_21 = k[21];
     let k_22 = k[22];
     let k_23 = k[23];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     [
         [k_18, -k_19],
         [c_alpha * k_20 + k_21 * s_alpha, -(c_alpha * k_22) - k_23 * s_alpha],
@@ -271,8 +262,7 @@ pub fn free_jacobians<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3], t
     let k_25 = k[25];
     let k_26 = k[26];
     let k_27 = k[27];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
@@ -315,8 +305,7 @@ pub fn no_slip_drift<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]) ->
     let k_32 = k[32];
     let k_33 = k[33];
     let k_34 = k[34];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
@@ -345,8 +334,7 @@ pub fn no_slip_input_gain<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3]) -> [[T; 2]; 3
     let k_36 = k[36];
     let k_37 = k[37];
     let k_38 = k[38];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     [
         [k_35, -k_36],
         [c_alpha * k_37, -(c_alpha * k_38)],
@@ -375,8 +363,7 @@ pub fn no_slip_jacobians<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]
     let k_39 = k[39];
     let k_40 = k[40];
     let k_41 = k[41];
-    let s_alpha = q[0].sin();
-    let c_alpha = q[0].cos();
+    let (s_alpha, c_alpha) = q[0].sin_cos();
     let alpha_dot = q_dot[0];
     let x_dot = q_dot[1];
     let y_dot = q_dot[2];
