@@ -82,12 +82,18 @@ pub trait Real:
 }
 
 macro_rules! impl_real {
-    ($t:ty, $sin:path, $cos:path, $acos:path, $sqrt:path, $abs:path, $pow:path) => {
+    ($t:ty, $sin:path, $cos:path, $acos:path, $sqrt:path, $abs:path, $pow:path $(, sin_cos = $sin_cos:path)?) => {
         impl Real for $t {
             #[inline(always)]
             fn lit(x: f64) -> Self {
                 x as $t
             }
+            $(
+                #[inline(always)]
+                fn sin_cos(self) -> (Self, Self) {
+                    $sin_cos(self)
+                }
+            )?
             #[inline(always)]
             fn to_f64(self) -> f64 {
                 self as f64
@@ -128,7 +134,7 @@ macro_rules! impl_real {
     };
 }
 
-impl_real!(f32, sin_f32, cos_f32, libm::acosf, libm::sqrtf, libm::fabsf, libm::powf);
+impl_real!(f32, sin_f32, cos_f32, libm::acosf, libm::sqrtf, libm::fabsf, libm::powf, sin_cos = sin_cos_f32);
 impl_real!(f64, libm::sin, libm::cos, libm::acos, libm::sqrt, libm::fabs, libm::pow);
 
 // Sine and cosine of `f32` without double precision.
@@ -277,6 +283,26 @@ fn cos_f32(x: f32) -> f32 {
     }
 }
 
+/// `(sin x, cos x)` (rad) from one reduction, bit for bit
+/// `(sin_f32(x), cos_f32(x))`; NaN for NaN and infinities.
+#[inline]
+fn sin_cos_f32(x: f32) -> (f32, f32) {
+    if !x.is_finite() {
+        return (f32::NAN, f32::NAN);
+    }
+    let (quadrant, r) = reduce_pio2(x);
+    let (s, c) = (sin_kernel(r), cos_kernel(r));
+    // For |x| below SIN_IS_X the reduction gives r = x exactly and k = 0,
+    // and cos_kernel(x) rounds to 1 (as cos_f32 computes it).
+    let s = if x > -SIN_IS_X && x < SIN_IS_X { x } else { s };
+    match quadrant {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -289,8 +315,17 @@ mod tests {
         (f64::from(got) - want).abs() / ulp
     }
 
-    fn check(x: f32, worst: &mut f64) {
+    /// `(sin_f32(x), cos_f32(x))`, checked to equal `sin_cos_f32(x)` bit
+    /// for bit (NaN payloads included).
+    fn sin_and_cos(x: f32) -> (f32, f32) {
         let (s, c) = (sin_f32(x), cos_f32(x));
+        let (ps, pc) = sin_cos_f32(x);
+        assert_eq!((ps.to_bits(), pc.to_bits()), (s.to_bits(), c.to_bits()), "sin_cos at {x:e}");
+        (s, c)
+    }
+
+    fn check(x: f32, worst: &mut f64) {
+        let (s, c) = sin_and_cos(x);
         let (es, ec) = (ulps(s, libm::sin(f64::from(x))), ulps(c, libm::cos(f64::from(x))));
         assert!(es <= 1.61 && ec <= 1.61, "x = {x:e}: sin {s:e} ({es:.2} ulp), cos {c:e} ({ec:.2} ulp)");
         *worst = worst.max(es).max(ec);
@@ -329,6 +364,17 @@ mod tests {
         assert_eq!(sin_f32(-0.0).to_bits(), (-0.0f32).to_bits());
         assert_eq!(cos_f32(0.0), 1.0);
         assert_eq!(sin_f32(1e-5), 1e-5);
+        // sin_cos_f32 takes sin x = x below SIN_IS_X like sin_f32: the
+        // floats next to the switch, and a log grid of tiny angles.
+        for d in -64..64 {
+            let x = f32::from_bits((SIN_IS_X.to_bits() as i32 + d) as u32);
+            sin_and_cos(x);
+            sin_and_cos(-x);
+        }
+        for bits in (0..SIN_IS_X.to_bits()).step_by(4099) {
+            sin_and_cos(f32::from_bits(bits));
+            sin_and_cos(-f32::from_bits(bits));
+        }
     }
 
     #[test]
@@ -343,7 +389,7 @@ mod tests {
             state ^= state << 5;
             let bits = 0x4400_0000 + state % (0x7f80_0000 - 0x4400_0000);
             for x in [f32::from_bits(bits), -f32::from_bits(bits)] {
-                let (s, c) = (sin_f32(x), cos_f32(x));
+                let (s, c) = sin_and_cos(x);
                 let (es, ec) = (ulps(s, libm::sin(f64::from(x))), ulps(c, libm::cos(f64::from(x))));
                 assert!(
                     es <= 1.61 && ec <= 1.61,
@@ -362,7 +408,8 @@ mod tests {
     #[test]
     fn f32_sine_and_cosine_of_non_finite_values_are_nan() {
         for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
-            assert!(sin_f32(x).is_nan() && cos_f32(x).is_nan(), "{x}");
+            let (s, c) = sin_and_cos(x);
+            assert!(s.is_nan() && c.is_nan(), "{x}");
         }
     }
 }
