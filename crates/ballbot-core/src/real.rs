@@ -38,6 +38,13 @@ pub trait Real:
     fn sin_cos(self) -> (Self, Self) {
         (self.sin(), self.cos())
     }
+    /// The nearest value to the count `n` (control samples, substeps).
+    /// The default goes through `f64`; `f32` and `f64` convert directly, so
+    /// that a single-precision FPU needs no double-precision helper.
+    #[inline(always)]
+    fn from_count(n: usize) -> Self {
+        Self::lit(n as f64)
+    }
     /// Arc cosine (radians); NaN outside [-1, 1].
     fn acos(self) -> Self;
     /// Square root; NaN for negative input.
@@ -87,6 +94,10 @@ macro_rules! impl_real {
             #[inline(always)]
             fn lit(x: f64) -> Self {
                 x as $t
+            }
+            #[inline(always)]
+            fn from_count(n: usize) -> Self {
+                n as $t
             }
             $(
                 #[inline(always)]

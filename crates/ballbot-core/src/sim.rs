@@ -294,7 +294,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
 
     /// Time of the next sample (s).
     pub fn t(&self) -> T {
-        T::lit(self.samples as f64) * self.settings.control_period
+        T::from_count(self.samples) * self.settings.control_period
     }
 
     /// The current state.
@@ -383,17 +383,17 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         S: FnMut() -> bool,
     {
         let (t, dt) = (sample.t, self.settings.control_period);
-        let t_next = T::lit((self.samples + 1) as f64) * dt;
+        let t_next = T::from_count(self.samples + 1) * dt;
         let failed = |error| Outcome::IntegrationFailed { t, error };
         self.x = match self.settings.integrator {
             PlantIntegrator::Rk4 { substeps } => {
-                let h = dt / T::lit(substeps as f64);
+                let h = dt / T::from_count(substeps);
                 let mut x = self.x;
                 for i in 0..substeps {
                     if i % STOP_STRIDE == 0 && stop() {
                         return Ok(false);
                     }
-                    x = rk4_step(plant, t + T::lit(i as f64) * h, &x, &sample.applied, h);
+                    x = rk4_step(plant, t + T::from_count(i) * h, &x, &sample.applied, h);
                 }
                 x
             }

@@ -16,7 +16,11 @@ where
     let k2 = sys.derivative(t + half, &lincomb(x, half, [&k1], [T::one()]), u);
     let k3 = sys.derivative(t + half, &lincomb(x, half, [&k2], [T::one()]), u);
     let k4 = sys.derivative(t + dt, &lincomb(x, dt, [&k3], [T::one()]), u);
-    let b = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0].map(T::lit);
+    // Each weight its own literal: `map(T::lit)` over an f64 array is not
+    // folded at `opt-level = "s"` and left four f64 -> f32 conversions in
+    // every step of the f32 firmware.
+    let (sixth, third) = (T::lit(1.0 / 6.0), T::lit(1.0 / 3.0));
+    let b = [sixth, third, third, sixth];
     lincomb(x, dt, [&k1, &k2, &k3, &k4], b)
 }
 
