@@ -7,10 +7,10 @@
 use std::process::ExitCode;
 
 use ballbot_core::Ballbot;
-use ballbot_firmware_m4f::{balanced, design_gain, params, write_report, BalanceLoop};
+use ballbot_firmware_m4f::{balanced, design_gain, params, write_report, BalanceLoop, F32};
 
 fn main() -> ExitCode {
-    let mut run = match BalanceLoop::<f32>::new() {
+    let mut run = match BalanceLoop::<F32>::new() {
         Ok(run) => run,
         Err(e) => {
             eprintln!("setup failed: {e}");
@@ -31,7 +31,7 @@ fn main() -> ExitCode {
                 .iter()
                 .flatten()
                 .zip(k64.iter().flatten())
-                .fold(0.0f64, |m, (k32, k64)| m.max((f64::from(*k32) - k64).abs()));
+                .fold(0.0f64, |m, (k32, k64)| m.max((f64::from(k32.0) - k64).abs()));
             println!(
                 "host f32 gain vs f64 gain ({iterations} doublings): max |difference| {worst:.3e} = {:.3e} of max |K|",
                 worst / scale

@@ -7,7 +7,7 @@
 use core::fmt::Write;
 use core::panic::PanicInfo;
 
-use ballbot_firmware_m4f::{balanced, write_report, BalanceLoop, SetupError, StepMeter};
+use ballbot_firmware_m4f::{balanced, write_report, BalanceLoop, SetupError, StepMeter, F32};
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, STACK_PAINT_VALUE};
@@ -117,7 +117,7 @@ fn finish(ok: bool) -> ! {
 /// Builds the loop (model, on-device LQR design) in a frame of its own, so
 /// that the Riccati solver's stack is freed before the control loop runs.
 #[inline(never)]
-fn setup() -> Result<BalanceLoop<f32>, SetupError> {
+fn setup() -> Result<BalanceLoop<F32>, SetupError> {
     BalanceLoop::new()
 }
 
