@@ -8,6 +8,11 @@
 //! balanced wheel set, valid values) and written to `$OUT_DIR/robot.rs`:
 //! its name, scalars in `BallbotParams::to_array` order, wheel azimuths
 //! (rad) and torque limit. The wheel count is the azimuths' length.
+//!
+//! Without the `lqr` feature it also solves the LQR gain of
+//! `src/design.rs` here, in f32 with the core built for the build machine
+//! (whose f32 arithmetic gives the device's bits: `scripts/firmware-check`
+//! compares the results), and writes it and its doubling count.
 
 use std::env;
 use std::fmt::Write as _;
@@ -15,9 +20,12 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use ballbot_core::generated::ballbot::PARAM_LEN;
-use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS};
+use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES};
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
 use toml::{Table, Value};
+
+#[path = "src/design.rs"]
+mod design;
 
 /// The robot when `BALLBOT_ROBOT` is not set.
 const DEFAULT_ROBOT: &str = "thesis";
@@ -199,6 +207,43 @@ fn constants(robot: &Robot, path: &Path) -> String {
     s
 }
 
+/// Rust source of the LQR gain of `design::design_gain` for the robot in
+/// f32 (each entry printed exactly as an f64 literal, which `T::lit`
+/// rounds back to the same f32) and its Riccati doubling count.
+fn embedded_gain(file: &str, robot: &Robot) -> String {
+    let n = robot.azimuths.len();
+    let solved = with_wheel_count!(n, W => {
+        let scalars = robot.scalars.map(|v| v as f32);
+        let azimuths: [f32; W] = core::array::from_fn(|i| robot.azimuths[i] as f32);
+        let model = Ballbot::new(BallbotParams::from_parts(&scalars, azimuths))
+            .unwrap_or_else(|e| fail(&format!("{file}: the f32 model: {e}")));
+        design::design_gain(&model).map(|(k, doublings)| {
+            let rows: Vec<Vec<f32>> = k.iter().map(|row| row.to_vec()).collect();
+            (rows, doublings)
+        })
+    }, else unreachable!("check() accepted {n} wheels"));
+    let (rows, doublings) = solved.unwrap_or_else(|e| fail(&format!("{file}: the f32 LQR design: {e}")));
+    let rows: Vec<String> = rows
+        .iter()
+        .map(|row| {
+            format!(
+                "[{}]",
+                row.iter().map(|k| format!("T::lit({:?})", f64::from(*k))).collect::<Vec<_>>().join(", ")
+            )
+        })
+        .collect();
+    let mut s = String::new();
+    let _ = writeln!(s, "/// The LQR gain of `design_gain` (solved in f32 by build.rs).");
+    let _ = writeln!(
+        s,
+        "pub fn gain<T: Real>() -> ballbot_core::linalg::Mat<T, {n}, {STATES}> {{\n    [{}]\n}}",
+        rows.join(",\n     ")
+    );
+    let _ = writeln!(s, "/// Doubling iterations the Riccati solver took for [`gain`].");
+    let _ = writeln!(s, "pub const RICCATI_DOUBLINGS: usize = {doublings};");
+    s
+}
+
 fn main() {
     let manifest = PathBuf::from(env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
@@ -213,5 +258,9 @@ fn main() {
     let (path, stem) = robot_file(&root);
     println!("cargo:rerun-if-changed={}", path.display());
     let robot = read_robot(&path, stem.as_deref());
-    fs::write(out.join("robot.rs"), constants(&robot, &path)).expect("writing robot.rs into OUT_DIR");
+    let mut source = constants(&robot, &path);
+    if env::var_os("CARGO_FEATURE_LQR").is_none() {
+        source += &embedded_gain(&path.display().to_string(), &robot);
+    }
+    fs::write(out.join("robot.rs"), source).expect("writing robot.rs into OUT_DIR");
 }
