@@ -170,6 +170,11 @@ impl_real!(f64, libm::sin, libm::cos, libm::acos, libm::sqrt, libm::fabs, libm::
 
 /// `|x|` (rad) up to which the Cody-Waite reduction is used.
 const FAST_LIMIT: f32 = 512.0;
+/// Below this `|x|` (rad) the reduction is the identity, `k = 0` and
+/// `r = x`, which is what the Cody-Waite reduction computes there
+/// (`|x 2/pi| + 1/2 < 1` truncates to 0, and `x - 0 k` is `x`); taken
+/// without its arithmetic, since a balancing robot's angles are small.
+const NO_REDUCTION: f32 = 0.75;
 /// Below this `|x|` (2^-12 rad), `sin x` rounds to `x`.
 const SIN_IS_X: f32 = 0.000_244_140_62;
 /// 2/pi rounded to `f32`.
@@ -238,6 +243,9 @@ fn reduce_pio2_large(x: f32) -> (u32, f32) {
 /// `(k mod 4, r)` with `x = k pi/2 + r`, `|r| <= pi/4`, for finite `x`.
 #[inline(always)]
 fn reduce_pio2(x: f32) -> (u32, f32) {
+    if x > -NO_REDUCTION && x < NO_REDUCTION {
+        return (0, x);
+    }
     if x > -FAST_LIMIT && x < FAST_LIMIT {
         return reduce_pio2_small(x);
     }
@@ -414,6 +422,23 @@ mod tests {
         for d in -1000..1000 {
             check(f32::from_bits((FAST_LIMIT.to_bits() as i32 + d) as u32), &mut worst_switch);
         }
+    }
+
+    #[test]
+    fn f32_reduction_is_the_identity_below_no_reduction() {
+        // The shortcut of reduce_pio2 equals the Cody-Waite reduction: on
+        // a stride through every float below the bound, and the last 4096.
+        let check = |x: f32| {
+            for x in [x, -x] {
+                let (k, r) = reduce_pio2_small(x);
+                assert_eq!((k, r.to_bits()), (0, x.to_bits()), "x = {x:e}");
+                assert_eq!(reduce_pio2(x).1.to_bits(), x.to_bits());
+            }
+        };
+        let top = NO_REDUCTION.to_bits();
+        (0..top).step_by(997).chain(top - 4096..top).for_each(|b| check(f32::from_bits(b)));
+        // Beyond the bound the reduction does reduce.
+        assert_eq!(reduce_pio2_small(1.0).0, 1);
     }
 
     #[test]
