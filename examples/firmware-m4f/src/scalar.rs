@@ -142,3 +142,18 @@ impl Real for F32 {
         Self(f32::EPSILON)
     }
 }
+
+/// A checksum of [`F32`]'s square root over 65 536 non-negative floats
+/// spread over every exponent (subnormals, 0 and infinity included), to
+/// compare the device's `vsqrt.f32` with the host's `libm::sqrtf` directly:
+/// equal checksums mean equal bits (NaN, from negative inputs, is left out:
+/// its bits are the platform's default NaN).
+pub fn sqrt_checksum() -> u32 {
+    // An odd stride through the bit patterns of the finite positive floats.
+    let sweep = (0..=u32::from(u16::MAX)).map(|i| i * 0x7f7f);
+    let specials = [1, f32::MIN_POSITIVE.to_bits(), f32::MAX.to_bits(), f32::INFINITY.to_bits()];
+    sweep.chain(specials).fold(0x811c_9dc5, |hash, bits| {
+        let root = F32(f32::from_bits(bits)).sqrt().0.to_bits();
+        (hash ^ root).wrapping_mul(0x0100_0193)
+    })
+}
