@@ -17,6 +17,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .canonical import Generators, TrigPoly
+from .ldl import Ldl, factor_output, fused_solve, nonzero_pattern
 from .models import ballbot as model
 from .rust import Argument, Function, Output, ParameterCache
 
@@ -167,7 +168,8 @@ LAYOUTS = [
 
 
 def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
-    """`mass_matrix_and_forcing`, its Jacobians and `energy` of one layout."""
+    """`accelerations`, `mass_matrix_and_forcing`, its Jacobians and `energy`
+    of one layout, and the `L D L^T` factorisation of its mass matrix."""
     dM = [diff(p, a) for a in ANGLES for p in mass]
     dF_dq = [diff(forcing[i], a) for i in range(DOF) for a in ANGLES]
     dF_du = [diff(forcing[i], u) for i in range(DOF) for u in model.U]
@@ -178,20 +180,38 @@ def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
     for i in range(DOF):
         dF_dq_full += zeros + ex(dF_dq[len(ANGLES) * i:len(ANGLES) * (i + 1)])
     dM_full = [sp.Integer(0)] * (n_pos * DOF * DOF) + ex(dM)
+    mass_c, forcing_c = ex(mass), ex(forcing)
+    ldl = Ldl(DOF, nonzero_pattern(mass_c, DOF))
+    fused, solve = fused_solve(ldl, mass_c, forcing_c)
     q, qd, w = _arguments()
     layout_doc = "\n\n" + layout_doc
-    return [
-        # The integration hot path: inlined into each model's derivative
-        # even when several wheel counts share it (LLVM keeps a big function
-        # with several callers out of line, at a quarter more time a step).
+    return ldl, [
+        # The integration hot path: `M`, `F` and the solve in one body,
+        # inlined into each model's derivative even when several wheel counts
+        # share it (LLVM keeps a big function with several callers out of
+        # line, at a quarter more time a step).
+        Function(
+            "accelerations" + suffix,
+            "Generalised accelerations `q_ddot = M^-1 F` (SI units) for the summed\n"
+            "torque axis `w` (N m, B components): `M` and `F` of\n"
+            "[`mass_matrix_and_forcing" + suffix + "`] with one set of common subexpressions,\n"
+            "then the flat `L D L^T` solve of [`ldl" + suffix + "`]. Non-finite if `M` is not\n"
+            "positive definite." + layout_doc,
+            [q, qd, w],
+            [Output("`M` and `F`", (len(fused),), fused)],
+            inline="#[inline(always)]",
+            then=solve,
+            returns=[Output("`q_ddot`", (DOF,), [])],
+        ),
+        # The derivative under a push: inlined like `accelerations`.
         Function(
             "mass_matrix_and_forcing" + suffix,
             "Mass matrix `M(q)` (SI units of each row's equation) and forcing\n"
             "`F(q, q_dot, w)` of `M q_ddot = F`, for the summed torque axis\n"
             "`w = sum_i tau_i a_i` (N m, B components)." + layout_doc,
             [q, qd, w],
-            [Output("`M`, symmetric positive definite", (DOF, DOF), ex(mass)),
-             Output("`F`: gravity, motor torques and velocity-product terms", (DOF,), ex(forcing))],
+            [Output("`M`, symmetric positive definite", (DOF, DOF), mass_c),
+             Output("`F`: gravity, motor torques and velocity-product terms", (DOF,), forcing_c)],
             inline="#[inline(always)]",
         ),
         Function(
@@ -216,16 +236,56 @@ def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
     ]
 
 
+def _factor_functions(ldl: Ldl, suffix, layout_doc):
+    """`ldl` (the factor of `mass_matrix_and_forcing`'s `M`) and `ldl_solve`
+    (a solve with it) of one layout: for right-hand sides other than `F`."""
+    lower = sorted(ldl.lower)
+    entries = sorted((i, j) for (i, j) in ldl.nonzero if ldl.pos[i] >= ldl.pos[j])
+    m_sym = {e: sp.Symbol(f"m_{e[0]}_{e[1]}", real=True) for e in entries}
+    b_sym = [sp.Symbol(f"b_{i}", real=True) for i in range(DOF)]
+    mat = f"[[T; {DOF}]; {DOF}]"
+    layout_doc = "\n\n" + layout_doc
+    order = ", ".join(f"`q[{i}]`" for i in ldl.order)
+    factor = Function(
+        "ldl" + suffix,
+        f"`M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing{suffix}`],\n"
+        f"eliminated in the order {order}: entry `[i][j]` is `L[i][j]`\n"
+        "where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is\n"
+        "zero. Reads only the entries of `M` that are not zero in this layout, each\n"
+        "once. Non-finite if `M` is not positive definite." + layout_doc,
+        [Argument("m", mat, [(m_sym[e], e, "value") for e in entries])],
+        [Output("M", (len(entries),), [m_sym[e] for e in entries])],
+        then=lambda reduced: (ldl.factor(lambda i, j: dict(zip(entries, reduced)).get((i, j), sp.Integer(0))),
+                              factor_output(ldl)),
+        returns=[Output("the factor", (DOF, DOF), [])],
+    )
+    known = [ldl.l(i, j) for i, j in lower] + [ldl.r(j) for j in range(DOF)]
+    solve_steps, x = ldl.solve(b_sym)
+    solve = Function(
+        "ldl_solve" + suffix,
+        f"Solves `M x = b` with the factor `f` of `M` from [`ldl{suffix}`]." + layout_doc,
+        [Argument("f", mat, [(ldl.l(i, j), (i, j), "value") for i, j in lower]
+                  + [(ldl.r(j), (j, j), "value") for j in range(DOF)]),
+         Argument("b", f"[T; {DOF}]", [(b, i, "value") for i, b in enumerate(b_sym)])],
+        [Output("f and b", (len(known) + DOF,), known + b_sym)],
+        then=lambda _: (solve_steps, x),
+        returns=[Output("`x`", (DOF,), [])],
+    )
+    return [factor, solve]
+
+
 def functions(m: Model):
     """The generated functions, in file order; the cache comes first."""
     cache = ParameterCache(model.PARAMS, GENS.param_angles,
                            extra=[("m", "[T; MOMENT_LEN]", model.MOMENTS)])
     ex = lambda ps: [_cached(cache, p) for p in ps]  # noqa: E731
     rotated = _rotated_moments(cache)
-    fs = []
+    fs, factors = [], []
     for suffix, values, doc in LAYOUTS:
         pick = (lambda ps: ps) if values is None else (lambda ps: specialise(ps, values))  # noqa: E731
-        fs += _dynamics(ex, pick(m.mass), pick(m.forcing), pick(m.energy), suffix, doc)
+        ldl, dynamics = _dynamics(ex, pick(m.mass), pick(m.forcing), pick(m.energy), suffix, doc)
+        fs += dynamics
+        factors += _factor_functions(ldl, suffix, doc)
     q, qd, _ = _arguments()
     fs += [
         Function(
@@ -263,7 +323,7 @@ def functions(m: Model):
         f.args = [Argument("k", "[T; CACHE_LEN]", [(s, i, "value") for i, s in enumerate(cache.symbols)])] + f.args
         f.extra_names = names
         f.derived = rotated
-    return cache_fn, len(cache.symbols), fs
+    return cache_fn, len(cache.symbols), fs + factors
 
 
 HEADER = """\

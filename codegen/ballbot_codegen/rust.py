@@ -9,6 +9,7 @@ Each function is one straight-line block: common subexpressions become
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -103,6 +104,8 @@ class Printer:
             return f"{self.atom(e.args[0])}.sin()"
         if isinstance(e, sp.cos):
             return f"{self.atom(e.args[0])}.cos()"
+        if isinstance(e, sp.Min):
+            return ".min(".join(self.atom(a) for a in e.args) + ")" * (len(e.args) - 1)
         raise ValueError(f"cannot print {type(e).__name__}: {e}")
 
     def mul_operand(self, e) -> str:
@@ -134,7 +137,12 @@ class Argument:
 
     name: str
     rust_type: str
-    bindings: list  # (symbol, element index, kind): kind "value", "sin" or "cos"
+    #: (symbol, element index, kind): kind "value", "sin" or "cos"; the index
+    #: of an entry of a nested array is a tuple.
+    bindings: list
+
+    def element(self, index) -> str:
+        return self.name + "".join(f"[{i}]" for i in (index if isinstance(index, tuple) else (index,)))
 
 
 @dataclass
@@ -159,6 +167,12 @@ class Function:
     derived: list = field(default_factory=list)
     #: The inlining attribute.
     inline: str = "#[inline]"
+    #: Straight-line code after the common subexpressions of `outputs`: a
+    #: function of their reduced expressions returning `(steps, results)`,
+    #: steps `(symbol, expression)` bound in order and the results returned
+    #: as `returns` describes (for example a linear solve with them).
+    then: object = None
+    returns: list = None
 
     def render(self) -> str:
         names = dict(self.extra_names)
@@ -180,13 +194,13 @@ class Function:
             for sym, index, kind in used_bindings:
                 names[sym] = str(sym)
                 if kind == "value":
-                    prelude.append(f"    let {sym} = {arg.name}[{index}];")
+                    prelude.append(f"    let {sym} = {arg.element(index)};")
                 elif (index, "sin") in trig and (index, "cos") in trig:
                     if kind == "sin":
                         cos = trig[(index, "cos")]
-                        prelude.append(f"    let ({sym}, {cos}) = {arg.name}[{index}].sin_cos();")
+                        prelude.append(f"    let ({sym}, {cos}) = {arg.element(index)}.sin_cos();")
                 else:
-                    prelude.append(f"    let {sym} = {arg.name}[{index}].{kind}();")
+                    prelude.append(f"    let {sym} = {arg.element(index)}.{kind}();")
         printer = Printer(names)
         for sym, value in derived:
             prelude.append(f"    let {sym} = {printer(value)};")
@@ -199,10 +213,18 @@ class Function:
         for sym, value in replacements:
             names[sym] = str(sym)
             body.append(f"    let {sym} = {printer(value)};")
+        outputs = self.outputs
+        if self.then is not None:
+            steps, reduced = self.then(reduced)
+            outputs = self.returns
+            replacements = replacements + steps
+            for sym, value in steps:
+                names[sym] = str(sym)
+                body.append(f"    let {sym} = {printer(value)};")
         ops = sum(sp.count_ops(v) for _, v in derived + replacements) + sum(sp.count_ops(v) for v in reduced)
         results, types, start = [], [], 0
-        for o in self.outputs:
-            n = len(o.exprs)
+        for o in outputs:
+            n = len(o.exprs) if o.exprs else math.prod(o.shape)
             results.append(shape_literal([printer(v) for v in reduced[start:start + n]], o.shape))
             types.append(rust_type(o.shape))
             start += n
@@ -212,8 +234,8 @@ class Function:
             ret_type, result = "(" + ", ".join(types) + ")", "(" + ", ".join(results) + ")"
         arg_list = ", ".join(f"{a.name}: &{a.rust_type}" for a in self.args)
         doc_lines = self.doc.strip().splitlines()
-        if len(self.outputs) > 1:
-            doc_lines += ["", "Returns:"] + [f"- {o.doc}" for o in self.outputs]
+        if len(outputs) > 1:
+            doc_lines += ["", "Returns:"] + [f"- {o.doc}" for o in outputs]
         doc = "\n".join(f"/// {line}".rstrip() for line in doc_lines)
         return (
             f"{doc}\n///\n/// Operations: {ops} ({len(replacements)} intermediate terms).\n"

@@ -46,7 +46,7 @@
 //! is no equilibrium).
 
 use crate::generated::ballbot as gen;
-use crate::linalg::cholesky_solve;
+use crate::linalg::max_abs;
 use crate::real::Real;
 use crate::system::{BodyTilt, Dynamics, Linearize};
 
@@ -403,7 +403,8 @@ pub fn split_state<T: Real>(x: &[T; STATES]) -> ([T; DOF], [T; DOF]) {
 impl<T: Real, const W: usize> Ballbot<T, W> {
     /// Validates `params` and precomputes every parameter-only term;
     /// rejects a set whose model is not finite at rest (terms that overflow
-    /// or underflow).
+    /// or underflow) or whose mass matrix at rest is singular to working
+    /// precision.
     pub fn new(params: BallbotParams<T, W>) -> Result<Self, ParamError> {
         params.validate()?;
         let moments = params.moments();
@@ -428,7 +429,25 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
             });
         }
         let model = Self { params, cache: gen::cache(&params.to_array(), &moments), axles, balanced };
-        super::finite_at_rest(model, &BallbotParams::<T, W>::NAMES, &params.to_array())
+        let model = super::finite_at_rest(model, &BallbotParams::<T, W>::NAMES, &params.to_array())?;
+        // The derivative at rest is zero whatever M is; M itself must be
+        // positive definite to working precision: every pivot above the
+        // threshold of `lu_solve` (`DOF eps max|M|`), as rounding decides
+        // the sign of a smaller one.
+        let zero = [T::zero(); DOF];
+        let (m, _) = model.mass_matrix_and_forcing(&zero, &zero, &[T::zero(); W]);
+        let factor = model.factor(&m);
+        let tiny = T::lit(DOF as f64) * T::epsilon() * max_abs(&m);
+        let mut pivots = (0..DOF).map(|j| T::one() / factor[j][j]);
+        if pivots.any(|d| !d.is_finite() || d <= tiny) {
+            return Err(super::extreme_parameter(
+                &BallbotParams::<T, W>::NAMES,
+                &params.to_array(),
+                "must not be so large or so small that the mass matrix at rest is singular to \
+                 working precision",
+            ));
+        }
+        Ok(model)
     }
 
     /// The parameters the model was built with.
@@ -478,11 +497,13 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
         )
     }
 
-    /// Generalised accelerations `q_ddot = M^-1 F` (static Cholesky solve).
+    /// Generalised accelerations `q_ddot = M^-1 F`: `M`, `F` and a flat
+    /// `L D L^T` solve generated as one body (`docs/model.md`, "Generated
+    /// code"); non-finite if `M` is not positive definite.
     #[inline]
     pub fn accelerations(&self, q: &[T; DOF], q_dot: &[T; DOF], tau: &[T; W]) -> [T; DOF] {
-        let (m, f) = self.mass_matrix_and_forcing(q, q_dot, tau);
-        cholesky_solve(&m, &f)
+        let w = self.torque_axis(tau);
+        by_layout!(self, gen::accelerations_balanced, gen::accelerations, (&self.cache, q, q_dot, &w))
     }
 
     /// `q_ddot` with an extra generalised force `q_ext` (for example
@@ -499,7 +520,20 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
         for (fi, ei) in f.iter_mut().zip(q_ext) {
             *fi += *ei;
         }
-        cholesky_solve(&m, &f)
+        self.solve(&self.factor(&m), &f)
+    }
+
+    /// The generated `L D L^T` factor of the mass matrix `m` (see
+    /// [`gen::ldl_balanced`]): non-finite if `m` is not positive definite.
+    #[inline]
+    fn factor(&self, m: &[[T; DOF]; DOF]) -> [[T; DOF]; DOF] {
+        by_layout!(self, gen::ldl_balanced, gen::ldl, (m))
+    }
+
+    /// `M^-1 b` from the factor of `M`.
+    #[inline]
+    fn solve(&self, factor: &[[T; DOF]; DOF], b: &[T; DOF]) -> [T; DOF] {
+        by_layout!(self, gen::ldl_solve_balanced, gen::ldl_solve, (factor, b))
     }
 
     /// The generalised force of a world-frame force `force` (N) applied at
@@ -515,7 +549,7 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
     pub fn velocity_jump_at_com(&self, x: &[T; STATES], impulse: &[T; 3]) -> [T; DOF] {
         let (q, q_dot) = split_state(x);
         let (m, _) = self.mass_matrix_and_forcing(&q, &q_dot, &[T::zero(); W]);
-        cholesky_solve(&m, &self.generalised_force_at_com(&q, impulse))
+        self.solve(&self.factor(&m), &self.generalised_force_at_com(&q, impulse))
     }
 
     /// Kinetic and potential energy `(T, V)` (J) of a state.
@@ -591,7 +625,8 @@ impl<T: Real, const W: usize> Linearize<T, STATES, W> for Ballbot<T, W> {
     fn jacobians(&self, x: &[T; STATES], tau: &[T; W]) -> ([[T; STATES]; STATES], [[T; W]; STATES]) {
         let (q, q_dot) = split_state(x);
         let (m, f) = self.mass_matrix_and_forcing(&q, &q_dot, tau);
-        let q_ddot = cholesky_solve(&m, &f);
+        let factor = self.factor(&m);
+        let q_ddot = self.solve(&factor, &f);
         let dm = by_layout!(
             self,
             gen::mass_matrix_jacobian_balanced,
@@ -623,15 +658,15 @@ impl<T: Real, const W: usize> Linearize<T, STATES, W> for Ballbot<T, W> {
                 rhs_q[i] = df_dq[i][j] - dmq;
                 rhs_qd[i] = df_dqd[i][j];
             }
-            let col_q = cholesky_solve(&m, &rhs_q);
-            let col_qd = cholesky_solve(&m, &rhs_qd);
+            let col_q = self.solve(&factor, &rhs_q);
+            let col_qd = self.solve(&factor, &rhs_qd);
             for i in 0..DOF {
                 a[rate(i)][j] = col_q[i];
                 a[rate(i)][rate(j)] = col_qd[i];
             }
         }
         for j in 0..W {
-            let col = cholesky_solve(&m, &core::array::from_fn(|i| b_in[i][j]));
+            let col = self.solve(&factor, &core::array::from_fn(|i| b_in[i][j]));
             for i in 0..DOF {
                 b[rate(i)][j] = col[i];
             }

@@ -31,6 +31,22 @@ where
     if x_dot.iter().all(|v| v.is_finite()) {
         return Ok(model);
     }
+    Err(extreme_parameter(
+        names,
+        values,
+        "must not be so large or so small that the model's terms overflow or underflow \
+         (its derivative at rest is not finite)",
+    ))
+}
+
+/// The error for a set whose arithmetic breaks: it names the parameter of
+/// the most extreme magnitude (the most decades away from 1), the likeliest
+/// cause.
+fn extreme_parameter<T: Real, const P: usize>(
+    names: &[&'static str; P],
+    values: &[T; P],
+    reason: &'static str,
+) -> ParamError {
     let decades = |v: &T| {
         let v = libm::fabs(v.to_f64());
         if v == 0.0 {
@@ -45,11 +61,5 @@ where
             worst = i;
         }
     }
-    Err(ParamError {
-        field: names[worst],
-        wheel: None,
-        value: values[worst].to_f64(),
-        reason: "must not be so large or so small that the model's terms overflow or underflow \
-                 (its derivative at rest is not finite)",
-    })
+    ParamError { field: names[worst], wheel: None, value: values[worst].to_f64(), reason }
 }
