@@ -167,7 +167,7 @@ LAYOUTS = [
 ]
 
 
-def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
+def _dynamics(cache, ex, mass, forcing, energy, suffix, layout_doc):
     """`accelerations`, `mass_matrix_and_forcing`, its Jacobians and `energy`
     of one layout, and the `L D L^T` factorisation of its mass matrix."""
     dM = [diff(p, a) for a in ANGLES for p in mass]
@@ -181,8 +181,12 @@ def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
         dF_dq_full += zeros + ex(dF_dq[len(ANGLES) * i:len(ANGLES) * (i + 1)])
     dM_full = [sp.Integer(0)] * (n_pos * DOF * DOF) + ex(dM)
     mass_c, forcing_c = ex(mass), ex(forcing)
-    ldl = Ldl(DOF, nonzero_pattern(mass_c, DOF))
-    fused, solve = fused_solve(ldl, mass_c, forcing_c)
+    # A parameter-only pivot eliminated first has its reciprocal in the cache.
+    diagonal = [mass_c[(DOF + 1) * j] for j in range(DOF)]
+    known = [j for j in range(DOF) if sp.sympify(diagonal[j]).free_symbols <= set(cache.symbols)]
+    ldl = Ldl(DOF, nonzero_pattern(mass_c, DOF), known)
+    reciprocal = {j: cache.slot(1 / cache.value(diagonal[j])) for j in sorted(ldl.known)}
+    fused, solve = fused_solve(ldl, mass_c, forcing_c, reciprocal.get)
     q, qd, w = _arguments()
     layout_doc = "\n\n" + layout_doc
     return ldl, [
@@ -283,7 +287,7 @@ def functions(m: Model):
     fs, factors = [], []
     for suffix, values, doc in LAYOUTS:
         pick = (lambda ps: ps) if values is None else (lambda ps: specialise(ps, values))  # noqa: E731
-        ldl, dynamics = _dynamics(ex, pick(m.mass), pick(m.forcing), pick(m.energy), suffix, doc)
+        ldl, dynamics = _dynamics(cache, ex, pick(m.mass), pick(m.forcing), pick(m.energy), suffix, doc)
         fs += dynamics
         factors += _factor_functions(ldl, suffix, doc)
     q, qd, _ = _arguments()

@@ -51,15 +51,21 @@ def _eliminate(order, nonzero):
 class Ldl:
     """`A = L D L^T` of an `n x n` matrix with the given nonzero entries."""
 
-    def __init__(self, n: int, nonzero):
+    def __init__(self, n: int, nonzero, known=()):
+        """`known`: the rows whose diagonal entry has a reciprocal known in
+        advance (a parameter-only entry, whose reciprocal is cached). Such a
+        pivot that no earlier row updates costs no division, and the order
+        chosen makes the most of that among those of fewest operations."""
         self.n = n
         nonzero = set(nonzero)
         best = None
         for order in itertools.permutations(range(n)):
             lower, ops = _eliminate(order, nonzero)
-            if best is None or ops < best[2]:
-                best = (order, lower, ops)
-        self.order, self.lower, self.ops = best
+            free = sum(1 for j in known if not any(i == j for i, _ in lower))
+            if best is None or (ops - free, -free) < (best[2] - best[3], -best[3]):
+                best = (order, lower, ops, free)
+        self.order, self.lower, self.ops, _ = best
+        self.known = {j for j in known if not any(i == j for i, _ in self.lower)}
         self.nonzero = nonzero
         pos = {v: p for p, v in enumerate(self.order)}
         self.pos = pos
@@ -77,10 +83,11 @@ class Ldl:
         """Earlier columns `k` with both `L[i][k]` and `L[j][k]` present."""
         return [k for k in self.order[:self.pos[j]] if (i, k) in self.lower and (j, k) in self.lower]
 
-    def factor(self, a):
+    def factor(self, a, reciprocal=None):
         """Steps `(symbol, expression)` computing `L` (`l_i_j`) and the
         reciprocal pivots (`r_j`) from `a(i, j)`, the expression of entry
-        `(i, j)` (each read once)."""
+        `(i, j)` (each read once); `reciprocal(j)`, if given, is the known
+        `1 / a(j, j)` of each pivot in `known` that no earlier row updates."""
         steps, w, pivots = [], {}, []
 
         def update(i, j):
@@ -91,7 +98,8 @@ class Ldl:
             steps.append((d, a(j, j) - update(j, j)))
             pivots.append(d)
             if j not in self.roots:
-                steps.append((self.r(j), 1 / d))
+                known = reciprocal is not None and j in self.known
+                steps.append((self.r(j), reciprocal(j) if known else 1 / d))
             for i in self.order[self.pos[j] + 1:]:
                 if (i, j) in self.lower:
                     w[(i, j)] = sp.Symbol(f"w_{i}_{j}", real=True)
@@ -131,17 +139,18 @@ def nonzero_pattern(matrix, n):
     return {(i, j) for i in range(n) for j in range(n) if sp.sympify(matrix[n * i + j]) != 0}
 
 
-def fused_solve(ldl, matrix, rhs):
+def fused_solve(ldl, matrix, rhs, reciprocal=None):
     """For a `Function` solving `matrix x = rhs`: its `outputs` (the entries
     of `matrix` the factor reads, then `rhs`: one set of common
-    subexpressions) and its `then` (the factor and the solve)."""
+    subexpressions) and its `then` (the factor, with the known reciprocals
+    `reciprocal(j)`, and the solve)."""
     n = ldl.n
     # The entry (i, j) with i eliminated after j, of each nonzero pair.
     entries = sorted((i, j) for (i, j) in ldl.nonzero if ldl.pos[i] >= ldl.pos[j])
 
     def then(reduced):
         value = dict(zip(entries, reduced))
-        steps = ldl.factor(lambda i, j: value.get((i, j), sp.Integer(0)))
+        steps = ldl.factor(lambda i, j: value.get((i, j), sp.Integer(0)), reciprocal)
         solve_steps, x = ldl.solve(reduced[len(entries):])
         return steps + solve_steps, x
 

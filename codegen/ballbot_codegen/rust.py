@@ -177,7 +177,15 @@ class Function:
     def render(self) -> str:
         names = dict(self.extra_names)
         flat = [e for o in self.outputs for e in o.exprs]
-        used = set().union(*(sp.sympify(e).free_symbols for e in flat))
+        replacements, reduced = sp.cse(
+            flat, symbols=sp.numbered_symbols("t", real=True), optimizations="basic", order="canonical"
+        )
+        replacements, reduced = _hoist_power_bases(replacements, reduced)
+        outputs, steps = self.outputs, []
+        if self.then is not None:
+            steps, reduced = self.then(reduced)
+            outputs = self.returns
+        used = set().union(*(sp.sympify(e).free_symbols for e in flat + [v for _, v in steps]))
         derived = []  # those the outputs need, in dependency order
         for sym, value in reversed(self.derived):
             if sym in used:
@@ -205,22 +213,11 @@ class Function:
         for sym, value in derived:
             prelude.append(f"    let {sym} = {printer(value)};")
             names[sym] = str(sym)
-        replacements, reduced = sp.cse(
-            flat, symbols=sp.numbered_symbols("t", real=True), optimizations="basic", order="canonical"
-        )
-        replacements, reduced = _hoist_power_bases(replacements, reduced)
         body = []
+        replacements = replacements + steps
         for sym, value in replacements:
             names[sym] = str(sym)
             body.append(f"    let {sym} = {printer(value)};")
-        outputs = self.outputs
-        if self.then is not None:
-            steps, reduced = self.then(reduced)
-            outputs = self.returns
-            replacements = replacements + steps
-            for sym, value in steps:
-                names[sym] = str(sym)
-                body.append(f"    let {sym} = {printer(value)};")
         ops = sum(sp.count_ops(v) for _, v in derived + replacements) + sum(sp.count_ops(v) for v in reduced)
         results, types, start = [], [], 0
         for o in outputs:
@@ -295,6 +292,10 @@ class ParameterCache:
             self.entries.append(coef)
             self.symbols.append(sym)
         return self.index[coef]
+
+    def value(self, expr):
+        """`expr` over cache symbols as the parameter expression it stands for."""
+        return sp.sympify(expr).subs(dict(zip(self.symbols, self.entries)), simultaneous=True)
 
     def names(self) -> dict:
         return {s: f"k[{i}]" for i, s in enumerate(self.symbols)}

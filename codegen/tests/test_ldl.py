@@ -110,3 +110,14 @@ def test_rendered_solve_prints_the_breakdown_check_and_operations():
     assert text.count("T::one() /") == 2, text  # one division per pivot
     assert "/// Operations: " in text and "[x_0, x_1]" in text
     assert Printer({})(sp.Integer(0)) == "T::lit(0.0)"
+
+
+def test_a_known_reciprocal_saves_the_division_of_its_pivot():
+    plain, known = Ldl(N, BALANCED), Ldl(N, BALANCED, known=[4])
+    assert known.ops == plain.ops and known.known == {4}
+    assert not any(i == 4 for i, _ in known.lower)  # no earlier row updates row 4
+    cached = sp.Symbol("k_inv")
+    steps = known.factor(lambda i, j: sp.Symbol(f"m_{i}_{j}"), lambda j: cached)
+    divisions = [str(s) for s, v in steps if any(p.exp == -1 for p in v.atoms(sp.Pow))]
+    assert (known.r(4), cached) in steps and "r_4" not in divisions
+    assert len(divisions) == N - 1

@@ -19,11 +19,11 @@ pub const PARAM_LEN: usize = 14;
 pub const MOMENT_LEN: usize = 5;
 
 /// Length of the parameter cache.
-pub const CACHE_LEN: usize = 93;
+pub const CACHE_LEN: usize = 94;
 
 /// Parameter-only terms, computed once per parameter set (`BallbotParams::to_array` order).
 ///
-/// Operations: 404 (128 intermediate terms).
+/// Operations: 405 (128 intermediate terms).
 #[inline]
 pub fn cache<T: Real>(p: &[T; PARAM_LEN], m: &[T; MOMENT_LEN]) -> [T; CACHE_LEN] {
     let r_b = p[0];
@@ -173,7 +173,7 @@ pub fn cache<T: Real>(p: &[T; PARAM_LEN], m: &[T; MOMENT_LEN]) -> [T; CACHE_LEN]
     let t125 = t5 * (k_b * t121 + t105 + t121 + t14 + t51 - t123);
     let t126 = t107 + t109 + t110 + t112 + t115 + t65 + t67 + t69 - t55;
     let t127 = t5 / T::lit(4.0);
-    [m_cc - t0, m_sc, m_c, m_s, t8, t0 * t12, t0 * t11, t13, t8 * t9, t16, t18, t19, t22, T::lit(2.0) * t22, t23, t24, t11, t12, T::lit(4.0) * t11, t27, t16 * t9, t28, T::lit(4.0) * t22, T::lit(2.0) * t28, t24 * t9, t29, T::lit(2.0) * t27, t7 * (t32 + t33 - t30 - t31), g * t27, t34 * t8, t0 * t37, g * t28, t19 * t34, t18 * t34, t39, t40, t11 * t34, t77 / T::lit(2.0), T::lit(2.0) * t78, r_b * t13, t78, t77, t16 * t34, T::lit(4.0) * t78, -(t93 * (t80 + t83 + t92 - t82)), t21 * t35 * t5, T::lit(4.0) * t96, t23 * t34, t96, T::lit(2.0) * t96, t101, t102, T::lit(2.0) * t102, t24 * t34, t103, T::lit(2.0) * t103, T::lit(2.0) * t40, J_ws * t0 * t13 * t3, T::lit(2.0) * t39, t106 / T::lit(2.0), t106, t13 * t15, t93 * (t107 + t92 - t83), T::lit(2.0) * t101, T::lit(4.0) * t101, T::lit(4.0) * t39, t37 * t9, t12 * t30, t5 * (t113 + t81 - t42), T::lit(4.0) * t103, t29 * t9, t116, T::lit(2.0) * t118, T::lit(4.0) * t118, T::lit(2.0) * t119, t118, t119, t120, t124 * t93, -t125, t116 / T::lit(2.0), t126 * t93, t120 / T::lit(2.0), t126 * t127, -(t125 / T::lit(2.0)), t124 * t127, t78 / T::lit(2.0), t116 / T::lit(4.0), t127 * t15, t119 / T::lit(2.0), t11 / T::lit(2.0), l, T::one() / r_b]
+    [m_cc - t0, m_sc, m_c, m_s, t8, t0 * t12, t0 * t11, t13, t8 * t9, t16, t18, t19, t22, T::lit(2.0) * t22, t23, t24, t11, t12, T::lit(4.0) * t11, t27, t16 * t9, t28, T::lit(4.0) * t22, T::lit(2.0) * t28, t24 * t9, t29, T::lit(2.0) * t27, t7 * (t32 + t33 - t30 - t31), g * t27, t34 * t8, t0 * t37, g * t28, t19 * t34, t18 * t34, t39, t40, t11 * t34, t77 / T::lit(2.0), T::lit(2.0) * t78, r_b * t13, t78, t77, t16 * t34, T::lit(4.0) * t78, -(t93 * (t80 + t83 + t92 - t82)), t21 * t35 * t5, T::lit(4.0) * t96, t23 * t34, t96, T::lit(2.0) * t96, t101, t102, T::lit(2.0) * t102, t24 * t34, t103, T::lit(2.0) * t103, T::lit(2.0) * t40, J_ws * t0 * t13 * t3, T::lit(2.0) * t39, t106 / T::lit(2.0), t106, t13 * t15, t93 * (t107 + t92 - t83), T::lit(2.0) * t101, T::lit(4.0) * t101, T::lit(4.0) * t39, t37 * t9, t12 * t30, t5 * (t113 + t81 - t42), T::lit(4.0) * t103, t29 * t9, t116, T::lit(2.0) * t118, T::lit(4.0) * t118, T::lit(2.0) * t119, t118, t119, t120, t124 * t93, -t125, t116 / T::lit(2.0), t126 * t93, t4 / t113, t120 / T::lit(2.0), t126 * t127, -(t125 / T::lit(2.0)), t124 * t127, t78 / T::lit(2.0), t116 / T::lit(4.0), t127 * t15, t119 / T::lit(2.0), t11 / T::lit(2.0), l, T::one() / r_b]
 }
 
 /// Generalised accelerations `q_ddot = M^-1 F` (SI units) for the summed
@@ -184,7 +184,7 @@ pub fn cache<T: Real>(p: &[T; PARAM_LEN], m: &[T; MOMENT_LEN]) -> [T; CACHE_LEN]
 ///
 /// Any wheel set.
 ///
-/// Operations: 878 (177 intermediate terms).
+/// Operations: 878 (173 intermediate terms).
 #[inline(always)]
 pub fn accelerations<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w: &[T; 3]) -> [T; 5] {
     let k_0 = k[0];
@@ -246,6 +246,7 @@ pub fn accelerations<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w:
     let k_79 = k[79];
     let k_80 = k[80];
     let k_81 = k[81];
+    let k_82 = k[82];
     let (s_psi_x, c_psi_x) = q[2].sin_cos();
     let (s_psi_y, c_psi_y) = q[3].sin_cos();
     let (s_psi_z, c_psi_z) = q[4].sin_cos();
@@ -265,10 +266,10 @@ pub fn accelerations<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w:
     let r_sc = c_2psi_z * k_1 + k_0 * s_2psi_z;
     let t0 = c_psi_y * c_psi_y;
     let t1 = k_4 * t0;
-    let t2 = r_s * s_psi_x;
-    let t3 = c_psi_x * c_psi_y;
+    let t2 = c_psi_y * s_psi_x;
+    let t3 = k_11 * t2;
     let t4 = c_psi_x * s_psi_y;
-    let t5 = k_15 * t4;
+    let t5 = k_15 * s_psi_x;
     let t6 = c_psi_x * c_psi_x;
     let t7 = r_c * s_psi_y;
     let t8 = c_psi_y * t7;
@@ -276,31 +277,31 @@ pub fn accelerations<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w:
     let t10 = k_15 * t6;
     let t11 = k_16 * t0;
     let t12 = t11 * t6;
-    let t13 = c_psi_y * r_sc;
-    let t14 = c_psi_x * k_16;
-    let t15 = c_psi_y * s_psi_x;
-    let t16 = s_psi_y * t15;
-    let t17 = k_16 * t16;
-    let t18 = k_11 * t0;
-    let t19 = r_c * s_psi_x;
-    let t20 = k_17 * t13;
-    let t21 = k_13 * t0;
-    let t22 = c_psi_y * k_19;
-    let t23 = k_21 * t2;
+    let t13 = r_c * s_psi_x;
+    let t14 = k_12 * s_psi_y;
+    let t15 = c_psi_x * k_12;
+    let t16 = c_psi_y * k_21;
+    let t17 = c_psi_y * r_sc;
+    let t18 = c_psi_x * k_16;
+    let t19 = s_psi_y * t2;
+    let t20 = k_16 * t19;
+    let t21 = k_11 * t0;
+    let t22 = r_s * s_psi_x;
+    let t23 = k_21 * t22;
     let t24 = c_psi_x * k_21;
-    let t25 = c_psi_y * k_13;
-    let t26 = d_cc * k_76;
-    let t27 = c_psi_z * c_psi_z;
-    let t28 = k_40 * t27;
-    let t29 = c_psi_x * k_5;
-    let t30 = c_psi_y * k_12;
-    let t31 = k_17 * s_psi_x;
-    let t32 = c_psi_y * k_21;
-    let t33 = k_75 * r_s;
-    let t34 = c_psi_y * c_psi_z;
-    let t35 = k_40 * s_psi_z;
-    let t36 = k_12 * s_psi_y;
-    let t37 = c_psi_x * k_12;
+    let t25 = c_psi_y * k_12;
+    let t26 = k_17 * t17;
+    let t27 = k_13 * t0;
+    let t28 = c_psi_y * k_19;
+    let t29 = c_psi_y * k_13;
+    let t30 = d_cc * k_76;
+    let t31 = c_psi_z * c_psi_z;
+    let t32 = k_40 * t31;
+    let t33 = c_psi_x * k_5;
+    let t34 = k_17 * s_psi_x;
+    let t35 = k_75 * r_s;
+    let t36 = c_psi_y * c_psi_z;
+    let t37 = k_40 * s_psi_z;
     let t38 = c_psi_x * k_7;
     let t39 = psi_x_dot * psi_y_dot;
     let t40 = psi_y_dot * y_dot;
@@ -328,118 +329,114 @@ pub fn accelerations<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w:
     let t62 = s_psi_x * t42;
     let t63 = t54 * x_dot;
     let t64 = psi_z_dot * psi_z_dot;
-    let t65 = t18 * t46;
-    let t66 = c_psi_x * k_10;
-    let t67 = t15 * t57;
-    let t68 = k_11 * t16;
-    let t69 = s_psi_y * t39;
-    let t70 = t15 * t52;
-    let t71 = k_16 * t57;
-    let t72 = k_17 * t51;
-    let t73 = k_16 * s_psi_y;
-    let t74 = k_16 * t4;
-    let t75 = t39 * t4;
-    let t76 = t15 * t46;
-    let t77 = t31 * t39;
-    let t78 = k_17 * t43;
-    let t79 = s_psi_x * t52;
-    let t80 = c_psi_x * t79;
-    let t81 = c_psi_y * t46 * t73;
-    let t82 = s_psi_x * t57;
-    let t83 = t34 * w_x;
-    let t84 = c_psi_y * t51;
-    let t85 = c_psi_y * s_psi_z * w_y;
-    let t86 = s_psi_x * t46;
-    let t87 = c_psi_x * t57;
-    let t88 = c_psi_y * t87;
-    let t89 = s_psi_y * t56;
-    let t90 = t4 * t60;
-    let t91 = psi_x_dot * psi_x_dot;
-    let t92 = s_psi_x * t91;
-    let t93 = k_17 * s_psi_y;
-    let t94 = k_10 * t82;
-    let t95 = s_psi_y * t42;
-    let t96 = k_21 * s_psi_y;
-    let t97 = s_psi_x * t96;
-    let t98 = c_psi_x * t52;
-    let t99 = k_39 * w_z;
-    let t100 = k_27 * t86;
-    let t101 = t40 * t47;
-    let t102 = t0 * t86;
-    let t103 = c_psi_z * t35;
-    let t104 = t103 * t50;
-    let t105 = k_38 * t27;
-    let t106 = t0 * t42;
-    let t107 = c_psi_z * k_38 * s_psi_z;
-    let t108 = k_54 * t50;
-    let t109 = k_51 * t51;
-    let t110 = k_35 * t86;
-    let t111 = k_36 * t87;
-    let t112 = c_psi_x * k_31;
-    let t113 = k_50 * t64;
-    let t114 = c_psi_x * t46;
-    let t115 = k_31 * s_psi_x;
-    let t116 = k_33 * t40;
-    let t117 = k_48 * t39;
-    let t118 = t37 * t52;
-    let t119 = k_45 * t51;
-    let t120 = t37 * t57;
-    let t121 = psi_x_dot * y_dot;
-    let t122 = t121 * t47;
-    let t123 = s_psi_y * t82;
-    let t124 = t47 * t91;
-    let t125 = t0 * t79;
-    let t126 = t3 * t52;
-    let t127 = k_34 * y_dot;
-    let t128 = psi_x_dot * t127;
-    let t129 = k_50 * t91;
-    let t130 = t16 * t52;
-    let t131 = t0 * t121;
-    let t132 = t0 * t91;
-    let t133 = c_psi_y * t40;
-    let d_0 = d_cc * (k_16 + t12 - t10 - t11) + k_11 * t2 * t3 + k_78 + r_sc * s_psi_x * t5 + t1 * t6 - t1 - t9 * (t6 - T::lit(1.0));
+    let t65 = t21 * t46;
+    let t66 = c_psi_x * t57;
+    let t67 = k_11 * t19;
+    let t68 = s_psi_y * t39;
+    let t69 = t4 * t52;
+    let t70 = k_16 * t57;
+    let t71 = k_17 * t51;
+    let t72 = k_16 * s_psi_y;
+    let t73 = k_16 * t4;
+    let t74 = t39 * t4;
+    let t75 = t2 * t46;
+    let t76 = t34 * t39;
+    let t77 = k_17 * t43;
+    let t78 = c_psi_x * t52;
+    let t79 = c_psi_y * t46 * t72;
+    let t80 = s_psi_x * t57;
+    let t81 = t36 * w_x;
+    let t82 = c_psi_y * t51;
+    let t83 = c_psi_y * s_psi_z * w_y;
+    let t84 = s_psi_x * t46;
+    let t85 = c_psi_y * t66;
+    let t86 = s_psi_y * t56;
+    let t87 = t4 * t60;
+    let t88 = psi_x_dot * psi_x_dot;
+    let t89 = s_psi_x * t88;
+    let t90 = s_psi_x * t52;
+    let t91 = k_17 * s_psi_y;
+    let t92 = k_10 * t80;
+    let t93 = s_psi_y * t42;
+    let t94 = k_21 * s_psi_y;
+    let t95 = s_psi_x * t94;
+    let t96 = k_39 * w_z;
+    let t97 = k_27 * t84;
+    let t98 = t40 * t47;
+    let t99 = t0 * t84;
+    let t100 = c_psi_z * t37;
+    let t101 = t100 * t50;
+    let t102 = k_38 * t31;
+    let t103 = t0 * t42;
+    let t104 = c_psi_z * k_38 * s_psi_z;
+    let t105 = k_54 * t50;
+    let t106 = k_51 * t51;
+    let t107 = k_35 * t84;
+    let t108 = k_36 * t66;
+    let t109 = c_psi_x * k_31;
+    let t110 = k_50 * t64;
+    let t111 = c_psi_x * t46;
+    let t112 = k_31 * s_psi_x;
+    let t113 = k_33 * t40;
+    let t114 = k_48 * t39;
+    let t115 = k_45 * t51;
+    let t116 = s_psi_y * t15;
+    let t117 = psi_x_dot * y_dot;
+    let t118 = t117 * t47;
+    let t119 = s_psi_y * t80;
+    let t120 = t47 * t88;
+    let t121 = t0 * t90;
+    let t122 = c_psi_y * t78;
+    let t123 = k_34 * y_dot;
+    let t124 = psi_x_dot * t123;
+    let t125 = k_50 * t88;
+    let t126 = t19 * t52;
+    let t127 = t0 * t117;
+    let t128 = t0 * t88;
+    let t129 = c_psi_y * t40;
+    let d_4 = k_77;
+    let r_4 = k_82;
+    let w_0_4 = r_s * (t15 - t16) + t13 * t14 - k_70 * t2;
+    let l_0_4 = r_4 * w_0_4;
+    let w_1_4 = r_c * (t24 - t25) - k_70 * s_psi_y - s_psi_y * t23;
+    let l_1_4 = r_4 * w_1_4;
+    let w_2_4 = k_77 * s_psi_y - c_psi_y * k_75 * r_c;
+    let l_2_4 = r_4 * w_2_4;
+    let w_3_4 = -t35;
+    let l_3_4 = r_4 * w_3_4;
+    let d_0 = c_psi_x * r_s * t3 + d_cc * (k_16 + t12 - t10 - t11) + k_78 + r_sc * t4 * t5 + t1 * t6 - l_0_4 * w_0_4 - t1 - t9 * (t6 - T::lit(1.0));
     let r_0 = T::one() / d_0;
-    let w_1_0 = c_psi_x * k_10 * r_s * s_psi_y - d_cc * t17 - k_4 * t16 - t13 * t14 - t19 * (t18 - k_10);
+    let w_1_0 = c_psi_x * k_10 * r_s * s_psi_y - d_cc * t20 - k_4 * t19 - l_1_4 * w_0_4 - t13 * (t21 - k_10) - t17 * t18;
     let l_1_0 = r_0 * w_1_0;
-    let w_2_0 = c_psi_x * k_12 * r_s * s_psi_y - c_psi_x * t20 - d_cc * k_17 * t16 - k_8 * t16 - t19 * (t21 - k_12);
+    let w_2_0 = c_psi_x * k_12 * r_s * s_psi_y - c_psi_x * t26 - d_cc * k_17 * t19 - k_8 * t19 - l_2_4 * w_0_4 - t13 * (t27 - k_12);
     let l_2_0 = r_0 * w_2_0;
-    let w_3_0 = c_psi_x * d_cc * k_17 + c_psi_y * k_19 - k_21 * t7 - r_sc * s_psi_y * t31 - t2 * t30 - t29;
+    let w_3_0 = c_psi_x * d_cc * k_17 + c_psi_y * k_19 - k_21 * t7 - l_3_4 * w_0_4 - r_sc * s_psi_y * t34 - t22 * t25 - t33;
     let l_3_0 = r_0 * w_3_0;
-    let w_4_0 = r_s * (t37 - t32) + t19 * t36 - k_70 * t15;
-    let l_4_0 = r_0 * w_4_0;
-    let d_1 = d_cc * t11 + t1 - k_79 - l_1_0 * w_1_0 - t9;
+    let d_1 = d_cc * t11 + t1 - k_79 - l_1_0 * w_1_0 - l_1_4 * w_1_4 - t9;
     let r_1 = T::one() / d_1;
-    let w_2_1 = d_cc * k_17 * t0 + k_8 * t0 + r_c * s_psi_y * (t24 - t25) - c_psi_x * t22 - k_70 - l_2_0 * w_1_0 - t23;
+    let w_2_1 = d_cc * k_17 * t0 + k_8 * t0 + r_c * s_psi_y * (t24 - t29) - c_psi_x * t28 - k_70 - l_2_0 * w_1_0 - l_2_4 * w_1_4 - t23;
     let l_2_1 = r_1 * w_2_1;
-    let w_3_1 = k_19 * s_psi_x * s_psi_y + t19 * t32 + t20 - k_12 * r_s * s_psi_y - l_3_0 * w_1_0;
+    let w_3_1 = k_19 * s_psi_x * s_psi_y + t13 * t16 + t26 - l_3_0 * w_1_0 - l_3_4 * w_1_4 - r_s * t14;
     let l_3_1 = r_1 * w_3_1;
-    let w_4_1 = r_c * (t24 - t30) - k_70 * s_psi_y - l_4_0 * w_1_0 - s_psi_y * t23;
-    let l_4_1 = r_1 * w_4_1;
-    let d_2 = k_77 + k_80 * t0 + t0 * t26 + t0 * t28 - k_72 * t8 - l_2_0 * w_2_0 - l_2_1 * w_2_1;
+    let d_2 = k_77 + k_80 * t0 + t0 * t30 + t0 * t32 - k_72 * t8 - l_2_0 * w_2_0 - l_2_1 * w_2_1 - l_2_4 * w_2_4;
     let r_2 = T::one() / d_2;
-    let w_3_2 = k_76 * t13 + t34 * t35 - l_3_0 * w_2_0 - l_3_1 * w_2_1 - s_psi_y * t33;
+    let w_3_2 = k_76 * t17 + t36 * t37 - l_3_0 * w_2_0 - l_3_1 * w_2_1 - l_3_4 * w_2_4 - s_psi_y * t35;
     let l_3_2 = r_2 * w_3_2;
-    let w_4_2 = k_77 * s_psi_y - c_psi_y * k_75 * r_c - l_4_0 * w_2_0 - l_4_1 * w_2_1;
-    let l_4_2 = r_2 * w_4_2;
-    let d_3 = k_81 - l_3_0 * w_3_0 - l_3_1 * w_3_1 - l_3_2 * w_3_2 - t26 - t28;
-    let r_3 = T::one() / d_3;
-    let w_4_3 = -(l_4_0 * w_3_0) - l_4_1 * w_3_1 - l_4_2 * w_3_2 - t33;
-    let l_4_3 = r_3 * w_4_3;
-    let d_4 = k_77 - l_4_0 * w_4_0 - l_4_1 * w_4_1 - l_4_2 * w_4_2 - l_4_3 * w_4_3;
+    let d_3 = k_81 - l_3_0 * w_3_0 - l_3_1 * w_3_1 - l_3_2 * w_3_2 - l_3_4 * w_3_4 - t30 - t32;
     let d_min = d_0.min(d_1.min(d_2.min(d_3.min(d_4))));
     let s_min = d_min.sqrt();
     let nan_unless_pd = s_min - s_min;
-    let r_4 = nan_unless_pd + T::one() / d_4;
-    let y_0 = c_psi_x * k_4 * psi_x_dot * s_psi_x * t0 * x_dot + c_psi_y * k_4 * psi_y_dot * s_psi_y * t6 * x_dot + c_psi_y * k_7 * s_psi_x * w_z + d_cc * (c_psi_x * t78 + t0 * t77 + t11 * t41 + t11 * t80 + t14 * t45 + t49 * t72 + t6 * t81 - k_15 * t80 - k_16 * t41 - t5 * t82 - t77 - t81) + k_19 * s_psi_y * t50 + k_4 * psi_y_dot * s_psi_x * t0 * y_dot + k_5 * psi_y_dot * psi_z_dot * s_psi_x * s_psi_y + k_7 * s_psi_x * s_psi_y * s_psi_z * w_y + k_8 * psi_x_dot * psi_y_dot * s_psi_x * t0 - c_psi_x * k_6 * t45 - c_psi_z * k_7 * t49 * w_x - c_psi_z * t38 * w_y - k_5 * s_psi_x * t39 - k_6 * t41 - r_c * (k_11 * t4 * t70 + s_psi_x * t25 * t69 + t40 * t68 + t6 * t63 + t65 + t66 * t67 - s_psi_x * t30 * t51 - t32 * t50 - t32 * t64 - t6 * t65 - t63) - r_s * (k_10 * s_psi_x * t61 + k_11 * t6 * t60 + k_12 * t0 * t62 + k_23 * s_psi_y * t51 + t3 * t55 + t37 * t56 + t59 * t6 - s_psi_x * t4 * t63 - t52 * t53 - t59) - r_sc * (k_17 * t16 * t42 + k_17 * t75 + s_psi_y * t10 * t52 + t10 * t57 + t11 * t57 + t14 * t76 + t17 * t44 + t40 * t74 - c_psi_x * t72 - t12 * t57 - t52 * t73 - t71) - s_psi_z * t38 * w_x - t29 * t43 - t46 * t48;
-    let y_1 = c_psi_y * d_cc * (c_psi_x * t71 + k_16 * t76 + t39 * t93 + t40 * t73 + t52 * t74 - t72) + k_4 * t90 + k_6 * t88 + k_7 * s_psi_y * w_z + k_7 * t83 + k_8 * t89 + r_c * (k_23 * t62 + t18 * t40 + t18 * t98 + t21 * t39 + t36 * t51 + t50 * t97 + t64 * t97 + t92 * t96 - c_psi_x * k_23 * t56 - k_10 * t4 * t57 - k_12 * t39 - t46 * t68 - t52 * t66 - t55) + r_s * (k_10 * s_psi_y * t79 + k_23 * t15 * t51 + k_23 * t4 * t42 + t24 * t64 + t24 * t91 + t94 - t0 * t94 - t30 * t95 - t44 * t58) + t1 * t86 + t13 * (k_16 * t45 + t78 - k_16 * t79 - t49 * t71) + t40 * t48 - k_25 * t86 - k_26 * t75 - k_5 * t84 - k_7 * t85 - l_1_0 * y_0 - s_psi_x * t22 * t50 - t22 * t92;
-    let y_2 = d_cc * (c_psi_y * t111 + k_17 * t90 + k_36 * t101 + k_36 * t102 + k_51 * t89 - c_psi_y * t109 - t110) + k_28 * t15 + k_29 * t101 + k_29 * t102 + k_30 * t88 + k_37 * t89 + k_39 * t83 + k_44 * t84 + k_8 * t90 + s_psi_y * t104 + s_psi_y * t99 + t105 * t89 + t106 * t107 - k_39 * t85 - l_2_0 * y_0 - l_2_1 * y_1 - r_c * (k_32 * t16 * t46 + s_psi_y * t115 + s_psi_y * t120 + t116 + t117 + t118 - k_32 * t0 * t40 - k_49 * t0 * t39 - s_psi_y * t119 - t21 * t98) - r_s * (c_psi_y * k_34 * t114 + c_psi_y * t113 + k_33 * s_psi_y * t45 + k_33 * t0 * t82 + k_48 * s_psi_y * t43 + t112 - c_psi_y * k_50 * t50 - k_12 * t82 - t36 * t79) - r_sc * (k_17 * t70 + k_35 * t4 * t46 + k_36 * t16 * t57 - k_36 * t61 - k_51 * t106 - s_psi_y * t108) - t100 - t105 * t84;
-    let y_3 = c_psi_x * k_28 * s_psi_y + c_psi_y * k_30 * psi_z_dot * y_dot + c_psi_y * k_62 * psi_x_dot * psi_z_dot + c_psi_z * k_39 * w_y + k_39 * s_psi_z * w_x + r_c * (c_psi_y * t112 + k_34 * t67 + k_58 * t130 + k_63 * t95 + psi_z_dot * s_psi_y * t127 + t113 + t128 + t129 - k_58 * t131 - k_63 * t132) + r_s * (k_33 * t126 + k_45 * t56 + t30 * t40 - t36 * t86) + r_sc * (k_17 * t76 + k_36 * t4 * t52 + k_66 * t69 + t111 + t40 * t93 - t109) - d_cc * (k_35 * t122 + k_35 * t125 + k_36 * t45 + k_51 * t43 + k_54 * t124 - k_36 * t123 - k_36 * t79) - k_30 * t123 - k_30 * t79 - k_57 * t122 - k_57 * t125 - k_59 * t124 - l_3_0 * y_0 - l_3_1 * y_1 - l_3_2 * y_2 - t105 * t43 - t107 * t51 - t124 * t28;
-    let y_4 = k_27 * t126 + k_27 * t133 + r_s * (k_12 * t79 + k_34 * t125 + t128 * t47 + t129 * t47 + t36 * t82 - k_45 * t43 - s_psi_y * t112 - t30 * t44) + t104 + t105 * t56 + t99 - d_cc * (k_35 * t126 + s_psi_y * t110 - k_35 * t133 - k_55 * t56) - k_68 * t56 - l_4_0 * y_0 - l_4_1 * y_1 - l_4_2 * y_2 - l_4_3 * y_3 - r_c * (k_33 * t76 + s_psi_y * t116 + s_psi_y * t117 + s_psi_y * t118 + t115 + t120 - t119) - r_sc * (k_35 * t114 + k_35 * t131 + k_54 * t132 - k_35 * t130 - t108) - s_psi_y * t100 - t103 * t132;
-    let x_4 = r_4 * y_4;
-    let x_3 = r_3 * y_3 - l_4_3 * x_4;
-    let x_2 = r_2 * y_2 - l_3_2 * x_3 - l_4_2 * x_4;
-    let x_1 = r_1 * y_1 - l_2_1 * x_2 - l_3_1 * x_3 - l_4_1 * x_4;
-    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2 - l_3_0 * x_3 - l_4_0 * x_4;
+    let r_3 = nan_unless_pd + T::one() / d_3;
+    let y_4 = k_27 * t122 + k_27 * t129 + r_s * (k_12 * t90 + k_34 * t121 + t124 * t47 + t125 * t47 + t14 * t80 - k_45 * t43 - s_psi_y * t109 - t25 * t44) + t101 + t102 * t56 + t96 - d_cc * (k_35 * t122 + s_psi_y * t107 - k_35 * t129 - k_55 * t56) - k_68 * t56 - r_c * (k_33 * t75 + s_psi_y * t113 + s_psi_y * t114 + t112 + t116 * t52 + t15 * t57 - t115) - r_sc * (k_35 * t111 + k_35 * t127 + k_54 * t128 - k_35 * t126 - t105) - s_psi_y * t97 - t100 * t128;
+    let y_0 = c_psi_x * k_4 * psi_x_dot * s_psi_x * t0 * x_dot + c_psi_y * k_4 * psi_y_dot * s_psi_y * t6 * x_dot + c_psi_y * k_7 * s_psi_x * w_z + d_cc * (c_psi_x * t77 + s_psi_x * t11 * t78 + t0 * t76 + t11 * t41 + t18 * t45 + t49 * t71 + t6 * t79 - k_15 * t4 * t80 - k_16 * t41 - t5 * t78 - t76 - t79) + k_19 * s_psi_y * t50 + k_4 * psi_y_dot * s_psi_x * t0 * y_dot + k_5 * psi_y_dot * psi_z_dot * s_psi_x * s_psi_y + k_7 * s_psi_x * s_psi_y * s_psi_z * w_y + k_8 * psi_x_dot * psi_y_dot * s_psi_x * t0 - c_psi_x * k_6 * t45 - c_psi_z * k_7 * t49 * w_x - c_psi_z * t38 * w_y - k_5 * s_psi_x * t39 - k_6 * t41 - l_0_4 * y_4 - r_c * (k_10 * t2 * t66 + s_psi_x * t29 * t68 + t3 * t69 + t40 * t67 + t6 * t63 + t65 - s_psi_x * t25 * t51 - t16 * t50 - t16 * t64 - t6 * t65 - t63) - r_s * (c_psi_x * c_psi_y * t55 + k_10 * s_psi_x * t61 + k_11 * t6 * t60 + k_12 * t0 * t62 + k_23 * s_psi_y * t51 + t15 * t56 + t59 * t6 - s_psi_x * t4 * t63 - t52 * t53 - t59) - r_sc * (k_17 * t19 * t42 + k_17 * t74 + s_psi_y * t10 * t52 + t10 * t57 + t11 * t57 + t18 * t75 + t20 * t44 + t40 * t73 - c_psi_x * t71 - t12 * t57 - t52 * t72 - t70) - s_psi_z * t38 * w_x - t33 * t43 - t46 * t48;
+    let y_1 = c_psi_y * d_cc * (c_psi_x * t70 + k_16 * t75 + t39 * t91 + t40 * t72 + t52 * t73 - t71) + k_4 * t87 + k_6 * t85 + k_7 * s_psi_y * w_z + k_7 * t81 + k_8 * t86 + r_c * (k_23 * t62 + t14 * t51 + t21 * t40 + t21 * t78 + t27 * t39 + t50 * t95 + t64 * t95 + t89 * t94 - c_psi_x * k_23 * t56 - k_10 * t4 * t57 - k_10 * t78 - k_12 * t39 - t46 * t67 - t55) + r_s * (k_10 * s_psi_y * t90 + k_23 * t2 * t51 + k_23 * t4 * t42 + t24 * t64 + t24 * t88 + t92 - t0 * t92 - t25 * t93 - t44 * t58) + t1 * t84 + t17 * (k_16 * t45 + t77 - k_16 * t90 - t49 * t70) + t40 * t48 - k_25 * t84 - k_26 * t74 - k_5 * t82 - k_7 * t83 - l_1_0 * y_0 - l_1_4 * y_4 - s_psi_x * t28 * t50 - t28 * t89;
+    let y_2 = d_cc * (c_psi_y * t108 + k_17 * t87 + k_36 * t98 + k_36 * t99 + k_51 * t86 - c_psi_y * t106 - t107) + k_28 * t2 + k_29 * t98 + k_29 * t99 + k_30 * t85 + k_37 * t86 + k_39 * t81 + k_44 * t82 + k_8 * t87 + s_psi_y * t101 + s_psi_y * t96 + t102 * t86 + t103 * t104 - k_39 * t83 - l_2_0 * y_0 - l_2_1 * y_1 - l_2_4 * y_4 - r_c * (k_32 * t19 * t46 + s_psi_y * t112 + t113 + t114 + t116 * t57 + t15 * t52 - k_32 * t0 * t40 - k_49 * t0 * t39 - s_psi_y * t115 - t27 * t78) - r_s * (c_psi_y * k_34 * t111 + c_psi_y * t110 + k_33 * s_psi_y * t45 + k_33 * t0 * t80 + k_48 * s_psi_y * t43 + t109 - c_psi_y * k_50 * t50 - k_12 * t80 - t14 * t90) - r_sc * (k_17 * t2 * t52 + k_35 * t4 * t46 + k_36 * t19 * t57 - k_36 * t61 - k_51 * t103 - s_psi_y * t105) - t102 * t82 - t97;
+    let y_3 = c_psi_x * k_28 * s_psi_y + c_psi_y * k_30 * psi_z_dot * y_dot + c_psi_y * k_62 * psi_x_dot * psi_z_dot + c_psi_z * k_39 * w_y + k_39 * s_psi_z * w_x + r_c * (c_psi_y * t109 + k_34 * t2 * t57 + k_58 * t126 + k_63 * t93 + psi_z_dot * s_psi_y * t123 + t110 + t124 + t125 - k_58 * t127 - k_63 * t128) + r_s * (k_33 * t122 + k_45 * t56 + t25 * t40 - t14 * t84) + r_sc * (k_17 * t75 + k_36 * t69 + k_66 * t68 + t108 + t40 * t91 - t106) - d_cc * (k_35 * t118 + k_35 * t121 + k_36 * t45 + k_51 * t43 + k_54 * t120 - k_36 * t119 - k_36 * t90) - k_30 * t119 - k_30 * t90 - k_57 * t118 - k_57 * t121 - k_59 * t120 - l_3_0 * y_0 - l_3_1 * y_1 - l_3_2 * y_2 - l_3_4 * y_4 - t102 * t43 - t104 * t51 - t120 * t32;
+    let x_3 = r_3 * y_3;
+    let x_2 = r_2 * y_2 - l_3_2 * x_3;
+    let x_1 = r_1 * y_1 - l_2_1 * x_2 - l_3_1 * x_3;
+    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2 - l_3_0 * x_3;
+    let x_4 = r_4 * y_4 - l_0_4 * x_0 - l_1_4 * x_1 - l_2_4 * x_2 - l_3_4 * x_3;
     [x_0, x_1, x_2, x_3, x_4]
 }
 
@@ -1360,7 +1357,6 @@ pub fn energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> (T, T)
     let k_75 = k[75];
     let k_76 = k[76];
     let k_77 = k[77];
-    let k_82 = k[82];
     let k_83 = k[83];
     let k_84 = k[84];
     let k_85 = k[85];
@@ -1369,6 +1365,7 @@ pub fn energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> (T, T)
     let k_88 = k[88];
     let k_89 = k[89];
     let k_90 = k[90];
+    let k_91 = k[91];
     let (s_psi_x, c_psi_x) = q[2].sin_cos();
     let (s_psi_y, c_psi_y) = q[3].sin_cos();
     let (s_psi_z, c_psi_z) = q[4].sin_cos();
@@ -1407,8 +1404,8 @@ pub fn energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> (T, T)
     let t21 = t19 * t20;
     let t22 = psi_x_dot * t14;
     let t23 = t19 * t22;
-    let t24 = k_88 * t11;
-    let t25 = k_86 * (c_psi_z * c_psi_z);
+    let t24 = k_89 * t11;
+    let t25 = k_87 * (c_psi_z * c_psi_z);
     let t26 = c_psi_x * c_psi_x;
     let t27 = t2 * t26;
     let t28 = psi_y_dot * y_dot;
@@ -1423,10 +1420,10 @@ pub fn energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> (T, T)
     let t37 = c_psi_x * k_12;
     let t38 = c_psi_y * k_12;
     let t39 = k_21 * s_psi_y;
-    let t40 = k_90 * t2;
+    let t40 = k_91 * t2;
     let t41 = t11 * t40;
     let t42 = k_10 * t19;
-    (c_psi_y * k_19 * t4 + c_psi_z * k_40 * s_psi_z * t16 + d_cc * (k_17 * t12 + k_17 * t7 + k_89 * t17 + k_90 * t18 + t26 * t41 + t40 - k_16 * t21 - k_16 * t27 - k_17 * t23 - k_89 * t1 - t41) + k_19 * s_psi_x * t10 + k_77 * psi_x_dot * t5 + k_8 * t12 + k_82 * (psi_z_dot * psi_z_dot) + k_82 * t0 + k_83 * t1 + k_85 * t2 + k_87 * t17 + k_88 * t18 + t17 * t25 + t24 * t27 - c_psi_y * k_70 * psi_z_dot * t14 - k_19 * t13 * t3 - k_4 * t21 - k_5 * t7 - k_70 * s_psi_y * t8 - k_70 * t3 - k_8 * t23 - k_84 * t6 - r_c * (k_11 * t11 * t20 + k_13 * t11 * t22 + k_13 * t19 * t3 + k_75 * t0 * t19 + t15 * t34 + t27 * t42 + t38 * t8 + t39 * t4 + t42 * t6 - c_psi_x * k_21 * t8 - c_psi_x * t3 * t39 - k_10 * t20 - k_12 * t14 * t5 - k_12 * t22 - s_psi_x * t28 * t36 - t2 * t42) - r_s * (k_12 * t10 + k_21 * s_psi_x * t3 + k_75 * psi_x_dot * t9 + psi_y_dot * t34 + s_psi_x * t39 * t8 + t31 * t38 + t35 * t36 - k_10 * t13 * t33 - k_10 * t29 * t32 - s_psi_y * t30 * t37 - t35 * t37) - r_sc * (k_16 * t13 * t29 + k_17 * s_psi_y * t31 + k_17 * t13 * t30 - c_psi_y * k_17 * t28 - k_16 * t32 * t33 - k_76 * t16) - t1 * t25 - t2 * t24, k_28 * t13 + k_31 * r_s * s_psi_x - k_31 * r_c * t32)
+    (c_psi_y * k_19 * t4 + c_psi_z * k_40 * s_psi_z * t16 + d_cc * (k_17 * t12 + k_17 * t7 + k_90 * t17 + k_91 * t18 + t26 * t41 + t40 - k_16 * t21 - k_16 * t27 - k_17 * t23 - k_90 * t1 - t41) + k_19 * s_psi_x * t10 + k_77 * psi_x_dot * t5 + k_8 * t12 + k_83 * (psi_z_dot * psi_z_dot) + k_83 * t0 + k_84 * t1 + k_86 * t2 + k_88 * t17 + k_89 * t18 + t17 * t25 + t24 * t27 - c_psi_y * k_70 * psi_z_dot * t14 - k_19 * t13 * t3 - k_4 * t21 - k_5 * t7 - k_70 * s_psi_y * t8 - k_70 * t3 - k_8 * t23 - k_85 * t6 - r_c * (k_11 * t11 * t20 + k_13 * t11 * t22 + k_13 * t19 * t3 + k_75 * t0 * t19 + t15 * t34 + t27 * t42 + t38 * t8 + t39 * t4 + t42 * t6 - c_psi_x * k_21 * t8 - c_psi_x * t3 * t39 - k_10 * t20 - k_12 * t14 * t5 - k_12 * t22 - s_psi_x * t28 * t36 - t2 * t42) - r_s * (k_12 * t10 + k_21 * s_psi_x * t3 + k_75 * psi_x_dot * t9 + psi_y_dot * t34 + s_psi_x * t39 * t8 + t31 * t38 + t35 * t36 - k_10 * t13 * t33 - k_10 * t29 * t32 - s_psi_y * t30 * t37 - t35 * t37) - r_sc * (k_16 * t13 * t29 + k_17 * s_psi_y * t31 + k_17 * t13 * t30 - c_psi_y * k_17 * t28 - k_16 * t32 * t33 - k_76 * t16) - t1 * t25 - t2 * t24, k_28 * t13 + k_31 * r_s * s_psi_x - k_31 * r_c * t32)
 }
 
 /// Generalised accelerations `q_ddot = M^-1 F` (SI units) for the summed
@@ -1438,7 +1435,7 @@ pub fn energy<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> (T, T)
 /// A balanced wheel set only (centred, and `sum_i e_r e_r^T = (n/2) I`:
 /// every equally spaced set of three or more wheels).
 ///
-/// Operations: 325 (92 intermediate terms).
+/// Operations: 324 (92 intermediate terms).
 #[inline(always)]
 pub fn accelerations_balanced<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], w: &[T; 3]) -> [T; 5] {
     let k_4 = k[4];
@@ -1468,6 +1465,7 @@ pub fn accelerations_balanced<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[
     let k_79 = k[79];
     let k_80 = k[80];
     let k_81 = k[81];
+    let k_82 = k[82];
     let (s_psi_x, c_psi_x) = q[2].sin_cos();
     let (s_psi_y, c_psi_y) = q[3].sin_cos();
     let (s_psi_z, c_psi_z) = q[4].sin_cos();
@@ -1538,38 +1536,38 @@ pub fn accelerations_balanced<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[
     let l_1_3 = r_3 * w_1_3;
     let w_2_3 = t10 * t11;
     let l_2_3 = r_3 * w_2_3;
-    let d_0 = k_78 + t1 * t2 - l_0_3 * w_0_3 - t1;
+    let d_4 = k_77;
+    let r_4 = k_82;
+    let w_0_4 = -(k_70 * t4);
+    let l_0_4 = r_4 * w_0_4;
+    let w_1_4 = -(k_70 * s_psi_y);
+    let l_1_4 = r_4 * w_1_4;
+    let w_2_4 = k_77 * s_psi_y;
+    let l_2_4 = r_4 * w_2_4;
+    let d_0 = k_78 + t1 * t2 - l_0_3 * w_0_3 - l_0_4 * w_0_4 - t1;
     let r_0 = T::one() / d_0;
-    let w_1_0 = -(k_4 * t5) - l_1_3 * w_0_3;
+    let w_1_0 = -(k_4 * t5) - l_1_3 * w_0_3 - l_1_4 * w_0_4;
     let l_1_0 = r_0 * w_1_0;
-    let w_2_0 = -(k_8 * t5) - l_2_3 * w_0_3;
+    let w_2_0 = -(k_8 * t5) - l_2_3 * w_0_3 - l_2_4 * w_0_4;
     let l_2_0 = r_0 * w_2_0;
-    let w_4_0 = -(k_70 * t4);
-    let l_4_0 = r_0 * w_4_0;
-    let d_1 = t1 - k_79 - l_1_0 * w_1_0 - l_1_3 * w_1_3;
+    let d_1 = t1 - k_79 - l_1_0 * w_1_0 - l_1_3 * w_1_3 - l_1_4 * w_1_4;
     let r_1 = T::one() / d_1;
-    let w_2_1 = k_8 * t0 - c_psi_x * t7 - k_70 - l_2_0 * w_1_0 - l_2_3 * w_1_3;
+    let w_2_1 = k_8 * t0 - c_psi_x * t7 - k_70 - l_2_0 * w_1_0 - l_2_3 * w_1_3 - l_2_4 * w_1_4;
     let l_2_1 = r_1 * w_2_1;
-    let w_4_1 = -(k_70 * s_psi_y) - l_4_0 * w_1_0;
-    let l_4_1 = r_1 * w_4_1;
-    let d_2 = k_77 + k_80 * t0 + t0 * t9 - l_2_0 * w_2_0 - l_2_1 * w_2_1 - l_2_3 * w_2_3;
-    let r_2 = T::one() / d_2;
-    let w_4_2 = k_77 * s_psi_y - l_4_0 * w_2_0 - l_4_1 * w_2_1;
-    let l_4_2 = r_2 * w_4_2;
-    let d_4 = k_77 - l_4_0 * w_4_0 - l_4_1 * w_4_1 - l_4_2 * w_4_2;
+    let d_2 = k_77 + k_80 * t0 + t0 * t9 - l_2_0 * w_2_0 - l_2_1 * w_2_1 - l_2_3 * w_2_3 - l_2_4 * w_2_4;
     let d_min = d_0.min(d_1.min(d_2.min(d_3.min(d_4))));
     let s_min = d_min.sqrt();
     let nan_unless_pd = s_min - s_min;
-    let r_4 = nan_unless_pd + T::one() / d_4;
+    let r_2 = nan_unless_pd + T::one() / d_2;
     let y_3 = c_psi_x * k_28 * s_psi_y + c_psi_y * k_30 * psi_z_dot * y_dot + c_psi_y * k_62 * psi_x_dot * psi_z_dot + c_psi_z * k_39 * w_y + k_39 * s_psi_z * w_x - k_59 * t48 - psi_x_dot * t46 - psi_y_dot * t45 - t0 * t27 * t47 - t18 * t46 - t21 * t44 - t23 * t47 * y_dot - t48 * t9;
-    let y_0 = k_8 * psi_x_dot * t0 * t15 + s_psi_z * t19 * w_y + t1 * t17 + t1 * t27 * t28 + t12 * t4 + t13 * t6 + t16 * t18 + t2 * t26 - c_psi_z * t14 * w_y - c_psi_z * t19 * w_x - k_6 * t17 - l_0_3 * y_3 - psi_x_dot * t16 - s_psi_z * t14 * w_x - t20 * t22 * y_dot - t21 * t3 - t26;
-    let y_1 = c_psi_y * t25 * t35 + k_4 * t33 + k_7 * t29 + k_8 * t34 + s_psi_y * t12 + t1 * t32 + t20 * t22 * x_dot - k_25 * t32 - k_26 * psi_y_dot * t35 - k_5 * t30 - k_7 * t31 - l_1_0 * y_0 - l_1_3 * y_3 - t13 * t37 - t36 * t37;
-    let y_2 = c_psi_x * t20 * t40 + k_28 * t4 + k_29 * t0 * t32 + k_29 * t33 + k_37 * t34 + k_39 * t29 + k_44 * t30 + k_8 * t35 * t41 + psi_x_dot * t0 * t45 + s_psi_y * t38 + s_psi_y * t43 + t34 * t44 - k_39 * t31 - l_2_0 * y_0 - l_2_1 * y_1 - l_2_3 * y_3 - t30 * t44 - t39;
-    let y_4 = k_27 * t28 * t41 + k_27 * t49 * y_dot + t38 + t43 + t44 * t50 - k_68 * t50 - l_4_0 * y_0 - l_4_1 * y_1 - l_4_2 * y_2 - s_psi_y * t39 - t0 * t36 * t42;
-    let x_4 = r_4 * y_4;
-    let x_2 = r_2 * y_2 - l_4_2 * x_4;
-    let x_1 = r_1 * y_1 - l_2_1 * x_2 - l_4_1 * x_4;
-    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2 - l_4_0 * x_4;
+    let y_4 = k_27 * t28 * t41 + k_27 * t49 * y_dot + t38 + t43 + t44 * t50 - k_68 * t50 - s_psi_y * t39 - t0 * t36 * t42;
+    let y_0 = k_8 * psi_x_dot * t0 * t15 + s_psi_z * t19 * w_y + t1 * t17 + t1 * t27 * t28 + t12 * t4 + t13 * t6 + t16 * t18 + t2 * t26 - c_psi_z * t14 * w_y - c_psi_z * t19 * w_x - k_6 * t17 - l_0_3 * y_3 - l_0_4 * y_4 - psi_x_dot * t16 - s_psi_z * t14 * w_x - t20 * t22 * y_dot - t21 * t3 - t26;
+    let y_1 = c_psi_y * t25 * t35 + k_4 * t33 + k_7 * t29 + k_8 * t34 + s_psi_y * t12 + t1 * t32 + t20 * t22 * x_dot - k_25 * t32 - k_26 * psi_y_dot * t35 - k_5 * t30 - k_7 * t31 - l_1_0 * y_0 - l_1_3 * y_3 - l_1_4 * y_4 - t13 * t37 - t36 * t37;
+    let y_2 = c_psi_x * t20 * t40 + k_28 * t4 + k_29 * t0 * t32 + k_29 * t33 + k_37 * t34 + k_39 * t29 + k_44 * t30 + k_8 * t35 * t41 + psi_x_dot * t0 * t45 + s_psi_y * t38 + s_psi_y * t43 + t34 * t44 - k_39 * t31 - l_2_0 * y_0 - l_2_1 * y_1 - l_2_3 * y_3 - l_2_4 * y_4 - t30 * t44 - t39;
+    let x_2 = r_2 * y_2;
+    let x_1 = r_1 * y_1 - l_2_1 * x_2;
+    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2;
+    let x_4 = r_4 * y_4 - l_0_4 * x_0 - l_1_4 * x_1 - l_2_4 * x_2;
     let x_3 = r_3 * y_3 - l_0_3 * x_0 - l_1_3 * x_1 - l_2_3 * x_2;
     [x_0, x_1, x_2, x_3, x_4]
 }
@@ -1971,13 +1969,13 @@ pub fn energy_balanced<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) 
     let k_40 = k[40];
     let k_70 = k[70];
     let k_77 = k[77];
-    let k_82 = k[82];
     let k_83 = k[83];
     let k_84 = k[84];
     let k_85 = k[85];
     let k_86 = k[86];
     let k_87 = k[87];
     let k_88 = k[88];
+    let k_89 = k[89];
     let (s_psi_x, c_psi_x) = q[2].sin_cos();
     let (s_psi_y, c_psi_y) = q[3].sin_cos();
     let (s_psi_z, c_psi_z) = q[4].sin_cos();
@@ -1999,10 +1997,10 @@ pub fn energy_balanced<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) 
     let t10 = c_psi_x * c_psi_y;
     let t11 = c_psi_y * x_dot;
     let t12 = t0 * t9;
-    let t13 = k_88 * t9;
+    let t13 = k_89 * t9;
     let t14 = t13 * t2;
-    let t15 = k_86 * (c_psi_z * c_psi_z);
-    (t14 * (c_psi_x * c_psi_x) + c_psi_y * c_psi_z * k_40 * psi_x_dot * psi_y_dot * s_psi_z + c_psi_y * k_19 * t4 + k_19 * psi_y_dot * t8 + k_77 * psi_x_dot * t5 + k_8 * t3 * t9 + k_82 * (psi_z_dot * psi_z_dot) + k_82 * t0 + k_83 * t1 + k_85 * t2 + k_87 * t12 + t12 * t15 + t13 * t6 - c_psi_x * k_5 * t4 - k_19 * t10 * t3 - k_4 * t11 * t8 - k_70 * psi_z_dot * s_psi_x * t11 - k_70 * t3 - k_70 * t5 * y_dot - k_8 * psi_x_dot * t11 * t7 - k_84 * t6 - t1 * t15 - t14, k_28 * t10)
+    let t15 = k_87 * (c_psi_z * c_psi_z);
+    (t14 * (c_psi_x * c_psi_x) + c_psi_y * c_psi_z * k_40 * psi_x_dot * psi_y_dot * s_psi_z + c_psi_y * k_19 * t4 + k_19 * psi_y_dot * t8 + k_77 * psi_x_dot * t5 + k_8 * t3 * t9 + k_83 * (psi_z_dot * psi_z_dot) + k_83 * t0 + k_84 * t1 + k_86 * t2 + k_88 * t12 + t12 * t15 + t13 * t6 - c_psi_x * k_5 * t4 - k_19 * t10 * t3 - k_4 * t11 * t8 - k_70 * psi_z_dot * s_psi_x * t11 - k_70 * t3 - k_70 * t5 * y_dot - k_8 * psi_x_dot * t11 * t7 - k_85 * t6 - t1 * t15 - t14, k_28 * t10)
 }
 
 /// `dF/dw` (5 x 3): the generalised force of a unit summed torque axis
@@ -2060,11 +2058,11 @@ pub fn drive_rate<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5]) -> [T
 /// Operations: 9 (2 intermediate terms).
 #[inline]
 pub fn body_com_jacobian<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5]) -> [[T; 5]; 3] {
-    let k_91 = k[91];
+    let k_92 = k[92];
     let (s_psi_x, c_psi_x) = q[2].sin_cos();
     let (s_psi_y, c_psi_y) = q[3].sin_cos();
-    let t0 = c_psi_y * k_91;
-    let t1 = k_91 * s_psi_y;
+    let t0 = c_psi_y * k_92;
+    let t1 = k_92 * s_psi_y;
     [
         [T::lit(1.0), T::lit(0.0), T::lit(0.0), t0, T::lit(0.0)],
         [T::lit(0.0), T::lit(1.0), -(c_psi_x * t0), s_psi_x * t1, T::lit(0.0)],
@@ -2077,14 +2075,14 @@ pub fn body_com_jacobian<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5]) -> [[T; 5]; 3]
 /// Operations: 3 (0 intermediate terms).
 #[inline]
 pub fn ball_angular_velocity<T: Real>(k: &[T; CACHE_LEN], q_dot: &[T; 5]) -> [T; 3] {
-    let k_92 = k[92];
+    let k_93 = k[93];
     let x_dot = q_dot[0];
     let y_dot = q_dot[1];
-    [-(k_92 * y_dot), k_92 * x_dot, T::lit(0.0)]
+    [-(k_93 * y_dot), k_93 * x_dot, T::lit(0.0)]
 }
 
 /// `M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing`],
-/// eliminated in the order `q[0]`, `q[1]`, `q[2]`, `q[3]`, `q[4]`: entry `[i][j]` is `L[i][j]`
+/// eliminated in the order `q[4]`, `q[0]`, `q[1]`, `q[2]`, `q[3]`: entry `[i][j]` is `L[i][j]`
 /// where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is
 /// zero. Reads only the entries of `M` that are not zero in this layout, each
 /// once. Non-finite if `M` is not positive definite.
@@ -2095,59 +2093,59 @@ pub fn ball_angular_velocity<T: Real>(k: &[T; CACHE_LEN], q_dot: &[T; 5]) -> [T;
 #[inline]
 pub fn ldl<T: Real>(m: &[[T; 5]; 5]) -> [[T; 5]; 5] {
     let m_0_0 = m[0][0];
+    let m_0_4 = m[0][4];
     let m_1_0 = m[1][0];
     let m_1_1 = m[1][1];
+    let m_1_4 = m[1][4];
     let m_2_0 = m[2][0];
     let m_2_1 = m[2][1];
     let m_2_2 = m[2][2];
+    let m_2_4 = m[2][4];
     let m_3_0 = m[3][0];
     let m_3_1 = m[3][1];
     let m_3_2 = m[3][2];
     let m_3_3 = m[3][3];
-    let m_4_0 = m[4][0];
-    let m_4_1 = m[4][1];
-    let m_4_2 = m[4][2];
-    let m_4_3 = m[4][3];
+    let m_3_4 = m[3][4];
     let m_4_4 = m[4][4];
-    let d_0 = m_0_0;
+    let d_4 = m_4_4;
+    let r_4 = T::one() / d_4;
+    let w_0_4 = m_0_4;
+    let l_0_4 = r_4 * w_0_4;
+    let w_1_4 = m_1_4;
+    let l_1_4 = r_4 * w_1_4;
+    let w_2_4 = m_2_4;
+    let l_2_4 = r_4 * w_2_4;
+    let w_3_4 = m_3_4;
+    let l_3_4 = r_4 * w_3_4;
+    let d_0 = m_0_0 - l_0_4 * w_0_4;
     let r_0 = T::one() / d_0;
-    let w_1_0 = m_1_0;
+    let w_1_0 = m_1_0 - l_1_4 * w_0_4;
     let l_1_0 = r_0 * w_1_0;
-    let w_2_0 = m_2_0;
+    let w_2_0 = m_2_0 - l_2_4 * w_0_4;
     let l_2_0 = r_0 * w_2_0;
-    let w_3_0 = m_3_0;
+    let w_3_0 = m_3_0 - l_3_4 * w_0_4;
     let l_3_0 = r_0 * w_3_0;
-    let w_4_0 = m_4_0;
-    let l_4_0 = r_0 * w_4_0;
-    let d_1 = m_1_1 - l_1_0 * w_1_0;
+    let d_1 = m_1_1 - l_1_0 * w_1_0 - l_1_4 * w_1_4;
     let r_1 = T::one() / d_1;
-    let w_2_1 = m_2_1 - l_2_0 * w_1_0;
+    let w_2_1 = m_2_1 - l_2_0 * w_1_0 - l_2_4 * w_1_4;
     let l_2_1 = r_1 * w_2_1;
-    let w_3_1 = m_3_1 - l_3_0 * w_1_0;
+    let w_3_1 = m_3_1 - l_3_0 * w_1_0 - l_3_4 * w_1_4;
     let l_3_1 = r_1 * w_3_1;
-    let w_4_1 = m_4_1 - l_4_0 * w_1_0;
-    let l_4_1 = r_1 * w_4_1;
-    let d_2 = m_2_2 - l_2_0 * w_2_0 - l_2_1 * w_2_1;
+    let d_2 = m_2_2 - l_2_0 * w_2_0 - l_2_1 * w_2_1 - l_2_4 * w_2_4;
     let r_2 = T::one() / d_2;
-    let w_3_2 = m_3_2 - l_3_0 * w_2_0 - l_3_1 * w_2_1;
+    let w_3_2 = m_3_2 - l_3_0 * w_2_0 - l_3_1 * w_2_1 - l_3_4 * w_2_4;
     let l_3_2 = r_2 * w_3_2;
-    let w_4_2 = m_4_2 - l_4_0 * w_2_0 - l_4_1 * w_2_1;
-    let l_4_2 = r_2 * w_4_2;
-    let d_3 = m_3_3 - l_3_0 * w_3_0 - l_3_1 * w_3_1 - l_3_2 * w_3_2;
-    let r_3 = T::one() / d_3;
-    let w_4_3 = m_4_3 - l_4_0 * w_3_0 - l_4_1 * w_3_1 - l_4_2 * w_3_2;
-    let l_4_3 = r_3 * w_4_3;
-    let d_4 = m_4_4 - l_4_0 * w_4_0 - l_4_1 * w_4_1 - l_4_2 * w_4_2 - l_4_3 * w_4_3;
+    let d_3 = m_3_3 - l_3_0 * w_3_0 - l_3_1 * w_3_1 - l_3_2 * w_3_2 - l_3_4 * w_3_4;
     let d_min = d_0.min(d_1.min(d_2.min(d_3.min(d_4))));
     let s_min = d_min.sqrt();
     let nan_unless_pd = s_min - s_min;
-    let r_4 = nan_unless_pd + T::one() / d_4;
+    let r_3 = nan_unless_pd + T::one() / d_3;
     [
-        [r_0, T::lit(0.0), T::lit(0.0), T::lit(0.0), T::lit(0.0)],
-        [l_1_0, r_1, T::lit(0.0), T::lit(0.0), T::lit(0.0)],
-        [l_2_0, l_2_1, r_2, T::lit(0.0), T::lit(0.0)],
-        [l_3_0, l_3_1, l_3_2, r_3, T::lit(0.0)],
-        [l_4_0, l_4_1, l_4_2, l_4_3, r_4],
+        [r_0, T::lit(0.0), T::lit(0.0), T::lit(0.0), l_0_4],
+        [l_1_0, r_1, T::lit(0.0), T::lit(0.0), l_1_4],
+        [l_2_0, l_2_1, r_2, T::lit(0.0), l_2_4],
+        [l_3_0, l_3_1, l_3_2, r_3, l_3_4],
+        [T::lit(0.0), T::lit(0.0), T::lit(0.0), T::lit(0.0), r_4],
     ]
 }
 
@@ -2158,16 +2156,16 @@ pub fn ldl<T: Real>(m: &[[T; 5]; 5]) -> [[T; 5]; 5] {
 /// Operations: 45 (10 intermediate terms).
 #[inline]
 pub fn ldl_solve<T: Real>(f: &[[T; 5]; 5], b: &[T; 5]) -> [T; 5] {
+    let l_0_4 = f[0][4];
     let l_1_0 = f[1][0];
+    let l_1_4 = f[1][4];
     let l_2_0 = f[2][0];
     let l_2_1 = f[2][1];
+    let l_2_4 = f[2][4];
     let l_3_0 = f[3][0];
     let l_3_1 = f[3][1];
     let l_3_2 = f[3][2];
-    let l_4_0 = f[4][0];
-    let l_4_1 = f[4][1];
-    let l_4_2 = f[4][2];
-    let l_4_3 = f[4][3];
+    let l_3_4 = f[3][4];
     let r_0 = f[0][0];
     let r_1 = f[1][1];
     let r_2 = f[2][2];
@@ -2178,21 +2176,21 @@ pub fn ldl_solve<T: Real>(f: &[[T; 5]; 5], b: &[T; 5]) -> [T; 5] {
     let b_2 = b[2];
     let b_3 = b[3];
     let b_4 = b[4];
-    let y_0 = b_0;
-    let y_1 = b_1 - l_1_0 * y_0;
-    let y_2 = b_2 - l_2_0 * y_0 - l_2_1 * y_1;
-    let y_3 = b_3 - l_3_0 * y_0 - l_3_1 * y_1 - l_3_2 * y_2;
-    let y_4 = b_4 - l_4_0 * y_0 - l_4_1 * y_1 - l_4_2 * y_2 - l_4_3 * y_3;
-    let x_4 = r_4 * y_4;
-    let x_3 = r_3 * y_3 - l_4_3 * x_4;
-    let x_2 = r_2 * y_2 - l_3_2 * x_3 - l_4_2 * x_4;
-    let x_1 = r_1 * y_1 - l_2_1 * x_2 - l_3_1 * x_3 - l_4_1 * x_4;
-    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2 - l_3_0 * x_3 - l_4_0 * x_4;
+    let y_4 = b_4;
+    let y_0 = b_0 - l_0_4 * y_4;
+    let y_1 = b_1 - l_1_0 * y_0 - l_1_4 * y_4;
+    let y_2 = b_2 - l_2_0 * y_0 - l_2_1 * y_1 - l_2_4 * y_4;
+    let y_3 = b_3 - l_3_0 * y_0 - l_3_1 * y_1 - l_3_2 * y_2 - l_3_4 * y_4;
+    let x_3 = r_3 * y_3;
+    let x_2 = r_2 * y_2 - l_3_2 * x_3;
+    let x_1 = r_1 * y_1 - l_2_1 * x_2 - l_3_1 * x_3;
+    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2 - l_3_0 * x_3;
+    let x_4 = r_4 * y_4 - l_0_4 * x_0 - l_1_4 * x_1 - l_2_4 * x_2 - l_3_4 * x_3;
     [x_0, x_1, x_2, x_3, x_4]
 }
 
 /// `M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing_balanced`],
-/// eliminated in the order `q[3]`, `q[0]`, `q[1]`, `q[2]`, `q[4]`: entry `[i][j]` is `L[i][j]`
+/// eliminated in the order `q[3]`, `q[4]`, `q[0]`, `q[1]`, `q[2]`: entry `[i][j]` is `L[i][j]`
 /// where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is
 /// zero. Reads only the entries of `M` that are not zero in this layout, each
 /// once. Non-finite if `M` is not positive definite.
@@ -2205,17 +2203,17 @@ pub fn ldl_solve<T: Real>(f: &[[T; 5]; 5], b: &[T; 5]) -> [T; 5] {
 pub fn ldl_balanced<T: Real>(m: &[[T; 5]; 5]) -> [[T; 5]; 5] {
     let m_0_0 = m[0][0];
     let m_0_3 = m[0][3];
+    let m_0_4 = m[0][4];
     let m_1_0 = m[1][0];
     let m_1_1 = m[1][1];
     let m_1_3 = m[1][3];
+    let m_1_4 = m[1][4];
     let m_2_0 = m[2][0];
     let m_2_1 = m[2][1];
     let m_2_2 = m[2][2];
     let m_2_3 = m[2][3];
+    let m_2_4 = m[2][4];
     let m_3_3 = m[3][3];
-    let m_4_0 = m[4][0];
-    let m_4_1 = m[4][1];
-    let m_4_2 = m[4][2];
     let m_4_4 = m[4][4];
     let d_3 = m_3_3;
     let r_3 = T::one() / d_3;
@@ -2225,35 +2223,35 @@ pub fn ldl_balanced<T: Real>(m: &[[T; 5]; 5]) -> [[T; 5]; 5] {
     let l_1_3 = r_3 * w_1_3;
     let w_2_3 = m_2_3;
     let l_2_3 = r_3 * w_2_3;
-    let d_0 = m_0_0 - l_0_3 * w_0_3;
+    let d_4 = m_4_4;
+    let r_4 = T::one() / d_4;
+    let w_0_4 = m_0_4;
+    let l_0_4 = r_4 * w_0_4;
+    let w_1_4 = m_1_4;
+    let l_1_4 = r_4 * w_1_4;
+    let w_2_4 = m_2_4;
+    let l_2_4 = r_4 * w_2_4;
+    let d_0 = m_0_0 - l_0_3 * w_0_3 - l_0_4 * w_0_4;
     let r_0 = T::one() / d_0;
-    let w_1_0 = m_1_0 - l_1_3 * w_0_3;
+    let w_1_0 = m_1_0 - l_1_3 * w_0_3 - l_1_4 * w_0_4;
     let l_1_0 = r_0 * w_1_0;
-    let w_2_0 = m_2_0 - l_2_3 * w_0_3;
+    let w_2_0 = m_2_0 - l_2_3 * w_0_3 - l_2_4 * w_0_4;
     let l_2_0 = r_0 * w_2_0;
-    let w_4_0 = m_4_0;
-    let l_4_0 = r_0 * w_4_0;
-    let d_1 = m_1_1 - l_1_0 * w_1_0 - l_1_3 * w_1_3;
+    let d_1 = m_1_1 - l_1_0 * w_1_0 - l_1_3 * w_1_3 - l_1_4 * w_1_4;
     let r_1 = T::one() / d_1;
-    let w_2_1 = m_2_1 - l_2_0 * w_1_0 - l_2_3 * w_1_3;
+    let w_2_1 = m_2_1 - l_2_0 * w_1_0 - l_2_3 * w_1_3 - l_2_4 * w_1_4;
     let l_2_1 = r_1 * w_2_1;
-    let w_4_1 = m_4_1 - l_4_0 * w_1_0;
-    let l_4_1 = r_1 * w_4_1;
-    let d_2 = m_2_2 - l_2_0 * w_2_0 - l_2_1 * w_2_1 - l_2_3 * w_2_3;
-    let r_2 = T::one() / d_2;
-    let w_4_2 = m_4_2 - l_4_0 * w_2_0 - l_4_1 * w_2_1;
-    let l_4_2 = r_2 * w_4_2;
-    let d_4 = m_4_4 - l_4_0 * w_4_0 - l_4_1 * w_4_1 - l_4_2 * w_4_2;
+    let d_2 = m_2_2 - l_2_0 * w_2_0 - l_2_1 * w_2_1 - l_2_3 * w_2_3 - l_2_4 * w_2_4;
     let d_min = d_0.min(d_1.min(d_2.min(d_3.min(d_4))));
     let s_min = d_min.sqrt();
     let nan_unless_pd = s_min - s_min;
-    let r_4 = nan_unless_pd + T::one() / d_4;
+    let r_2 = nan_unless_pd + T::one() / d_2;
     [
-        [r_0, T::lit(0.0), T::lit(0.0), l_0_3, T::lit(0.0)],
-        [l_1_0, r_1, T::lit(0.0), l_1_3, T::lit(0.0)],
-        [l_2_0, l_2_1, r_2, l_2_3, T::lit(0.0)],
+        [r_0, T::lit(0.0), T::lit(0.0), l_0_3, l_0_4],
+        [l_1_0, r_1, T::lit(0.0), l_1_3, l_1_4],
+        [l_2_0, l_2_1, r_2, l_2_3, l_2_4],
         [T::lit(0.0), T::lit(0.0), T::lit(0.0), r_3, T::lit(0.0)],
-        [l_4_0, l_4_1, l_4_2, T::lit(0.0), r_4],
+        [T::lit(0.0), T::lit(0.0), T::lit(0.0), T::lit(0.0), r_4],
     ]
 }
 
@@ -2266,14 +2264,14 @@ pub fn ldl_balanced<T: Real>(m: &[[T; 5]; 5]) -> [[T; 5]; 5] {
 #[inline]
 pub fn ldl_solve_balanced<T: Real>(f: &[[T; 5]; 5], b: &[T; 5]) -> [T; 5] {
     let l_0_3 = f[0][3];
+    let l_0_4 = f[0][4];
     let l_1_0 = f[1][0];
     let l_1_3 = f[1][3];
+    let l_1_4 = f[1][4];
     let l_2_0 = f[2][0];
     let l_2_1 = f[2][1];
     let l_2_3 = f[2][3];
-    let l_4_0 = f[4][0];
-    let l_4_1 = f[4][1];
-    let l_4_2 = f[4][2];
+    let l_2_4 = f[2][4];
     let r_0 = f[0][0];
     let r_1 = f[1][1];
     let r_2 = f[2][2];
@@ -2285,14 +2283,14 @@ pub fn ldl_solve_balanced<T: Real>(f: &[[T; 5]; 5], b: &[T; 5]) -> [T; 5] {
     let b_3 = b[3];
     let b_4 = b[4];
     let y_3 = b_3;
-    let y_0 = b_0 - l_0_3 * y_3;
-    let y_1 = b_1 - l_1_0 * y_0 - l_1_3 * y_3;
-    let y_2 = b_2 - l_2_0 * y_0 - l_2_1 * y_1 - l_2_3 * y_3;
-    let y_4 = b_4 - l_4_0 * y_0 - l_4_1 * y_1 - l_4_2 * y_2;
-    let x_4 = r_4 * y_4;
-    let x_2 = r_2 * y_2 - l_4_2 * x_4;
-    let x_1 = r_1 * y_1 - l_2_1 * x_2 - l_4_1 * x_4;
-    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2 - l_4_0 * x_4;
+    let y_4 = b_4;
+    let y_0 = b_0 - l_0_3 * y_3 - l_0_4 * y_4;
+    let y_1 = b_1 - l_1_0 * y_0 - l_1_3 * y_3 - l_1_4 * y_4;
+    let y_2 = b_2 - l_2_0 * y_0 - l_2_1 * y_1 - l_2_3 * y_3 - l_2_4 * y_4;
+    let x_2 = r_2 * y_2;
+    let x_1 = r_1 * y_1 - l_2_1 * x_2;
+    let x_0 = r_0 * y_0 - l_1_0 * x_1 - l_2_0 * x_2;
+    let x_4 = r_4 * y_4 - l_0_4 * x_0 - l_1_4 * x_1 - l_2_4 * x_2;
     let x_3 = r_3 * y_3 - l_0_3 * x_0 - l_1_3 * x_1 - l_2_3 * x_2;
     [x_0, x_1, x_2, x_3, x_4]
 }

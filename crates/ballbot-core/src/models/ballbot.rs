@@ -498,8 +498,8 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
     }
 
     /// Generalised accelerations `q_ddot = M^-1 F`: `M`, `F` and a flat
-    /// `L D L^T` solve generated as one body (`docs/model.md`, "Generated
-    /// code"); non-finite if `M` is not positive definite.
+    /// `L D L^T` solve generated as one body (`docs/ballbot-wheels.md`, "The
+    /// mass-matrix solve"); non-finite if `M` is not positive definite.
     #[inline]
     pub fn accelerations(&self, q: &[T; DOF], q_dot: &[T; DOF], tau: &[T; W]) -> [T; DOF] {
         let w = self.torque_axis(tau);
