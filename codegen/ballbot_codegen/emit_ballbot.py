@@ -17,7 +17,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .canonical import Generators, TrigPoly
-from .ldl import Ldl, factor_output, fused_solve, nonzero_pattern
+from .ldl import Ldl, factor_functions, fused_solve, nonzero_pattern
 from .models import ballbot as model
 from .rust import Argument, Function, Output, ParameterCache
 
@@ -240,44 +240,6 @@ def _dynamics(cache, ex, mass, forcing, energy, suffix, layout_doc):
     ]
 
 
-def _factor_functions(ldl: Ldl, suffix, layout_doc):
-    """`ldl` (the factor of `mass_matrix_and_forcing`'s `M`) and `ldl_solve`
-    (a solve with it) of one layout: for right-hand sides other than `F`."""
-    lower = sorted(ldl.lower)
-    entries = sorted((i, j) for (i, j) in ldl.nonzero if ldl.pos[i] >= ldl.pos[j])
-    m_sym = {e: sp.Symbol(f"m_{e[0]}_{e[1]}", real=True) for e in entries}
-    b_sym = [sp.Symbol(f"b_{i}", real=True) for i in range(DOF)]
-    mat = f"[[T; {DOF}]; {DOF}]"
-    layout_doc = "\n\n" + layout_doc
-    order = ", ".join(f"`q[{i}]`" for i in ldl.order)
-    factor = Function(
-        "ldl" + suffix,
-        f"`M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing{suffix}`],\n"
-        f"eliminated in the order {order}: entry `[i][j]` is `L[i][j]`\n"
-        "where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is\n"
-        "zero. Reads only the entries of `M` that are not zero in this layout, each\n"
-        "once. Non-finite if `M` is not positive definite." + layout_doc,
-        [Argument("m", mat, [(m_sym[e], e, "value") for e in entries])],
-        [Output("M", (len(entries),), [m_sym[e] for e in entries])],
-        then=lambda reduced: (ldl.factor(lambda i, j: dict(zip(entries, reduced)).get((i, j), sp.Integer(0))),
-                              factor_output(ldl)),
-        returns=[Output("the factor", (DOF, DOF), [])],
-    )
-    known = [ldl.l(i, j) for i, j in lower] + [ldl.r(j) for j in range(DOF)]
-    solve_steps, x = ldl.solve(b_sym)
-    solve = Function(
-        "ldl_solve" + suffix,
-        f"Solves `M x = b` with the factor `f` of `M` from [`ldl{suffix}`]." + layout_doc,
-        [Argument("f", mat, [(ldl.l(i, j), (i, j), "value") for i, j in lower]
-                  + [(ldl.r(j), (j, j), "value") for j in range(DOF)]),
-         Argument("b", f"[T; {DOF}]", [(b, i, "value") for i, b in enumerate(b_sym)])],
-        [Output("f and b", (len(known) + DOF,), known + b_sym)],
-        then=lambda _: (solve_steps, x),
-        returns=[Output("`x`", (DOF,), [])],
-    )
-    return [factor, solve]
-
-
 def functions(m: Model):
     """The generated functions, in file order; the cache comes first."""
     cache = ParameterCache(model.PARAMS, GENS.param_angles,
@@ -289,7 +251,7 @@ def functions(m: Model):
         pick = (lambda ps: ps) if values is None else (lambda ps: specialise(ps, values))  # noqa: E731
         ldl, dynamics = _dynamics(cache, ex, pick(m.mass), pick(m.forcing), pick(m.energy), suffix, doc)
         fs += dynamics
-        factors += _factor_functions(ldl, suffix, doc)
+        factors += factor_functions(ldl, f"mass_matrix_and_forcing{suffix}", suffix, "\n\n" + doc)
     q, qd, _ = _arguments()
     fs += [
         Function(

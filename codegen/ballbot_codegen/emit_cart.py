@@ -5,6 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .canonical import TrigPoly
+from .ldl import Ldl, factor_functions, nonzero_pattern
 from .models import cart as model
 from .rust import Argument, Function, Output, ParameterCache
 
@@ -53,12 +54,13 @@ def functions(eq: model.Equations):
     cache = ParameterCache(model.PARAMS, ())
     ex = lambda ps: [cache.expr(p) for p in ps]  # noqa: E731
     q, qd, tau = _arguments()
+    mass = ex(_polys(eq.mass_matrix))
     fs = [
         Function(
             "mass_matrix",
             "Mass matrix `M(q)` of Lagrange's equations `M q_ddot + C q_dot = E tau + Q_f`\n"
             "(rows: yaw torque N m, forces N).",
-            [q], [Output("M", (3, 3), ex(_polys(eq.mass_matrix)))],
+            [q], [Output("M", (3, 3), mass)],
         ),
         Function(
             "velocity_terms",
@@ -121,6 +123,7 @@ def functions(eq: model.Equations):
                         ex(by_qd))],
             ),
         ]
+    fs += factor_functions(Ldl(len(model.Q), nonzero_pattern(mass, len(model.Q))), "mass_matrix")
     cache_fn = cache.function("CartParams::to_array", {})
     names = cache.names()
     k = Argument("k", "[T; CACHE_LEN]", [(s, i, "value") for i, s in enumerate(cache.symbols)])

@@ -19,6 +19,8 @@ import itertools
 
 import sympy as sp
 
+from .rust import Argument, Function, Output
+
 
 def _eliminate(order, nonzero):
     """The structure of the factor in elimination order `order`.
@@ -163,3 +165,47 @@ def factor_output(ldl):
     n = ldl.n
     return [ldl.r(i) if i == j else ldl.l(i, j) if (i, j) in ldl.lower else sp.Integer(0)
             for i in range(n) for j in range(n)]
+
+
+def factor_functions(ldl, source, suffix="", doc=""):
+    """`ldl{suffix}` (the factor of the mass matrix `M` that the generated
+    function `source` returns) and `ldl_solve{suffix}` (a solve with it), for
+    right-hand sides that are not known when the code is generated; `doc` is
+    appended to each doc comment."""
+    n = ldl.n
+    lower = sorted(ldl.lower)
+    entries = sorted((i, j) for (i, j) in ldl.nonzero if ldl.pos[i] >= ldl.pos[j])
+    m_sym = {e: sp.Symbol(f"m_{e[0]}_{e[1]}", real=True) for e in entries}
+    b_sym = [sp.Symbol(f"b_{i}", real=True) for i in range(n)]
+    mat = f"[[T; {n}]; {n}]"
+    order = ", ".join(f"`q[{i}]`" for i in ldl.order)
+
+    def factor_steps(reduced):
+        value = dict(zip(entries, reduced))
+        return ldl.factor(lambda i, j: value.get((i, j), sp.Integer(0))), factor_output(ldl)
+
+    factor = Function(
+        "ldl" + suffix,
+        f"`M = L D L^T` of the mass matrix `M` of [`{source}`],\n"
+        f"eliminated in the order {order}: entry `[i][j]` is `L[i][j]`\n"
+        "where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is\n"
+        "zero. Reads only the entries of `M` that are not zero in its pattern, each\n"
+        "once. Non-finite if `M` is not positive definite." + doc,
+        [Argument("m", mat, [(m_sym[e], e, "value") for e in entries])],
+        [Output("M", (len(entries),), [m_sym[e] for e in entries])],
+        then=factor_steps,
+        returns=[Output("the factor", (n, n), [])],
+    )
+    known = [ldl.l(i, j) for i, j in lower] + [ldl.r(j) for j in range(n)]
+    solve_steps, x = ldl.solve(b_sym)
+    solve = Function(
+        "ldl_solve" + suffix,
+        f"Solves `M x = b` with the factor `f` of `M` from [`ldl{suffix}`]." + doc,
+        [Argument("f", mat, [(ldl.l(i, j), (i, j), "value") for i, j in lower]
+                  + [(ldl.r(j), (j, j), "value") for j in range(n)]),
+         Argument("b", f"[T; {n}]", [(b, i, "value") for i, b in enumerate(b_sym)])],
+        [Output("f and b", (len(known) + n,), known + b_sym)],
+        then=lambda _: (solve_steps, x),
+        returns=[Output("`x`", (n,), [])],
+    )
+    return [factor, solve]

@@ -10,10 +10,7 @@ use crate::real::Real;
 /// check the result once.
 // Index loops mirror the textbook recurrences; iterator forms obscure them.
 #[allow(clippy::needless_range_loop)]
-// Always inlined: it is the integration hot path of the cart (the
-// ballbot's solve is generated), and LLVM keeps it out of line once several
-// models call it.
-#[inline(always)]
+#[inline]
 pub fn cholesky_solve<T: Real, const N: usize>(a: &[[T; N]; N], b: &[T; N]) -> [T; N] {
     let mut l = *a;
     for j in 0..N {

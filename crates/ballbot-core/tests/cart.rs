@@ -253,6 +253,54 @@ proptest! {
 }
 
 proptest! {
+    #![proptest_config(config(200))]
+
+    /// The generated `L D L^T` solve of both contact models against the
+    /// dense Cholesky and LU solves: all three are backward stable, so they
+    /// differ by about `cond(M)` units of rounding; over these carts
+    /// `cond(M)` reaches about 2e4 (20 kg on 1e-3 kg m^2), whence 1e-11
+    /// (the largest difference seen is 1.8e-14).
+    #[test]
+    fn generated_solve_agrees_with_cholesky_and_lu(p in params(), x in state(), tau in torques()) {
+        use ballbot_core::linalg::{cholesky_solve, lu_solve};
+        for contact in MODELS {
+            let model = Cart::new(p, contact).unwrap();
+            let s = CartState::from_array(&x);
+            let m = model.mass_matrix(&s.q);
+            let f = model.forcing(&s.q, &s.q_dot, &tau);
+            let mut rhs = vec![f];
+            if contact == ContactModel::NoSlip {
+                rhs.push(ballbot_core::generated::cart::no_slip_constraint(&s.q, &s.q_dot).0);
+            }
+            let factor = ballbot_core::generated::cart::ldl(&m);
+            for b in rhs {
+                let x = ballbot_core::generated::cart::ldl_solve(&factor, &b);
+                let lu = lu_solve(&m, &b.map(|v| [v])).unwrap().map(|row| row[0]);
+                for (name, reference) in [("Cholesky", cholesky_solve(&m, &b)), ("LU", lu)] {
+                    prop_assert!(rel_err(&x, &reference, 1e-300) < 1e-11, "{}: {:?} vs {:?}", name, x, reference);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_cart_mass_matrix_that_is_not_positive_definite_gives_no_finite_entry() {
+    use ballbot_core::generated::cart::{ldl, ldl_solve};
+    let m = Cart::new(CartParams::default(), ContactModel::Free).unwrap().mass_matrix(&[0.3, 0.0, 0.0]);
+    let b: [f64; 3] = [1.0, -0.5, 0.25];
+    assert!(ldl_solve(&ldl(&m), &b).iter().all(|v| v.is_finite()));
+    for j in 0..3 {
+        for diag in [-1.0, 0.0, f64::NAN] {
+            let mut bad = m;
+            bad[j][j] = diag;
+            let x = ldl_solve(&ldl(&bad), &b);
+            assert!(x.iter().all(|v| !v.is_finite()), "M[{j}][{j}] = {diag}: {x:?}");
+        }
+    }
+}
+
+proptest! {
     #![proptest_config(config(100))]
 
     #[test]

@@ -400,3 +400,59 @@ pub fn no_slip_jacobians<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]
         [k_29 * t12 + k_41 * t4 + t15 + t16 - k_29 * t6 - k_32 * s_alpha - t18, c_alpha * (alpha_dot * c_alpha - k_34 * s_alpha - t20), alpha_dot * k_29 * t10 + c_alpha * t4 + k_34 * t10 - alpha_dot * k_29 - k_34],
     ])
 }
+
+/// `M = L D L^T` of the mass matrix `M` of [`mass_matrix`],
+/// eliminated in the order `q[1]`, `q[0]`, `q[2]`: entry `[i][j]` is `L[i][j]`
+/// where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is
+/// zero. Reads only the entries of `M` that are not zero in its pattern, each
+/// once. Non-finite if `M` is not positive definite.
+///
+/// Operations: 15 (13 intermediate terms).
+#[inline]
+pub fn ldl<T: Real>(m: &[[T; 3]; 3]) -> [[T; 3]; 3] {
+    let m_0_0 = m[0][0];
+    let m_0_1 = m[0][1];
+    let m_1_1 = m[1][1];
+    let m_2_0 = m[2][0];
+    let m_2_2 = m[2][2];
+    let d_1 = m_1_1;
+    let r_1 = T::one() / d_1;
+    let w_0_1 = m_0_1;
+    let l_0_1 = r_1 * w_0_1;
+    let d_0 = m_0_0 - l_0_1 * w_0_1;
+    let r_0 = T::one() / d_0;
+    let w_2_0 = m_2_0;
+    let l_2_0 = r_0 * w_2_0;
+    let d_2 = m_2_2 - l_2_0 * w_2_0;
+    let d_min = d_0.min(d_1.min(d_2));
+    let s_min = d_min.sqrt();
+    let nan_unless_pd = s_min - s_min;
+    let r_2 = nan_unless_pd + T::one() / d_2;
+    [
+        [r_0, l_0_1, T::lit(0.0)],
+        [T::lit(0.0), r_1, T::lit(0.0)],
+        [l_2_0, T::lit(0.0), r_2],
+    ]
+}
+
+/// Solves `M x = b` with the factor `f` of `M` from [`ldl`].
+///
+/// Operations: 11 (6 intermediate terms).
+#[inline]
+pub fn ldl_solve<T: Real>(f: &[[T; 3]; 3], b: &[T; 3]) -> [T; 3] {
+    let l_0_1 = f[0][1];
+    let l_2_0 = f[2][0];
+    let r_0 = f[0][0];
+    let r_1 = f[1][1];
+    let r_2 = f[2][2];
+    let b_0 = b[0];
+    let b_1 = b[1];
+    let b_2 = b[2];
+    let y_1 = b_1;
+    let y_0 = b_0 - l_0_1 * y_1;
+    let y_2 = b_2 - l_2_0 * y_0;
+    let x_2 = r_2 * y_2;
+    let x_0 = r_0 * y_0 - l_2_0 * x_2;
+    let x_1 = r_1 * y_1 - l_0_1 * x_0;
+    [x_0, x_1, x_2]
+}

@@ -22,7 +22,6 @@
 //! The equations are derived in `codegen/` (see `docs/cart-model.md`).
 
 use crate::generated::cart as gen;
-use crate::linalg::cholesky_solve;
 use crate::models::ParamError;
 use crate::real::Real;
 use crate::system::{BodyTilt, Dynamics, Linearize};
@@ -185,15 +184,17 @@ impl<T: Real> Cart<T> {
 
     /// `q_ddot` and the lateral constraint force `lambda` (N, along the
     /// cart's y axis at the axle centre; 0 for the free model), from
-    /// `M q_ddot = F + A^T lambda`, `A q_ddot = beta` (static Cholesky solves).
+    /// `M q_ddot = F + A^T lambda`, `A q_ddot = beta` (one generated
+    /// `L D L^T` factorisation of `M`, non-finite unless `M` is positive
+    /// definite).
     fn solve(&self, q: &[T; 3], q_dot: &[T; 3], tau: &[T; INPUTS]) -> ([T; 3], T) {
-        let m = self.mass_matrix(q);
-        let y_f = cholesky_solve(&m, &self.forcing(q, q_dot, tau));
+        let factor = gen::ldl(&self.mass_matrix(q));
+        let y_f = gen::ldl_solve(&factor, &self.forcing(q, q_dot, tau));
         match self.contact {
             ContactModel::Free => (y_f, T::zero()),
             ContactModel::NoSlip => {
                 let (a, beta) = gen::no_slip_constraint(q, q_dot);
-                let y_a = cholesky_solve(&m, &a);
+                let y_a = gen::ldl_solve(&factor, &a);
                 let lambda = (beta - dot3(&a, &y_f)) / dot3(&a, &y_a);
                 (core::array::from_fn(|i| y_f[i] + lambda * y_a[i]), lambda)
             }
