@@ -178,7 +178,7 @@ def factor_functions(ldl, source, suffix="", doc=""):
     m_sym = {e: sp.Symbol(f"m_{e[0]}_{e[1]}", real=True) for e in entries}
     b_sym = [sp.Symbol(f"b_{i}", real=True) for i in range(n)]
     mat = f"[[T; {n}]; {n}]"
-    order = ", ".join(f"`q[{i}]`" for i in ldl.order)
+    order = ", ".join(str(i) for i in ldl.order)
 
     def factor_steps(reduced):
         value = dict(zip(entries, reduced))
@@ -186,11 +186,11 @@ def factor_functions(ldl, source, suffix="", doc=""):
 
     factor = Function(
         "ldl" + suffix,
-        f"`M = L D L^T` of the mass matrix `M` of [`{source}`],\n"
-        f"eliminated in the order {order}: entry `[i][j]` is `L[i][j]`\n"
-        "where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is\n"
-        "zero. Reads only the entries of `M` that are not zero in its pattern, each\n"
-        "once. Non-finite if `M` is not positive definite." + doc,
+        f"`M = L D L^T` of the mass matrix `M` of [`{source}`], its rows\n"
+        f"eliminated in the order {order}: entry `[i][j]` is `L[i][j]` where row\n"
+        "`i` comes after row `j`, the diagonal holds `1 / D`, and the rest is zero.\n"
+        "Reads only the entries of `M` that are not zero in its pattern, each once.\n"
+        "Non-finite if `M` is not positive definite." + doc,
         [Argument("m", mat, [(m_sym[e], e, "value") for e in entries])],
         [Output("M", (len(entries),), [m_sym[e] for e in entries])],
         then=factor_steps,

@@ -2081,11 +2081,11 @@ pub fn ball_angular_velocity<T: Real>(k: &[T; CACHE_LEN], q_dot: &[T; 5]) -> [T;
     [-(k_93 * y_dot), k_93 * x_dot, T::lit(0.0)]
 }
 
-/// `M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing`],
-/// eliminated in the order `q[4]`, `q[0]`, `q[1]`, `q[2]`, `q[3]`: entry `[i][j]` is `L[i][j]`
-/// where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is
-/// zero. Reads only the entries of `M` that are not zero in its pattern, each
-/// once. Non-finite if `M` is not positive definite.
+/// `M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing`], its rows
+/// eliminated in the order 4, 0, 1, 2, 3: entry `[i][j]` is `L[i][j]` where row
+/// `i` comes after row `j`, the diagonal holds `1 / D`, and the rest is zero.
+/// Reads only the entries of `M` that are not zero in its pattern, each once.
+/// Non-finite if `M` is not positive definite.
 ///
 /// Any wheel set.
 ///
@@ -2189,11 +2189,11 @@ pub fn ldl_solve<T: Real>(f: &[[T; 5]; 5], b: &[T; 5]) -> [T; 5] {
     [x_0, x_1, x_2, x_3, x_4]
 }
 
-/// `M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing_balanced`],
-/// eliminated in the order `q[3]`, `q[4]`, `q[0]`, `q[1]`, `q[2]`: entry `[i][j]` is `L[i][j]`
-/// where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is
-/// zero. Reads only the entries of `M` that are not zero in its pattern, each
-/// once. Non-finite if `M` is not positive definite.
+/// `M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing_balanced`], its rows
+/// eliminated in the order 3, 4, 0, 1, 2: entry `[i][j]` is `L[i][j]` where row
+/// `i` comes after row `j`, the diagonal holds `1 / D`, and the rest is zero.
+/// Reads only the entries of `M` that are not zero in its pattern, each once.
+/// Non-finite if `M` is not positive definite.
 ///
 /// A balanced wheel set only (centred, and `sum_i e_r e_r^T = (n/2) I`:
 /// every equally spaced set of three or more wheels).

@@ -401,11 +401,11 @@ pub fn no_slip_jacobians<T: Real>(k: &[T; CACHE_LEN], q: &[T; 3], q_dot: &[T; 3]
     ])
 }
 
-/// `M = L D L^T` of the mass matrix `M` of [`mass_matrix`],
-/// eliminated in the order `q[1]`, `q[0]`, `q[2]`: entry `[i][j]` is `L[i][j]`
-/// where `q[i]` comes after `q[j]`, the diagonal holds `1 / D`, and the rest is
-/// zero. Reads only the entries of `M` that are not zero in its pattern, each
-/// once. Non-finite if `M` is not positive definite.
+/// `M = L D L^T` of the mass matrix `M` of [`mass_matrix`], its rows
+/// eliminated in the order 1, 0, 2: entry `[i][j]` is `L[i][j]` where row
+/// `i` comes after row `j`, the diagonal holds `1 / D`, and the rest is zero.
+/// Reads only the entries of `M` that are not zero in its pattern, each once.
+/// Non-finite if `M` is not positive definite.
 ///
 /// Operations: 15 (13 intermediate terms).
 #[inline]
