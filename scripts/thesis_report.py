@@ -105,9 +105,11 @@ def eig_text(eigs: list, digits: int = 4) -> str:
     """Eigenvalues as `a`, `b +- c i`, with their multiplicities."""
     terms, seen = [], []
     for re, im in eigs:
-        if im < 0:
-            continue
+        # Rounded first: a real eigenvalue that rounding split into a pair
+        # `+- 1e-17 i` counts twice, as the real value it is.
         key = (round(re, 6) + 0.0, round(im, 6) + 0.0)
+        if key[1] < 0:
+            continue
         for entry in seen:
             if entry[0] == key:
                 entry[1] += 1
