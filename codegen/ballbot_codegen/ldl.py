@@ -1,7 +1,8 @@
 """A flat `L D L^T` solve of a symmetric positive definite matrix whose zero
 pattern is known when the code is generated.
 
-The elimination runs in the order (a permutation of the rows) that needs the
+The elimination runs in the order (a permutation of the rows, all of them
+tried: meant for the models' 3 x 3 and 5 x 5 matrices) that needs the
 fewest operations, which keeps the zeros that order preserves; a product with
 an entry that is zero in that pattern is never formed. Each pivot `d_j` costs
 one division, its reciprocal `r_j = 1 / d_j`; everything else multiplies.
