@@ -17,6 +17,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .canonical import Generators, TrigPoly
+from .ldl import Ldl, factor_functions, fused_solve, nonzero_pattern
 from .models import ballbot as model
 from .rust import Argument, Function, Output, ParameterCache
 
@@ -166,8 +167,9 @@ LAYOUTS = [
 ]
 
 
-def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
-    """`mass_matrix_and_forcing`, its Jacobians and `energy` of one layout."""
+def _dynamics(cache, ex, mass, forcing, energy, suffix, layout_doc):
+    """`accelerations`, `mass_matrix_and_forcing`, its Jacobians and `energy`
+    of one layout, and the `L D L^T` factorisation of its mass matrix."""
     dM = [diff(p, a) for a in ANGLES for p in mass]
     dF_dq = [diff(forcing[i], a) for i in range(DOF) for a in ANGLES]
     dF_du = [diff(forcing[i], u) for i in range(DOF) for u in model.U]
@@ -178,20 +180,42 @@ def _dynamics(ex, mass, forcing, energy, suffix, layout_doc):
     for i in range(DOF):
         dF_dq_full += zeros + ex(dF_dq[len(ANGLES) * i:len(ANGLES) * (i + 1)])
     dM_full = [sp.Integer(0)] * (n_pos * DOF * DOF) + ex(dM)
+    mass_c, forcing_c = ex(mass), ex(forcing)
+    # A parameter-only pivot eliminated first has its reciprocal in the cache.
+    diagonal = [mass_c[(DOF + 1) * j] for j in range(DOF)]
+    known = [j for j in range(DOF) if sp.sympify(diagonal[j]).free_symbols <= set(cache.symbols)]
+    ldl = Ldl(DOF, nonzero_pattern(mass_c, DOF), known)
+    reciprocal = {j: cache.slot(1 / cache.value(diagonal[j])) for j in sorted(ldl.known)}
+    fused, solve = fused_solve(ldl, mass_c, forcing_c, reciprocal.get)
     q, qd, w = _arguments()
     layout_doc = "\n\n" + layout_doc
-    return [
-        # The integration hot path: inlined into each model's derivative
-        # even when several wheel counts share it (LLVM keeps a big function
-        # with several callers out of line, at a quarter more time a step).
+    return ldl, [
+        # The integration hot path: `M`, `F` and the solve in one body,
+        # inlined into each model's derivative even when several wheel counts
+        # share it (LLVM keeps a big function with several callers out of
+        # line, at a quarter more time a step).
+        Function(
+            "accelerations" + suffix,
+            "Generalised accelerations `q_ddot = M^-1 F` (SI units) for the summed\n"
+            "torque axis `w` (N m, B components): `M` and `F` of\n"
+            "[`mass_matrix_and_forcing" + suffix + "`] with one set of common subexpressions,\n"
+            "then the flat `L D L^T` solve of [`ldl" + suffix + "`]. Non-finite if `M` is not\n"
+            "positive definite." + layout_doc,
+            [q, qd, w],
+            [Output("`M` and `F`", (len(fused),), fused)],
+            inline="#[inline(always)]",
+            then=solve,
+            returns=[Output("`q_ddot`", (DOF,), [])],
+        ),
+        # The derivative under a push: inlined like `accelerations`.
         Function(
             "mass_matrix_and_forcing" + suffix,
             "Mass matrix `M(q)` (SI units of each row's equation) and forcing\n"
             "`F(q, q_dot, w)` of `M q_ddot = F`, for the summed torque axis\n"
             "`w = sum_i tau_i a_i` (N m, B components)." + layout_doc,
             [q, qd, w],
-            [Output("`M`, symmetric positive definite", (DOF, DOF), ex(mass)),
-             Output("`F`: gravity, motor torques and velocity-product terms", (DOF,), ex(forcing))],
+            [Output("`M`, symmetric positive definite", (DOF, DOF), mass_c),
+             Output("`F`: gravity, motor torques and velocity-product terms", (DOF,), forcing_c)],
             inline="#[inline(always)]",
         ),
         Function(
@@ -222,10 +246,12 @@ def functions(m: Model):
                            extra=[("m", "[T; MOMENT_LEN]", model.MOMENTS)])
     ex = lambda ps: [_cached(cache, p) for p in ps]  # noqa: E731
     rotated = _rotated_moments(cache)
-    fs = []
+    fs, factors = [], []
     for suffix, values, doc in LAYOUTS:
         pick = (lambda ps: ps) if values is None else (lambda ps: specialise(ps, values))  # noqa: E731
-        fs += _dynamics(ex, pick(m.mass), pick(m.forcing), pick(m.energy), suffix, doc)
+        ldl, dynamics = _dynamics(cache, ex, pick(m.mass), pick(m.forcing), pick(m.energy), suffix, doc)
+        fs += dynamics
+        factors += factor_functions(ldl, f"mass_matrix_and_forcing{suffix}", suffix, "\n\n" + doc)
     q, qd, _ = _arguments()
     fs += [
         Function(
@@ -263,7 +289,7 @@ def functions(m: Model):
         f.args = [Argument("k", "[T; CACHE_LEN]", [(s, i, "value") for i, s in enumerate(cache.symbols)])] + f.args
         f.extra_names = names
         f.derived = rotated
-    return cache_fn, len(cache.symbols), fs
+    return cache_fn, len(cache.symbols), fs + factors
 
 
 HEADER = """\
