@@ -111,19 +111,23 @@ def sympy_rhs():
     return rhs
 
 
-def bench_closed_loop(repeats: int) -> None:
+def bench_closed_loop(repeats: int, t_final: float = 10.0, rhs=None, rhs_name: str = "SymPy") -> dict[str, float]:
+    """Times ``simulate`` and ``solve_ivp`` on the closed loop of ``t_final``
+    seconds; ``rhs(t, x, tau)`` is scipy's right-hand side (the lambdified
+    SymPy model unless given), ``rhs_name`` says what it is. Returns the
+    ratio, scipy's evaluation count and how far the trajectories differ."""
     robot = ballbot.Ballbot()
     a, b = robot.linearize()
     k, _ = ballbot.lqr(a, b, np.eye(10), np.eye(4))
     controller = ballbot.StateFeedback(k)
     x0 = np.zeros(10)
     x0[:5] = [0.3, -0.2, 0.1, -0.08, 0.2]
-    t_final, rate, rtol, atol = 10.0, 100.0, 1e-6, 1e-9
+    rate, rtol, atol = 100.0, 1e-6, 1e-9
 
     def ours():
         return robot.simulate(x0, t_final, controller, control_rate=rate, method="rk45", rtol=rtol, atol=atol)
 
-    rhs = sympy_rhs()
+    rhs = sympy_rhs() if rhs is None else rhs
     samples = round(t_final * rate)
     evaluations = 0
 
@@ -147,8 +151,9 @@ def bench_closed_loop(repeats: int) -> None:
     difference = np.max(np.abs(states - scipy_states)) / np.max(np.abs(states))
     print(f"closed loop: {t_final:g} s, LQR at {rate:g} Hz, RK45 rtol={rtol:g} atol={atol:g} ({outcome.kind})")
     print(f"  ballbot.simulate:      {t_ours * 1e3:9.2f} ms")
-    print(f"  scipy solve_ivp/SymPy: {t_scipy * 1e3:9.2f} ms  ({evaluations} right-hand-side calls)")
+    print(f"  scipy solve_ivp/{rhs_name}: {t_scipy * 1e3:9.2f} ms  ({evaluations} right-hand-side calls)")
     print(f"  ratio: {t_scipy / t_ours:.0f}x   trajectories differ by {difference:.1e} (relative to the largest state)")
+    return {"ratio": t_scipy / t_ours, "evaluations": evaluations, "difference": difference}
 
 
 def main() -> None:

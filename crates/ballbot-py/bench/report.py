@@ -1,0 +1,135 @@
+"""The whole benchmark report of the Python package, in one run.
+
+1. The machine and the versions measured.
+2. Batch stepping (bench.py): one call and one call a step, one robot alone.
+3. Parallel efficiency of step_batch and its rate per SIMD width (parallel.py).
+4. MuJoCo on a comparable model (mujoco_compare.py), when it is installed.
+5. simulate against scipy's solve_ivp on the same closed loop (bench.py).
+6. A summary of the ratios and rates against the performance aims.
+
+What each measures and the latest numbers: docs/performance.md.
+
+Run: ``.venv/bin/python crates/ballbot-py/bench/report.py`` (about ten
+minutes on two cores; MuJoCo's rollout takes most of it).
+``--smoke`` runs every section on tiny sizes with one round, without the
+SymPy model (scipy integrates the package's own derivative) and without
+MuJoCo unless it is installed: it checks that the scripts still run, and
+its numbers mean nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import os
+import platform
+from dataclasses import dataclass
+
+import ballbot
+import bench
+import mujoco_compare
+import parallel
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """How much work each section does."""
+
+    robots: int
+    steps: int
+    repeats: int
+    rounds: int
+    single_calls: int
+    t_final: float
+
+
+FULL = Sizes(robots=4096, steps=1000, repeats=3, rounds=3, single_calls=20, t_final=10.0)
+# Enough robots for two groups of the widest lanes (8).
+SMOKE = Sizes(robots=16, steps=10, repeats=1, rounds=1, single_calls=1, t_final=0.05)
+
+
+def cpu_name() -> str:
+    """The processor's model name (Linux), else what ``platform`` says."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            for line in info:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def version(package: str) -> str:
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def machine() -> None:
+    cpus = parallel.usable_cpus()
+    print(f"machine: {cpu_name()}, {len(cpus)} usable CPUs of {os.cpu_count()}, {platform.platform()}")
+    print(f"python {platform.python_version()}; ballbot {version('ballbot')}, numpy {version('numpy')}, "
+          f"scipy {version('scipy')}, MuJoCo {version('mujoco-core')}")
+    if hasattr(ballbot, "simd"):
+        print(f"ballbot.simd(): {ballbot.simd()}")
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    if load is not None:
+        print(f"load average at the start: {load[0]:.2f} (ratios are paired; rates need a quiet machine)")
+
+
+def derivative_rhs():
+    """scipy's right-hand side from the package's own derivative (smoke runs:
+    the SymPy derivation alone takes longer than a smoke run may)."""
+    robot = ballbot.Ballbot()
+    return lambda t, x, tau: robot.derivative(x, tau)
+
+
+def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: dict) -> None:
+    best = max(widths, key=lambda e: e.rate_all)
+    print("summary (aims of the performance issue in brackets)")
+    print(f"  simulate vs solve_ivp, same problem and evaluations: {closed_loop['ratio']:7.0f}x   (>= 1000x)")
+    if peers is None:
+        print("  RK4 step vs MuJoCo mj_step:                          not measured (MuJoCo not installed)")
+    else:
+        print(f"  RK4 step vs MuJoCo mj_step:                          {peers['single']['ratio']:7.1f}x   (>= 10x)")
+        print(f"  step_batch vs MuJoCo rollout:                        {peers['batch']['ratio']:7.1f}x")
+    print(f"  step_batch, {best.cores} cores, {parallel.describe(best.simd)}: "
+          f"{best.rate_all / 1e6:6.2f} M robot-steps/s   (>= 15 M/s on two cores)")
+    for e in widths:
+        print(f"  per robot-derivative on one core, {parallel.describe(e.simd)}: {e.ns_per_derivative:5.1f} ns   (<= 25 ns)")
+    for e in widths:
+        print(f"  parallel efficiency, {parallel.describe(e.simd)}: {e.efficiency:6.1%}   (>= 90 %)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true", help="tiny sizes, one round: checks that the scripts run")
+    args = parser.parse_args()
+    sizes = SMOKE if args.smoke else FULL
+
+    if args.smoke:
+        print("smoke run: tiny sizes, one round; the numbers mean nothing")
+    machine()
+    print()
+    bench.bench_batch(sizes.robots, sizes.steps, sizes.repeats)
+    print()
+    widths = parallel.run(sizes.robots, sizes.steps, sizes.repeats, sizes.rounds)
+    print()
+    try:
+        peers = mujoco_compare.run(sizes.robots, sizes.steps, sizes.single_calls, sizes.rounds)
+    except ImportError as error:
+        print(f"MuJoCo comparison not run: {error}")
+        peers = None
+    print()
+    if args.smoke:
+        closed_loop = bench.bench_closed_loop(sizes.repeats, sizes.t_final, derivative_rhs(), "ballbot.derivative")
+    else:
+        closed_loop = bench.bench_closed_loop(sizes.repeats, sizes.t_final)
+    print()
+    summary(widths, peers, closed_loop)
+
+
+if __name__ == "__main__":
+    main()

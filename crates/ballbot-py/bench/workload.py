@@ -1,0 +1,22 @@
+"""The robots the peer benchmarks step: the same start for every contender."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import ballbot
+
+# The tilts psi_x, psi_y in the ballbot's state (docs/model.md).
+TILTS = slice(2, 4)
+# Largest start tilt (rad): the unstable, uncontrolled robots stay finite
+# (and near upright) for 1 s.
+START_TILT = 1e-4
+
+
+def batch_start(robot: ballbot.Ballbot, robots: int) -> tuple[np.ndarray, np.ndarray]:
+    """Start states (``robots`` x state size) at random small tilts, seed 0,
+    and zero torques (``robots`` x input size)."""
+    rng = np.random.default_rng(0)
+    start = np.zeros((robots, robot.STATE_SIZE))
+    start[:, TILTS] = rng.uniform(-START_TILT, START_TILT, (robots, 2))
+    return start, np.zeros((robots, robot.INPUT_SIZE))
