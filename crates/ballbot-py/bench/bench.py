@@ -26,6 +26,7 @@ import numpy as np
 import scipy.integrate
 
 import ballbot
+from timing import paired
 
 ROOT = Path(__file__).resolve().parents[3]
 DT = 1e-3
@@ -118,9 +119,9 @@ def bench_closed_loop(repeats: int, t_final: float = 10.0, rhs=None, rhs_name: s
     ratio, scipy's evaluation count and how far the trajectories differ."""
     robot = ballbot.Ballbot()
     a, b = robot.linearize()
-    k, _ = ballbot.lqr(a, b, np.eye(10), np.eye(4))
+    k, _ = ballbot.lqr(a, b, np.eye(robot.STATE_SIZE), np.eye(robot.INPUT_SIZE))
     controller = ballbot.StateFeedback(k)
-    x0 = np.zeros(10)
+    x0 = np.zeros(robot.STATE_SIZE)
     x0[:5] = [0.3, -0.2, 0.1, -0.08, 0.2]
     rate, rtol, atol = 100.0, 1e-6, 1e-9
 
@@ -144,16 +145,18 @@ def bench_closed_loop(repeats: int, t_final: float = 10.0, rhs=None, rhs_name: s
             states.append(sol.y[:, -1])
         return np.array(states)
 
-    t_ours = best_of(repeats, ours)
     scipy_states = scipy_run()
-    t_scipy = best_of(1, scipy_run)
+    times = paired(ours, scipy_run, repeats)
     _, states, _, outcome = ours()
     difference = np.max(np.abs(states - scipy_states)) / np.max(np.abs(states))
-    print(f"closed loop: {t_final:g} s, LQR at {rate:g} Hz, RK45 rtol={rtol:g} atol={atol:g} ({outcome.kind})")
-    print(f"  ballbot.simulate:      {t_ours * 1e3:9.2f} ms")
-    print(f"  scipy solve_ivp/{rhs_name}: {t_scipy * 1e3:9.2f} ms  ({evaluations} right-hand-side calls)")
-    print(f"  ratio: {t_scipy / t_ours:.0f}x   trajectories differ by {difference:.1e} (relative to the largest state)")
-    return {"ratio": t_scipy / t_ours, "evaluations": evaluations, "difference": difference}
+    print(f"closed loop: {t_final:g} s, LQR at {rate:g} Hz, RK45 rtol={rtol:g} atol={atol:g} ({outcome.kind}); "
+          f"{repeats} rounds in turn, shortest times")
+    print(f"  ballbot.simulate:      {times.best_a() * 1e3:9.2f} ms wall, {times.best_a(cpu=True) * 1e3:9.2f} ms processor")
+    print(f"  scipy solve_ivp/{rhs_name}: {times.best_b() * 1e3:9.2f} ms wall, "
+          f"{times.best_b(cpu=True) * 1e3:9.2f} ms processor ({evaluations} right-hand-side calls)")
+    print(f"  ratio: {times.spread(cpu=True)} processor, {times.spread()} wall; "
+          f"trajectories differ by {difference:.1e} (relative to the largest state)")
+    return {"ratio": times.ratio(cpu=True), "evaluations": evaluations, "difference": difference}
 
 
 def main() -> None:

@@ -130,16 +130,17 @@ def single(mujoco: ModuleType, model: Any, robot: ballbot.Ballbot, calls: int, r
     per_step = paired(ours_per_call, theirs_per_call, rounds)
     ns = 1e9 / (calls * steps)
     ns_call = 1e9 / steps
-    print(f"one robot, RK4 at {DT * 1e3:g} ms for 1 s ({steps} steps)")
-    print(f"  one call of {steps} steps: ballbot {inside.best_a() * ns:6.0f} ns a step, "
-          f"MuJoCo mj_step {inside.best_b() * ns:6.0f} ns  -> {inside.spread()}")
-    print(f"  one call a step:       ballbot {per_step.best_a() * ns_call:6.0f} ns a step, "
-          f"MuJoCo mj_step {per_step.best_b() * ns_call:6.0f} ns  -> {per_step.spread()}")
+    print(f"one robot, RK4 at {DT * 1e3:g} ms for 1 s ({steps} steps), this thread only; "
+          "ns a step in processor time, ratios in processor and wall time")
+    for name, times, scale in (("one call of 1000 steps", inside, ns), ("one call a step", per_step, ns_call)):
+        print(f"  {name:22s}  ballbot {times.best_a(cpu=True) * scale:6.0f} ns, "
+              f"MuJoCo mj_step {times.best_b(cpu=True) * scale:6.0f} ns  -> {times.spread(cpu=True)} processor, "
+              f"{times.spread()} wall")
     return {
-        "ours_ns": inside.best_a() * ns,
-        "mujoco_ns": inside.best_b() * ns,
-        "ratio": inside.ratio(),
-        "ratio_per_call": per_step.ratio(),
+        "ours_ns": inside.best_a(cpu=True) * ns,
+        "mujoco_ns": inside.best_b(cpu=True) * ns,
+        "ratio": inside.ratio(cpu=True),
+        "ratio_per_call": per_step.ratio(cpu=True),
     }
 
 
@@ -180,9 +181,12 @@ def batch(
     work = robots * steps
     ours_rate = work / times.best_a()
     theirs_rate = work / times.best_b()
-    print(f"batch: {robots} robots x {steps} RK4 steps on {cores} cores")
-    print(f"  ballbot step_batch(steps={steps}): {ours_rate / 1e6:6.2f} M robot-steps/s")
-    print(f"  MuJoCo rollout ({cores} threads):  {theirs_rate / 1e6:6.2f} M robot-steps/s  -> {times.spread()}")
+    print(f"batch: {robots} robots x {steps} RK4 steps on {cores} cores, from the same states")
+    print(f"  ballbot step_batch(steps={steps}): {ours_rate / 1e6:6.2f} M robot-steps/s "
+          f"({times.best_a(cpu=True) / work * 1e9:.0f} core-ns a robot-step)")
+    print(f"  MuJoCo rollout ({cores} threads):   {theirs_rate / 1e6:6.2f} M robot-steps/s "
+          f"({times.best_b(cpu=True) / work * 1e9:.0f} core-ns a robot-step)")
+    print(f"  ratio {times.spread()} wall, {times.spread(cpu=True)} processor")
     print(f"  final states differ by {parted:.1e} of their change (the models part away from upright)")
     return {"ours_rate": ours_rate, "mujoco_rate": theirs_rate, "ratio": times.ratio()}
 

@@ -25,7 +25,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
-from timing import Paired, paired
+from timing import Paired, Timing, paired
 
 # RK4 evaluates the derivative four times a step.
 DERIVATIVES_PER_STEP = 4
@@ -46,7 +46,8 @@ def worker(robots: int, steps: int, repeats: int, cpu: int | None) -> dict[str, 
     if cpu is not None:
         os.sched_setaffinity(0, {cpu})
     import ballbot
-    from bench import DT, best_of
+    from bench import DT
+    from timing import measured
     from workload import batch_start
 
     robot = ballbot.Ballbot()
@@ -58,9 +59,9 @@ def worker(robots: int, steps: int, repeats: int, cpu: int | None) -> dict[str, 
         robot.step_batch(x, tau, DT, steps=steps, out=x)
 
     one_call()  # warm
-    seconds = best_of(repeats, one_call)
+    best = min((measured(one_call) for _ in range(repeats)), key=lambda t: t.wall)
     simd = ballbot.simd() if hasattr(ballbot, "simd") else None
-    return {"seconds": seconds, "cpus": len(os.sched_getaffinity(0)), "simd": simd}
+    return {"wall": best.wall, "cpu": best.cpu, "cpus": len(os.sched_getaffinity(0)), "simd": simd}
 
 
 def spawn(robots: int, steps: int, repeats: int, cpu: int | None, simd: str | None) -> dict[str, Any]:
@@ -106,8 +107,9 @@ class Efficiency:
 
     @property
     def ns_per_derivative(self) -> float:
-        """Nanoseconds per robot-derivative on one core."""
-        return 1e9 / (self.rate_one * DERIVATIVES_PER_STEP)
+        """Nanoseconds of processor time a robot-derivative on one core
+        (processor time: what it costs however busy the machine is)."""
+        return self.times.best_b(cpu=True) * 1e9 / (self.work * DERIVATIVES_PER_STEP)
 
 
 def measure(robots: int, steps: int, repeats: int, rounds: int, simd: str | None) -> Efficiency:
@@ -116,10 +118,10 @@ def measure(robots: int, steps: int, repeats: int, rounds: int, simd: str | None
     seen: list[dict[str, Any]] = []
 
     def run(cpu: int | None):
-        def go() -> float:
+        def go() -> Timing:
             result = spawn(robots, steps, repeats, cpu, simd)
             seen.append(result)
-            return result["seconds"]
+            return Timing(result["wall"], result["cpu"])
 
         return go
 
@@ -156,10 +158,12 @@ def run(robots: int, steps: int, repeats: int, rounds: int) -> list[Efficiency]:
     for simd in widths():
         e = measure(robots, steps, repeats, rounds, simd)
         results.append(e)
-        print(f"  {describe(e.simd):24s} {e.cores} cores {e.rate_all / 1e6:6.2f} M robot-steps/s, "
-              f"1 core {e.rate_one / 1e6:6.2f} M/s ({e.ns_per_derivative:5.1f} ns per robot-derivative), "
-              f"efficiency {e.efficiency:6.1%} (rounds {min(e.times.ratios) / e.cores:.1%}-"
-              f"{max(e.times.ratios) / e.cores:.1%})")
+        ratios = e.times.ratios()
+        print(f"  {describe(e.simd)}: {e.cores} cores {e.rate_all / 1e6:6.2f} M robot-steps/s, "
+              f"1 core {e.rate_one / 1e6:6.2f} M/s ({e.ns_per_derivative:5.1f} processor-ns a robot-derivative); "
+              f"efficiency {e.efficiency:6.1%} (rounds {min(ratios) / e.cores:.1%}-{max(ratios) / e.cores:.1%}); "
+              f"processor time {e.times.best_a(cpu=True):.2f} s on {e.cores} cores, "
+              f"{e.times.best_b(cpu=True):.2f} s on one")
     return results
 
 

@@ -23,6 +23,7 @@ import argparse
 import importlib.metadata
 import os
 import platform
+import sys
 from dataclasses import dataclass
 
 import ballbot
@@ -88,25 +89,26 @@ def derivative_rhs():
 
 def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: dict) -> None:
     best = max(widths, key=lambda e: e.rate_all)
-    print("summary (aims of the performance issue in brackets)")
-    print(f"  simulate vs solve_ivp, same problem and evaluations: {closed_loop['ratio']:7.0f}x   (>= 1000x)")
+    print("summary (the performance aims in brackets)")
+    print(f"  simulate vs solve_ivp, same problem and evaluations (processor time):{closed_loop['ratio']:7.0f}x  (>= 1000x)")
     if peers is None:
-        print("  RK4 step vs MuJoCo mj_step:                          not measured (MuJoCo not installed)")
+        print("  RK4 step vs MuJoCo mj_step: not measured (MuJoCo is not installed)")
     else:
-        print(f"  RK4 step vs MuJoCo mj_step:                          {peers['single']['ratio']:7.1f}x   (>= 10x)")
-        print(f"  step_batch vs MuJoCo rollout:                        {peers['batch']['ratio']:7.1f}x")
-    print(f"  step_batch, {best.cores} cores, {parallel.describe(best.simd)}: "
-          f"{best.rate_all / 1e6:6.2f} M robot-steps/s   (>= 15 M/s on two cores)")
+        print(f"  one RK4 step vs MuJoCo mj_step (processor time):                      {peers['single']['ratio']:7.1f}x  (>= 10x)")
+        print(f"  step_batch vs MuJoCo rollout, {best.cores} cores (wall):                        "
+              f"{peers['batch']['ratio']:7.1f}x")
+    print(f"  step_batch on {best.cores} cores, {parallel.describe(best.simd)}: "
+          f"{best.rate_all / 1e6:.2f} M robot-steps/s  (>= 15 M/s on two cores)")
     for e in widths:
-        print(f"  per robot-derivative on one core, {parallel.describe(e.simd)}: {e.ns_per_derivative:5.1f} ns   (<= 25 ns)")
-    for e in widths:
-        print(f"  parallel efficiency, {parallel.describe(e.simd)}: {e.efficiency:6.1%}   (>= 90 %)")
+        print(f"  {parallel.describe(e.simd)}: {e.ns_per_derivative:.1f} ns a robot-derivative on one core "
+              f"(<= 25 ns), parallel efficiency {e.efficiency:.1%} (>= 90 %)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="tiny sizes, one round: checks that the scripts run")
     args = parser.parse_args()
+    sys.stdout.reconfigure(line_buffering=True)  # each section as it ends
     sizes = SMOKE if args.smoke else FULL
 
     if args.smoke:
