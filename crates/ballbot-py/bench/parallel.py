@@ -106,6 +106,13 @@ class Efficiency:
         return self.times.ratio() / self.cores
 
     @property
+    def efficiency_bound(self) -> float:
+        """The most a quiet machine would give: one core's processor time
+        over every core's (the wall time on every core is at least their
+        processor time shared between the cores)."""
+        return self.times.best_b(cpu=True) / self.times.best_a(cpu=True)
+
+    @property
     def ns_per_derivative(self) -> float:
         """Nanoseconds of processor time a robot-derivative on one core
         (processor time: what it costs however busy the machine is)."""
@@ -140,7 +147,7 @@ def widths() -> list[str | None]:
     if not hasattr(ballbot, "simd"):
         return [None]
     detected = ballbot.simd().get("detected", [])
-    chosen = [SIMD_CHOICES[name] for name in detected if name in SIMD_CHOICES]
+    chosen = [SIMD_CHOICES[name.lower()] for name in detected if name.lower() in SIMD_CHOICES]
     return list(dict.fromkeys(chosen)) or [None]
 
 
@@ -163,7 +170,7 @@ def run(robots: int, steps: int, repeats: int, rounds: int) -> list[Efficiency]:
               f"1 core {e.rate_one / 1e6:6.2f} M/s ({e.ns_per_derivative:5.1f} processor-ns a robot-derivative); "
               f"efficiency {e.efficiency:6.1%} (rounds {min(ratios) / e.cores:.1%}-{max(ratios) / e.cores:.1%}); "
               f"processor time {e.times.best_a(cpu=True):.2f} s on {e.cores} cores, "
-              f"{e.times.best_b(cpu=True):.2f} s on one")
+              f"{e.times.best_b(cpu=True):.2f} s on one: at most {e.efficiency_bound:.1%} on a quiet machine")
     return results
 
 

@@ -101,7 +101,8 @@ def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: 
           f"{best.rate_all / 1e6:.2f} M robot-steps/s  (>= 15 M/s on two cores)")
     for e in widths:
         print(f"  {parallel.describe(e.simd)}: {e.ns_per_derivative:.1f} ns a robot-derivative on one core "
-              f"(<= 25 ns), parallel efficiency {e.efficiency:.1%} (>= 90 %)")
+              f"(<= 25 ns), parallel efficiency {e.efficiency:.1%} (>= 90 %; "
+              f"at most {e.efficiency_bound:.1%} from processor time)")
 
 
 def main() -> None:
