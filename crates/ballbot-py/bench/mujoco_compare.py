@@ -31,7 +31,7 @@ import numpy as np
 import ballbot
 from bench import DT
 from timing import paired
-from workload import TILTS, batch_start
+from workload import TILTS, batch_start, count
 
 MODEL = Path(__file__).resolve().with_name("mujoco") / "ballbot.xml"
 # Relative difference of the accelerations at upright that the model file's
@@ -206,10 +206,10 @@ def run(robots: int, steps: int, single_calls: int, rounds: int) -> dict[str, di
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robots", type=int, default=4096)
-    parser.add_argument("--steps", type=int, default=1000)
-    parser.add_argument("--single-calls", type=int, default=20, help="1 s runs of one robot timed a round")
-    parser.add_argument("--rounds", type=int, default=5, help="A B pairs timed")
+    parser.add_argument("--robots", type=count, default=4096)
+    parser.add_argument("--steps", type=count, default=1000)
+    parser.add_argument("--single-calls", type=count, default=20, help="1 s runs of one robot timed a round")
+    parser.add_argument("--rounds", type=count, default=5, help="A B pairs timed")
     args = parser.parse_args()
     try:
         run(args.robots, args.steps, args.single_calls, args.rounds)

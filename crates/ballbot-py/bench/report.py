@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import io
 import os
 import platform
 import sys
@@ -109,7 +110,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--smoke", action="store_true", help="tiny sizes, one round: checks that the scripts run")
     args = parser.parse_args()
-    sys.stdout.reconfigure(line_buffering=True)  # each section as it ends
+    if isinstance(sys.stdout, io.TextIOWrapper):
+        sys.stdout.reconfigure(line_buffering=True)  # each section as it ends
     sizes = SMOKE if args.smoke else FULL
 
     if args.smoke:

@@ -14,6 +14,9 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
+
+R = TypeVar("R")
 
 
 @dataclass(frozen=True)
@@ -63,10 +66,10 @@ class Paired:
 
 
 def paired(
-    a: Callable[[], object],
-    b: Callable[[], object],
+    a: Callable[[], R],
+    b: Callable[[], R],
     rounds: int,
-    measure: Callable[[Callable[[], object]], Timing] = measured,
+    measure: Callable[[Callable[[], R]], Timing] = measured,
 ) -> Paired:
     """Runs ``a`` and ``b`` once each to warm up, then ``rounds`` times in
     turn, each timed by ``measure(run)`` (in this process unless told

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 import ballbot
@@ -20,3 +22,14 @@ def batch_start(robot: ballbot.Ballbot, robots: int) -> tuple[np.ndarray, np.nda
     start = np.zeros((robots, robot.STATE_SIZE))
     start[:, TILTS] = rng.uniform(-START_TILT, START_TILT, (robots, 2))
     return start, np.zeros((robots, robot.INPUT_SIZE))
+
+
+def count(text: str) -> int:
+    """A command-line size (robots, steps, rounds): a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
