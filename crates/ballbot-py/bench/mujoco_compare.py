@@ -37,6 +37,11 @@ MODEL = Path(__file__).resolve().with_name("mujoco") / "ballbot.xml"
 # Relative difference of the accelerations at upright that the model file's
 # 17-digit numbers and its 1e-12 kg m^2 wheel spin inertia allow.
 UPRIGHT_AGREEMENT = 1e-9
+# Tilt (rad) at which gravity is compared, and the relative difference
+# allowed there: the models part by about 1e-8 at that tilt, and a 0.1 %
+# error in a mass, a length or gravity shows as 1e-3.
+TINY_TILT = 1e-7
+TILTED_AGREEMENT = 1e-6
 
 
 def import_mujoco() -> ModuleType:
@@ -51,7 +56,7 @@ def import_mujoco() -> ModuleType:
     return mujoco
 
 
-def set_state(mujoco: ModuleType, data: Any, x: np.ndarray, tau: np.ndarray) -> None:
+def set_state(data: Any, x: np.ndarray, tau: np.ndarray) -> None:
     """Puts the ballbot state ``x`` (q then q_dot) and torques into ``data``."""
     nq = len(data.qpos)
     data.qpos[:] = x[:nq]
@@ -63,38 +68,53 @@ def set_state(mujoco: ModuleType, data: Any, x: np.ndarray, tau: np.ndarray) -> 
 def agreement(mujoco: ModuleType, model: Any, robot: ballbot.Ballbot) -> dict[str, float]:
     """Checks that both models are the same robot at upright, and measures
     how far they part in 0.5 s of falling from a 0.01 rad tilt."""
+    sizes = (2 * model.nq, 2 * model.nv, model.nu)
+    if sizes != (robot.STATE_SIZE, robot.STATE_SIZE, robot.INPUT_SIZE):
+        raise SystemExit(
+            f"{MODEL} is not the ballbot: states {2 * model.nq} (positions and velocities), inputs {model.nu}; "
+            f"the ballbot has {robot.STATE_SIZE} and {robot.INPUT_SIZE}"
+        )
     data = mujoco.MjData(model)
-    rng = np.random.default_rng(0)
-    worst = 0.0
-    # At rest at upright (heading 0) both have the same mass matrix, gravity
-    # and input matrix; velocity terms and other poses differ (the tendons'
-    # coefficients are constant).
-    x = np.zeros(robot.STATE_SIZE)
-    for _ in range(8):
-        tau = rng.uniform(-1, 1, model.nu)
-        set_state(mujoco, data, x, tau)
+
+    def differ(x: np.ndarray, tau: np.ndarray) -> float:
+        """Largest difference of the accelerations, relative to the largest."""
+        set_state(data, x, tau)
         mujoco.mj_forward(model, data)
         ours = robot.derivative(x, tau)[model.nq :]
-        worst = max(worst, float(np.max(np.abs(data.qacc - ours)) / np.max(np.abs(ours))))
-    if not worst <= UPRIGHT_AGREEMENT:
-        raise SystemExit(
-            f"{MODEL} is not the ballbot: accelerations at upright differ by {worst:.1e} "
-            f"(relative; allowed {UPRIGHT_AGREEMENT:g})"
-        )
+        return float(np.max(np.abs(data.qacc - ours)) / np.max(np.abs(ours)))
+
+    # At rest at upright (heading 0) both have the same mass matrix and
+    # input matrix; a tilt of TINY_TILT rad brings in gravity, where the
+    # models part by about a relative 0.1 x the tilt (their mass and input
+    # matrices differ to first order in it).
+    rng = np.random.default_rng(0)
+    upright = np.zeros(robot.STATE_SIZE)
+    torques = max(differ(upright, rng.uniform(-1, 1, model.nu)) for _ in range(8))
+    tilted = np.zeros(robot.STATE_SIZE)
+    tilted[TILTS] = [TINY_TILT, -0.6 * TINY_TILT]
+    gravity = differ(tilted, np.zeros(model.nu))
+    for name, worst, allowed in (("under torques at upright", torques, UPRIGHT_AGREEMENT),
+                                 (f"from gravity at a {TINY_TILT:g} rad tilt", gravity, TILTED_AGREEMENT)):
+        if not worst <= allowed:
+            raise SystemExit(
+                f"{MODEL} is not the ballbot: accelerations {name} differ by {worst:.1e} "
+                f"(relative; allowed {allowed:g})"
+            )
     x0 = np.zeros(robot.STATE_SIZE)
     x0[TILTS] = [0.01, -0.005]
     tau0 = np.zeros(model.nu)
     steps = round(0.5 / DT)
     ours = robot.step_batch(x0[None], tau0[None], DT, steps=steps)[0]
-    set_state(mujoco, data, x0, tau0)
+    set_state(data, x0, tau0)
     mujoco.mj_step(model, data, nstep=steps)
     theirs = np.concatenate((data.qpos, data.qvel))
     parted = float(np.max(np.abs(theirs - ours)) / np.max(np.abs(ours)))
     print("agreement of the MuJoCo model (mujoco/ballbot.xml) with ballbot.Ballbot()")
-    print(f"  accelerations at upright, at rest, random torques: differ by {worst:.1e} (relative)")
+    print(f"  accelerations at rest, under random torques at upright: differ by {torques:.1e} (relative)")
+    print(f"  accelerations at rest, from gravity at a {TINY_TILT:g} rad tilt: differ by {gravity:.1e} (relative)")
     print(f"  states after 0.5 s of falling from a 0.01 rad tilt to {np.hypot(*ours[TILTS]):.2f} rad: "
           f"differ by {parted:.1e} (relative)")
-    return {"upright": worst, "parted": parted}
+    return {"torques": torques, "gravity": gravity, "parted": parted}
 
 
 def single(mujoco: ModuleType, model: Any, robot: ballbot.Ballbot, calls: int, rounds: int) -> dict[str, float]:
@@ -113,7 +133,7 @@ def single(mujoco: ModuleType, model: Any, robot: ballbot.Ballbot, calls: int, r
 
     def theirs_one_call() -> None:
         for _ in range(calls):
-            set_state(mujoco, data, x0, tau)
+            set_state(data, x0, tau)
             mujoco.mj_step(model, data, nstep=steps)
 
     def ours_per_call() -> None:
@@ -122,7 +142,7 @@ def single(mujoco: ModuleType, model: Any, robot: ballbot.Ballbot, calls: int, r
             x = robot.step(x, tau, DT)
 
     def theirs_per_call() -> None:
-        set_state(mujoco, data, x0, tau)
+        set_state(data, x0, tau)
         for _ in range(steps):
             mujoco.mj_step(model, data)
 
@@ -157,7 +177,7 @@ def batch(
     data = mujoco.MjData(model)
     initial = np.empty((robots, mujoco.mj_stateSize(model, spec)))
     for i, row in enumerate(start):
-        set_state(mujoco, data, row, tau[i])
+        set_state(data, row, tau[i])
         mujoco.mj_getState(model, data, initial[i], spec)
     control = tau[:, None, :]
     states = np.empty((robots, steps, initial.shape[1]))
