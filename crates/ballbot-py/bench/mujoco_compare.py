@@ -20,7 +20,6 @@ Run: ``.venv/bin/python crates/ballbot-py/bench/mujoco_compare.py``.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -31,7 +30,7 @@ import numpy as np
 import ballbot
 from bench import DT
 from timing import paired
-from workload import TILTS, batch_start, count
+from workload import TILTS, batch_start, count, usable_cpus
 
 MODEL = Path(__file__).resolve().with_name("mujoco") / "ballbot.xml"
 # Relative difference of the accelerations at upright that the model file's
@@ -169,7 +168,7 @@ def batch(
 ) -> dict[str, float]:
     """``mujoco.rollout`` against ``step_batch`` on every core: the same
     robots from the same states for the same steps."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    cores = len(usable_cpus())
     start, tau = batch_start(robot, robots)
     x = start.copy()
 

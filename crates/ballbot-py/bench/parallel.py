@@ -26,20 +26,13 @@ from dataclasses import dataclass
 from typing import Any
 
 from timing import Paired, Timing, paired
-from workload import count
+from workload import count, usable_cpus
 
 # RK4 evaluates the derivative four times a step.
 DERIVATIVES_PER_STEP = 4
 # The ISA names ``ballbot.simd()["detected"]`` may hold, and the value of
 # BALLBOT_SIMD that asks for each.
 SIMD_CHOICES = {"sse2": "sse2", "avx2": "avx2", "avx512f": "avx512", "avx512": "avx512"}
-
-
-def usable_cpus() -> list[int]:
-    """The CPUs this process may run on (all of them where that is unknown)."""
-    if hasattr(os, "sched_getaffinity"):
-        return sorted(os.sched_getaffinity(0))
-    return list(range(os.cpu_count() or 1))
 
 
 def worker(robots: int, steps: int, repeats: int, cpu: int | None) -> dict[str, Any]:
@@ -62,7 +55,7 @@ def worker(robots: int, steps: int, repeats: int, cpu: int | None) -> dict[str, 
     one_call()  # warm
     best = min((measured(one_call) for _ in range(repeats)), key=lambda t: t.wall)
     simd = ballbot.simd() if hasattr(ballbot, "simd") else None
-    return {"wall": best.wall, "cpu": best.cpu, "cpus": len(os.sched_getaffinity(0)), "simd": simd}
+    return {"wall": best.wall, "cpu": best.cpu, "cpus": len(usable_cpus()), "simd": simd}
 
 
 def spawn(robots: int, steps: int, repeats: int, cpu: int | None, simd: str | None) -> dict[str, Any]:
@@ -160,9 +153,12 @@ def describe(simd: dict[str, Any] | None) -> str:
 
 def run(robots: int, steps: int, repeats: int, rounds: int) -> list[Efficiency]:
     """Measures and prints every width; returns the measurements."""
-    results = []
+    results: list[Efficiency] = []
     print(f"parallel efficiency of step_batch: {robots} robots x {steps} RK4 steps, one call, "
           f"every CPU against one pinned CPU, {rounds} rounds in turn")
+    if not hasattr(os, "sched_setaffinity"):
+        print("  not measured: this system cannot pin a process to one CPU (os.sched_setaffinity)")
+        return results
     for simd in widths():
         e = measure(robots, steps, repeats, rounds, simd)
         results.append(e)

@@ -31,6 +31,7 @@ import ballbot
 import bench
 import mujoco_compare
 import parallel
+from workload import usable_cpus
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ def version(package: str) -> str:
 
 
 def machine() -> None:
-    cpus = parallel.usable_cpus()
+    cpus = usable_cpus()
     print(f"machine: {cpu_name()}, {len(cpus)} usable CPUs of {os.cpu_count()}, {platform.platform()}")
     print(f"python {platform.python_version()}; ballbot {version('ballbot')}, numpy {version('numpy')}, "
           f"scipy {version('scipy')}, MuJoCo {version('mujoco-core')}")
@@ -89,21 +90,27 @@ def derivative_rhs():
 
 
 def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: dict) -> None:
-    best = max(widths, key=lambda e: e.rate_all)
-    print("summary (the performance aims in brackets)")
-    print(f"  simulate vs solve_ivp, same problem and evaluations (processor time):{closed_loop['ratio']:7.0f}x  (>= 1000x)")
+    rows = [("simulate vs solve_ivp, same problem and evaluations (processor time)",
+             f"{closed_loop['ratio']:.0f}x", ">= 1000x")]
     if peers is None:
-        print("  RK4 step vs MuJoCo mj_step: not measured (MuJoCo is not installed)")
+        rows.append(("one RK4 step vs MuJoCo mj_step", "not measured: MuJoCo is not installed", ">= 10x"))
     else:
-        print(f"  one RK4 step vs MuJoCo mj_step (processor time):                      {peers['single']['ratio']:7.1f}x  (>= 10x)")
-        print(f"  step_batch vs MuJoCo rollout, {best.cores} cores (wall):                        "
-              f"{peers['batch']['ratio']:7.1f}x")
-    print(f"  step_batch on {best.cores} cores, {parallel.describe(best.simd)}: "
-          f"{best.rate_all / 1e6:.2f} M robot-steps/s  (>= 15 M/s on two cores)")
+        rows.append(("one RK4 step vs MuJoCo mj_step (processor time)", f"{peers['single']['ratio']:.1f}x", ">= 10x"))
+        rows.append((f"step_batch vs MuJoCo rollout, {len(usable_cpus())} cores (wall)",
+                     f"{peers['batch']['ratio']:.1f}x", ""))
+    if not widths:
+        rows.append(("step_batch's rate and parallel efficiency", "not measured: no CPU pinning here", ""))
     for e in widths:
-        print(f"  {parallel.describe(e.simd)}: {e.ns_per_derivative:.1f} ns a robot-derivative on one core "
-              f"(<= 25 ns), parallel efficiency {e.efficiency:.1%} (>= 90 %; "
-              f"at most {e.efficiency_bound:.1%} from processor time)")
+        width = parallel.describe(e.simd)
+        rows.append((f"step_batch on {e.cores} cores, {width}", f"{e.rate_all / 1e6:.2f} M robot-steps/s",
+                     ">= 15 M/s on two cores"))
+        rows.append((f"a robot-derivative on one core, {width}", f"{e.ns_per_derivative:.1f} ns", "<= 25 ns"))
+        rows.append((f"parallel efficiency, {width}",
+                     f"{e.efficiency:.1%} (at most {e.efficiency_bound:.1%} from processor time)", ">= 90 %"))
+    label = max(len(row[0]) for row in rows)
+    print("summary (the performance aims in brackets)")
+    for name, figure, aim in rows:
+        print(f"  {name:{label}s}  {figure}" + (f"  ({aim})" if aim else ""))
 
 
 def main() -> None:
