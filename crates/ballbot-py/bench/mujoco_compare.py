@@ -30,7 +30,7 @@ import numpy as np
 import ballbot
 from bench import DT
 from timing import paired
-from workload import TILTS, batch_start, count, usable_cpus
+from workload import TILTS, batch_arguments, batch_start, count, usable_cpus
 
 MODEL = Path(__file__).resolve().with_name("mujoco") / "ballbot.xml"
 # Relative difference of the accelerations at upright that the model file's
@@ -225,8 +225,7 @@ def run(robots: int, steps: int, single_calls: int, rounds: int) -> dict[str, di
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robots", type=count, default=4096)
-    parser.add_argument("--steps", type=count, default=1000)
+    batch_arguments(parser)
     parser.add_argument("--single-calls", type=count, default=20, help="1 s runs of one robot timed a round")
     parser.add_argument("--rounds", type=count, default=5, help="A B pairs timed")
     args = parser.parse_args()

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from timing import Paired, Timing, paired
-from workload import count, usable_cpus
+from workload import batch_arguments, count, usable_cpus
 
 # RK4 evaluates the derivative four times a step.
 DERIVATIVES_PER_STEP = 4
@@ -173,8 +173,7 @@ def run(robots: int, steps: int, repeats: int, rounds: int) -> list[Efficiency]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robots", type=count, default=4096)
-    parser.add_argument("--steps", type=count, default=1000)
+    batch_arguments(parser)
     parser.add_argument("--repeats", type=count, default=2, help="timings inside each process (best kept)")
     parser.add_argument("--rounds", type=count, default=3, help="pairs of processes timed in turn")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)

@@ -31,7 +31,7 @@ import ballbot
 import bench
 import mujoco_compare
 import parallel
-from workload import usable_cpus
+from workload import ROBOTS, STEPS, usable_cpus
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ class Sizes:
     t_final: float
 
 
-FULL = Sizes(robots=4096, steps=1000, repeats=3, rounds=3, single_calls=20, t_final=10.0)
+FULL = Sizes(robots=ROBOTS, steps=STEPS, repeats=3, rounds=3, single_calls=20, t_final=10.0)
 # Enough robots for two groups of the widest lanes (8).
 SMOKE = Sizes(robots=16, steps=10, repeats=1, rounds=1, single_calls=1, t_final=0.05)
 

@@ -9,6 +9,9 @@ import numpy as np
 
 import ballbot
 
+# The batch the performance aims are stated for: robots x RK4 steps of 1 ms.
+ROBOTS = 4096
+STEPS = 1000
 # The tilts psi_x, psi_y in the ballbot's state (docs/model.md).
 TILTS = slice(2, 4)
 # Largest start tilt (rad): the unstable, uncontrolled robots stay finite
@@ -23,6 +26,12 @@ def batch_start(robot: ballbot.Ballbot, robots: int) -> tuple[np.ndarray, np.nda
     start = np.zeros((robots, robot.STATE_SIZE))
     start[:, TILTS] = rng.uniform(-START_TILT, START_TILT, (robots, 2))
     return start, np.zeros((robots, robot.INPUT_SIZE))
+
+
+def batch_arguments(parser: argparse.ArgumentParser) -> None:
+    """Adds ``--robots`` and ``--steps``, the batch's sizes, to ``parser``."""
+    parser.add_argument("--robots", type=count, default=ROBOTS, help=f"robots in the batch ({ROBOTS})")
+    parser.add_argument("--steps", type=count, default=STEPS, help=f"RK4 steps of each ({STEPS})")
 
 
 def count(text: str) -> int:
