@@ -25,8 +25,8 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
-from timing import Paired, Timing, paired
-from workload import batch_arguments, count, usable_cpus
+from timing import Paired, Timing, measured, paired
+from workload import batch_arguments, batch_start, count, usable_cpus
 
 # RK4 evaluates the derivative four times a step.
 DERIVATIVES_PER_STEP = 4
@@ -41,8 +41,6 @@ def worker(robots: int, steps: int, repeats: int, cpu: int | None) -> dict[str, 
         os.sched_setaffinity(0, {cpu})
     import ballbot
     from bench import DT
-    from timing import measured
-    from workload import batch_start
 
     robot = ballbot.Ballbot()
     start, tau = batch_start(robot, robots)

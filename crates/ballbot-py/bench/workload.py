@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-import ballbot
+if TYPE_CHECKING:  # not imported at run time: parallel.py pins its worker before ballbot loads
+    import ballbot
 
 # The batch the performance aims are stated for: robots x RK4 steps of 1 ms.
 ROBOTS = 4096
