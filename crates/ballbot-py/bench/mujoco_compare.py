@@ -41,6 +41,10 @@ UPRIGHT_AGREEMENT = 1e-9
 # error in a mass, a length or gravity shows as 1e-3.
 TINY_TILT = 1e-7
 TILTED_AGREEMENT = 1e-6
+# How far the batches' final states may part, relative to how far they
+# moved: 7e-3 after 1 s from tilts of at most START_TILT; a rollout that
+# did not step, or stepped other robots, is off by about 1.
+BATCH_AGREEMENT = 0.1
 
 
 def import_mujoco() -> ModuleType:
@@ -197,6 +201,9 @@ def batch(
     # The last state of each rollout: time, then qpos and qvel.
     final = states[:, -1, 1 : 1 + 2 * model.nq]
     parted = float(np.max(np.abs(final - x)) / np.max(np.abs(x - start)))
+    if not parted <= BATCH_AGREEMENT:
+        raise SystemExit(f"MuJoCo's rollout did not step the same robots: its final states differ from "
+                         f"step_batch's by {parted:.1e} of their change (allowed {BATCH_AGREEMENT:g})")
     work = robots * steps
     ours_rate = work / times.best_a()
     theirs_rate = work / times.best_b()
