@@ -40,6 +40,7 @@ pub mod models;
 pub mod real;
 pub mod sim;
 pub mod system;
+pub mod trig;
 
 pub use models::ballbot::{Ballbot, BallbotParams, BallbotState};
 pub use models::cart::{Cart, CartParams, CartState, ContactModel};

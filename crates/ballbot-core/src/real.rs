@@ -1,12 +1,13 @@
 //! The scalar type the whole core is generic over.
 //!
 //! [`Real`] is implemented for `f32` (the Cortex-M4F build) and `f64` (the
-//! host). Every elementary function is portable Rust (`libm`, or the `f32`
-//! sine and cosine below), so results do not depend on the platform's C
+//! host). Every elementary function is portable Rust (`libm`, the `f64`
+//! sine and cosine of [`trig`], or the `f32` ones below), so results do not depend on the platform's C
 //! library and stay bit-identical between runs and between machines.
 //! Tests implement the trait for dual numbers to differentiate the generated
 //! code exactly.
 
+use crate::trig;
 use core::fmt::Debug;
 use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -82,7 +83,7 @@ pub trait Real:
 }
 
 macro_rules! impl_real {
-    ($t:ty, $sin:path, $cos:path, $acos:path, $sqrt:path, $abs:path, $pow:path) => {
+    ($t:ty, $sin:path, $cos:path, $acos:path, $sqrt:path, $abs:path, $pow:path $(, sin_cos = $sin_cos:path)?) => {
         impl Real for $t {
             #[inline(always)]
             fn lit(x: f64) -> Self {
@@ -100,6 +101,12 @@ macro_rules! impl_real {
             fn cos(self) -> Self {
                 $cos(self)
             }
+            $(
+                #[inline(always)]
+                fn sin_cos(self) -> (Self, Self) {
+                    $sin_cos(self)
+                }
+            )?
             #[inline(always)]
             fn acos(self) -> Self {
                 $acos(self)
@@ -129,7 +136,7 @@ macro_rules! impl_real {
 }
 
 impl_real!(f32, sin_f32, cos_f32, libm::acosf, libm::sqrtf, libm::fabsf, libm::powf);
-impl_real!(f64, libm::sin, libm::cos, libm::acos, libm::sqrt, libm::fabs, libm::pow);
+impl_real!(f64, trig::sin, trig::cos, libm::acos, libm::sqrt, libm::fabs, libm::pow, sin_cos = trig::sin_cos);
 
 // Sine and cosine of `f32` without double precision.
 //
