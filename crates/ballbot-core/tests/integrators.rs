@@ -362,3 +362,39 @@ fn runs_are_bit_identical() {
     };
     assert_eq!(bits(&run()), bits(&run()));
 }
+
+/// `rk4_step` is the textbook formula evaluated in this order, bit for bit:
+/// stage states `x + (h/2) k`, then `x + h (((k1/6 + k2/3) + k3/3) + k4/6)`
+/// with the weights rounded to `f64`, each stage at its own time.
+#[test]
+fn rk4_step_is_the_classic_formula_in_order_bit_for_bit() {
+    let f = |t: f64, x: &[f64; 4]| {
+        let (a, b) = Real::sin_cos(Dynamics::<f64, 1, 0>::derivative(&Riccati, t, &[x[0]], &[])[0]);
+        let d = Arenstorf.derivative(t, x, &[]);
+        [d[0] + a, d[1] * b, d[2] - t * a, d[3]]
+    };
+    let mut x = ARENSTORF_X0;
+    for step in 0..2000 {
+        let (t, h) = (0.37 + 1e-3 * f64::from(step), 1e-3 * (1.0 + 0.5 * f64::from(step % 3)));
+        let half = 0.5 * h;
+        let stage = |k: &[f64; 4], h: f64| core::array::from_fn::<f64, 4, _>(|i| x[i] + h * k[i]);
+        let k1 = f(t, &x);
+        let k2 = f(t + half, &stage(&k1, half));
+        let k3 = f(t + half, &stage(&k2, half));
+        let k4 = f(t + h, &stage(&k3, h));
+        let want: [f64; 4] = core::array::from_fn(|i| {
+            x[i] + h * ((((1.0 / 6.0) * k1[i] + (1.0 / 3.0) * k2[i]) + (1.0 / 3.0) * k3[i]) + (1.0 / 6.0) * k4[i])
+        });
+        let got = rk4_step(&Timed(f), t, &x, &[], h);
+        assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "step {step} at t = {t}");
+        x = got;
+    }
+}
+
+/// A system given by a closure of `(t, x)`.
+struct Timed<F>(F);
+impl<F: Fn(f64, &[f64; 4]) -> [f64; 4]> Dynamics<f64, 4, 0> for Timed<F> {
+    fn derivative(&self, t: f64, x: &[f64; 4], _: &[f64; 0]) -> [f64; 4] {
+        (self.0)(t, x)
+    }
+}

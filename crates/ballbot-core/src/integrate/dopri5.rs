@@ -5,7 +5,7 @@
 //! comparable. The seventh stage of an accepted step is the first stage of the
 //! next (FSAL), so a step costs six derivative evaluations.
 
-use super::{all_finite, lincomb, IntegrationError};
+use super::{all_finite, axpy, lincomb, IntegrationError};
 use crate::{Dynamics, Real};
 
 // Butcher tableau, stages numbered 1 to 7 as in Hairer, Norsett & Wanner,
@@ -357,7 +357,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
         let d1 = rms(N, |i| f0[i] / scale[i]);
         let small = T::lit(1e-5);
         let h0 = if d0 < small || d1 < small { T::lit(1e-6) } else { T::lit(0.01) * d0 / d1 }.min(interval);
-        let x1 = lincomb(&x0, h0, [f0], [T::one()]);
+        let x1 = axpy(&x0, h0, f0);
         let f1 = self.eval(sys, t0 + h0, &x1, u);
         let d2 = rms(N, |i| (f1[i] - f0[i]) / scale[i]) / h0;
         let tiny = T::lit(1e-15);

@@ -75,6 +75,12 @@ fn all_finite<T: Real, const N: usize>(x: &[T; N]) -> bool {
     x.iter().fold(true, |ok, v| ok & v.is_finite())
 }
 
+/// `x + h * k`.
+#[inline(always)]
+fn axpy<T: Real, const N: usize>(x: &[T; N], h: T, k: &[T; N]) -> [T; N] {
+    core::array::from_fn(|i| x[i] + h * k[i])
+}
+
 /// `x + h * sum_j c[j] * k[j]`.
 #[inline(always)]
 fn lincomb<T: Real, const N: usize, const S: usize>(x: &[T; N], h: T, k: [&[T; N]; S], c: [T; S]) -> [T; N] {

@@ -1,10 +1,14 @@
 //! Classic fixed-step fourth-order Runge–Kutta.
 
-use super::{all_finite, lincomb, IntegrationError};
+use super::{all_finite, axpy, IntegrationError};
 use crate::{Dynamics, Real};
 
 /// One RK4 step of `dt` (s) from state `x` at time `t` (s) with input `u`
 /// held constant; four derivative evaluations.
+///
+/// Each stage's slope goes into the weighted sum `k1/6 + k2/3 + k3/3 + k4/6`
+/// as soon as it is known, in that order, and is then dropped: the step
+/// keeps two arrays of slopes live, not four.
 #[inline]
 pub fn rk4_step<T, D, const N: usize, const M: usize>(sys: &D, t: T, x: &[T; N], u: &[T; M], dt: T) -> [T; N]
 where
@@ -12,12 +16,24 @@ where
     D: Dynamics<T, N, M> + ?Sized,
 {
     let half = T::lit(0.5) * dt;
-    let k1 = sys.derivative(t, x, u);
-    let k2 = sys.derivative(t + half, &lincomb(x, half, [&k1], [T::one()]), u);
-    let k3 = sys.derivative(t + half, &lincomb(x, half, [&k2], [T::one()]), u);
-    let k4 = sys.derivative(t + dt, &lincomb(x, dt, [&k3], [T::one()]), u);
-    let b = [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0].map(T::lit);
-    lincomb(x, dt, [&k1, &k2, &k3, &k4], b)
+    let (sixth, third) = (T::lit(1.0 / 6.0), T::lit(1.0 / 3.0));
+    let k = sys.derivative(t, x, u);
+    let mut sum = k.map(|k| sixth * k);
+    let k = sys.derivative(t + half, &axpy(x, half, &k), u);
+    add_scaled(&mut sum, third, &k);
+    let k = sys.derivative(t + half, &axpy(x, half, &k), u);
+    add_scaled(&mut sum, third, &k);
+    let k = sys.derivative(t + dt, &axpy(x, dt, &k), u);
+    add_scaled(&mut sum, sixth, &k);
+    axpy(x, dt, &sum)
+}
+
+/// `sum += c * k`.
+#[inline(always)]
+fn add_scaled<T: Real, const N: usize>(sum: &mut [T; N], c: T, k: &[T; N]) {
+    for (s, k) in sum.iter_mut().zip(k) {
+        *s += c * *k;
+    }
 }
 
 /// Fixed-step RK4 over an interval.
