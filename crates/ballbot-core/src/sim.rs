@@ -398,7 +398,9 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
                 x
             }
             PlantIntegrator::Dopri5(opts) => {
-                let mut stepper = Dopri5::new(opts, t, &self.x).map_err(failed)?;
+                // The settings were validated with the run, and `sample`
+                // found the state finite at a finite time.
+                let mut stepper = Dopri5::new_checked(opts, t, &self.x);
                 if !stepper
                     .advance_or_stop(plant, &sample.applied, &[t_next], |_, _| {}, stop)
                     .map_err(failed)?

@@ -383,7 +383,8 @@ fn rk4_step_is_the_classic_formula_in_order_bit_for_bit() {
         let k3 = f(t + half, &stage(&k2, half));
         let k4 = f(t + h, &stage(&k3, h));
         let want: [f64; 4] = core::array::from_fn(|i| {
-            x[i] + h * ((((1.0 / 6.0) * k1[i] + (1.0 / 3.0) * k2[i]) + (1.0 / 3.0) * k3[i]) + (1.0 / 6.0) * k4[i])
+            x[i] + h
+                * ((((1.0 / 6.0) * k1[i] + (1.0 / 3.0) * k2[i]) + (1.0 / 3.0) * k3[i]) + (1.0 / 6.0) * k4[i])
         });
         let got = rk4_step(&Timed(f), t, &x, &[], h);
         assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "step {step} at t = {t}");

@@ -150,3 +150,57 @@ fn large_and_small_numbers_print_in_exponent_form() {
     let fell = Outcome::Fell { t: 2e300, tilt: 1.0 };
     assert_eq!(fell.to_string(), "fell at t = 2.000e300 s (tilt 57.3 deg)");
 }
+
+/// A closed loop is, bit for bit, the zero-order-hold loop written out:
+/// at sample k (t = k period) the clipped command, then the plant over the
+/// period by RK4 substeps or by a fresh Dopri5 stepper.
+#[test]
+fn a_run_is_the_sampled_loop_written_out_bit_for_bit() {
+    use ballbot_core::integrate::rk4_step;
+    let plant = model();
+    let lin = ballbot_core::control::linearize(&plant, &[0.0; STATES], &[0.0; INPUTS]);
+    let (q, r) = (ballbot_core::linalg::identity(), ballbot_core::linalg::identity());
+    let gain = ballbot_core::control::lqr(&lin.a, &lin.b, &q, &r, None).unwrap().k;
+    let limit = 0.5; // N m
+    let x0 = BallbotState::tilted(0.08, -0.05).to_array();
+    let dopri5 = Dopri5Options { rtol: 1e-6, atol: 1e-9, ..Dopri5Options::default() };
+    for integrator in [PlantIntegrator::Rk4 { substeps: 3 }, PlantIntegrator::Dopri5(dopri5)] {
+        let (period, duration) = (1e-2, 1.0);
+        let s = ClosedLoop {
+            control_period: period,
+            integrator,
+            input_limit: [limit; INPUTS],
+            ..ClosedLoop::new(duration)
+        };
+        let mut ctrl = StateFeedback::new(gain);
+        let mut seen = Vec::new();
+        let (outcome, x_end) = simulate(&plant, &mut ctrl, s, x0, |sample| seen.push(*sample)).unwrap();
+        assert!(outcome.is_completed(), "{integrator:?}: {outcome}");
+        assert_eq!(seen.len(), 100);
+        assert!(
+            seen.iter().any(|s| s.saturated.contains(&true)),
+            "{integrator:?}: the limit is never reached"
+        );
+        let mut x = x0;
+        for (k, sample) in seen.iter().enumerate() {
+            let t = k as f64 * period;
+            let command = ctrl.command(&x);
+            let applied = command.map(|u| u.max(-limit).min(limit));
+            let bits = |v: &[f64]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(sample.t.to_bits(), t.to_bits(), "sample {k}");
+            assert_eq!(bits(&sample.x), bits(&x), "{integrator:?}: state at sample {k}");
+            assert_eq!(bits(&sample.applied), bits(&applied), "{integrator:?}: input at sample {k}");
+            assert_eq!(sample.saturated, command.map(|u| u.abs() > limit));
+            x = match integrator {
+                PlantIntegrator::Rk4 { substeps } => {
+                    let h = period / substeps as f64;
+                    (0..substeps).fold(x, |x, i| rk4_step(&plant, t + i as f64 * h, &x, &applied, h))
+                }
+                PlantIntegrator::Dopri5(o) => {
+                    o.integrate(&plant, t, &x, &applied, (k + 1) as f64 * period).unwrap().0
+                }
+            };
+        }
+        assert_eq!(x_end.map(f64::to_bits), x.map(f64::to_bits), "{integrator:?}: final state");
+    }
+}

@@ -166,7 +166,13 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
         if !all_finite(x0) {
             return Err(IntegrationError::NonFinite { t: t0.to_f64() });
         }
-        Ok(Self {
+        Ok(Self::new_checked(opts, t0, x0))
+    }
+
+    /// [`Dopri5::new`] for options, time and state its caller has already
+    /// checked as `new` does (the closed loop's restart at every sample).
+    pub(crate) fn new_checked(opts: Dopri5Options<T>, t0: T, x0: &[T; N]) -> Self {
+        Self {
             opts,
             t: t0,
             x: *x0,
@@ -176,7 +182,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
             k: [[T::zero(); N]; 6],
             u: None,
             stats: Stats::default(),
-        })
+        }
     }
 
     /// Current time (s).
