@@ -15,8 +15,8 @@
 //! `n <= 2^20`) and a tail, the two smaller parts subtracted by exact
 //! two-sums: no branch on the cancellation next to a multiple of pi/2, as
 //! `libm`'s reduction has. Then fdlibm's `__sin` and `__cos` polynomials on
-//! `|r| <= pi/4` (as `libm`), and the quadrant `n mod 4` chooses and signs
-//! the two by bit masks.
+//! `|r| <= pi/4`, and the quadrant `n mod 4` chooses and signs the two by
+//! bit masks. Up to pi/4 (no reduction) the bits are `libm`'s.
 //!
 //! Accuracy: the double nearest to a multiple of pi/2 below the limit is
 //! 6.2e-19 (2^-60.5) from it (k = 29; `tests/reference/sin_cos_mpmath.py`
@@ -108,15 +108,17 @@ fn two_diff(a: f64, b: f64) -> (f64, f64) {
     (d, (a - (d + bb)) + (bb - b))
 }
 
-/// fdlibm's `__sin(x, y, 1)`: sin(x + y) for `|x + y| <= pi/4`, `|y|` below
-/// half an ulp of `x`.
+/// sin(x + y) for `|x + y| <= pi/4`, `|y|` below half an ulp of `x`:
+/// fdlibm's `__sin(x, 0, 0)` (`x + x^3 (S1 + ...)`) plus the tail's
+/// `y cos x ~ y (1 - x^2/2)` beside the cube term, so that `y = +0` (no
+/// reduction) gives `libm`'s bits.
 #[inline(always)]
 fn sin_poly(x: f64, y: f64) -> f64 {
     let z = x * x;
     let w = z * z;
     let r = S[1] + z * (S[2] + z * S[3]) + z * w * (S[4] + z * S[5]);
     let v = z * x;
-    x - ((z * (0.5 * y - v * r) - y) - v * S[0])
+    x + (v * (S[0] + z * r) + y * (1.0 - 0.5 * z))
 }
 
 /// fdlibm's `__cos(x, y)`: cos(x + y) for `|x + y| <= pi/4`, `|y|` below
@@ -133,17 +135,10 @@ fn cos_poly(x: f64, y: f64) -> f64 {
 
 /// `(sin x, cos x)` (rad): [`sin_cos_kernel`]'s bits within its limit,
 /// `libm` beyond and for non-finite `x` (NaN then).
-///
-/// For `|x| <= pi/4` the kernel's reduction gives `n = 0` and `r = x`
-/// exactly: that branch skips it (the same bits, as the tests check), which
-/// a single angle (a robot's tilt) usually takes.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    let a = libm::fabs(x);
-    if a <= FRAC_PI_4 {
-        (sin_poly(x, 0.0), cos_poly(x, 0.0))
-    } else if a <= KERNEL_LIMIT {
-        sin_cos_kernel(x)
+    if libm::fabs(x) <= KERNEL_LIMIT {
+        within_limit(x)
     } else {
         (libm::sin(x), libm::cos(x))
     }
@@ -152,11 +147,8 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// `sin x` (rad), the bits of [`sin_cos`].
 #[inline(always)]
 pub fn sin(x: f64) -> f64 {
-    let a = libm::fabs(x);
-    if a <= FRAC_PI_4 {
-        sin_poly(x, 0.0)
-    } else if a <= KERNEL_LIMIT {
-        sin_cos_kernel(x).0
+    if libm::fabs(x) <= KERNEL_LIMIT {
+        within_limit(x).0
     } else {
         libm::sin(x)
     }
@@ -165,12 +157,22 @@ pub fn sin(x: f64) -> f64 {
 /// `cos x` (rad), the bits of [`sin_cos`].
 #[inline(always)]
 pub fn cos(x: f64) -> f64 {
-    let a = libm::fabs(x);
-    if a <= FRAC_PI_4 {
-        cos_poly(x, 0.0)
-    } else if a <= KERNEL_LIMIT {
-        sin_cos_kernel(x).1
+    if libm::fabs(x) <= KERNEL_LIMIT {
+        within_limit(x).1
     } else {
         libm::cos(x)
+    }
+}
+
+/// [`sin_cos_kernel`]'s bits for `|x| <= KERNEL_LIMIT`. For `|x| <= pi/4`
+/// its reduction gives `n = 0` and `r = |x|` exactly: this branch skips it,
+/// and a single angle (a robot's tilt) usually takes it.
+#[inline(always)]
+fn within_limit(x: f64) -> (f64, f64) {
+    let a = libm::fabs(x);
+    if a <= FRAC_PI_4 {
+        (f64::from_bits(sin_poly(a, 0.0).to_bits() ^ (x.to_bits() & SIGN)), cos_poly(a, 0.0))
+    } else {
+        sin_cos_kernel(x)
     }
 }

@@ -124,6 +124,26 @@ fn exact_values_at_zero_and_tiny_angles() {
     }
 }
 
+/// Below pi/4 (no reduction) the bits are `libm`'s: the polynomials are
+/// the same and evaluated in the same order.
+fn check_libm_bits(x: f64) {
+    let (s, c) = sin_cos(x);
+    assert_eq!((s.to_bits(), c.to_bits()), (libm::sin(x).to_bits(), libm::cos(x).to_bits()), "x = {x:e}");
+}
+
+#[test]
+fn libm_bits_up_to_a_quarter_turn() {
+    for i in 0..=400_000 {
+        let x = core::f64::consts::FRAC_PI_4 * f64::from(i) / 400_000.0;
+        check_libm_bits(x);
+        check_libm_bits(-x);
+    }
+    for e in -1074..-1 {
+        check_libm_bits(2f64.powi(e));
+        check_libm_bits(-2f64.powi(e) * 1.3);
+    }
+}
+
 #[test]
 fn non_finite_angles_give_nan() {
     for x in [f64::NAN, -f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
@@ -164,6 +184,11 @@ proptest! {
     fn random_robot_angles_are_within_1_ulp_of_libm(x in -20.0f64..20.0) {
         check_against_libm(x);
         check_kernel(x);
+    }
+
+    #[test]
+    fn random_angles_below_a_quarter_turn_have_libms_bits(x in -core::f64::consts::FRAC_PI_4..=core::f64::consts::FRAC_PI_4) {
+        check_libm_bits(x);
     }
 
     #[test]
