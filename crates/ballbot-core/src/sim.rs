@@ -350,8 +350,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         if !self.x.iter().all(|v| v.is_finite()) {
             return Err(Outcome::NonFinite { t });
         }
-        let tilt = plant.tilt(&self.x);
-        if tilt > self.settings.max_tilt {
+        if let Some(tilt) = plant.tilt_beyond(&self.x, self.settings.max_tilt) {
             return Err(Outcome::Fell { t, tilt });
         }
         if self.samples >= self.total {

@@ -35,4 +35,13 @@ pub trait Linearize<T: Real, const N: usize, const M: usize>: Dynamics<T, N, M> 
 pub trait BodyTilt<T: Real, const N: usize> {
     /// The angle between the body's axis and the vertical (rad, >= 0).
     fn tilt(&self, x: &[T; N]) -> T;
+
+    /// `Some(tilt)` if [`BodyTilt::tilt`] exceeds `max` (rad), else `None`:
+    /// the closed loop's fall check at every sample. A model may settle most
+    /// states with a cheaper bound, giving the same answer.
+    #[inline]
+    fn tilt_beyond(&self, x: &[T; N], max: T) -> Option<T> {
+        let tilt = self.tilt(x);
+        (tilt > max).then_some(tilt)
+    }
 }

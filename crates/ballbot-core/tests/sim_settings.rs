@@ -204,3 +204,50 @@ fn a_run_is_the_sampled_loop_written_out_bit_for_bit() {
         assert_eq!(x_end.map(f64::to_bits), x.map(f64::to_bits), "{integrator:?}: final state");
     }
 }
+
+/// The fall check's shortcut (no tilt while `|psi_x| + |psi_y|` is clearly
+/// below the limit) answers as the tilt itself does, in `f64` and `f32`,
+/// where it is tightest: one angle near zero, limits just above the sum.
+#[test]
+fn the_fall_check_answers_as_the_tilt_does() {
+    use ballbot_core::models::ballbot::q;
+    use ballbot_core::sim::BodyTilt;
+    use ballbot_core::Real;
+    fn check<T: Real>(robot: &Ballbot<T>) -> usize {
+        let mut worst: f64 = 0.0;
+        let slack = 16.0 * T::epsilon().to_f64().sqrt();
+        let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut shortcuts = 0;
+        for i in 0..200_000 {
+            let a = (uniform() * 8.0 - 4.0) * 10f64.powi(-(i % 9));
+            let b = if i % 3 == 0 { 0.0 } else { (uniform() - 0.5) * 10f64.powi(-(i % 11)) };
+            let mut x = [T::zero(); STATES];
+            (x[q::PSI_X], x[q::PSI_Y]) = (T::lit(a), T::lit(b));
+            let sum = a.abs() + b.abs();
+            let tilt = robot.tilt(&x).to_f64();
+            worst = worst.max((tilt - sum) / slack);
+            let near_sum = sum + slack * (0.5 + 2.0 * uniform());
+            let near_tilt = tilt * (1.0 + (uniform() - 0.5) * 1e-6);
+            // Where a too small slack fails: the computed tilt above the sum.
+            let between = sum + (tilt - sum).max(0.0) * uniform();
+            for max in [near_sum, near_tilt, between, sum, tilt].map(T::lit) {
+                let want = (robot.tilt(&x) > max).then(|| robot.tilt(&x));
+                assert_eq!(robot.tilt_beyond(&x, max), want, "psi = ({a:e}, {b:e}), max {max:?}");
+                shortcuts += usize::from(T::lit(sum) + T::lit(slack) < max);
+            }
+        }
+        // The slack's margin: the computed tilt stays well below sum + slack.
+        assert!(worst < 0.5, "the tilt exceeds the sum by {worst} slack");
+        eprintln!("{}: the tilt exceeds the sum by at most {worst:.3} slack", core::any::type_name::<T>());
+        shortcuts
+    }
+    // Both answers occur, so the comparison tests the shortcut.
+    assert!(check(&model()) > 100_000);
+    assert!(check(&Ballbot::new(BallbotParams::<f32>::default()).unwrap()) > 100_000);
+}

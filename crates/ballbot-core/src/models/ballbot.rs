@@ -584,6 +584,30 @@ impl<T: Real, const W: usize> BodyTilt<T, STATES> for Ballbot<T, W> {
     fn tilt(&self, x: &[T; STATES]) -> T {
         (x[q::PSI_X].cos() * x[q::PSI_Y].cos()).acos()
     }
+
+    /// Without the tilt while `|psi_x| + |psi_y|` is below `max` by more
+    /// than [`tilt_slack`]: the exact tilt is at most that sum (the
+    /// spherical triangle inequality, while the sum is at most pi; beyond,
+    /// `max` exceeds pi and every tilt), and the computed one exceeds the
+    /// exact one by less than the slack.
+    #[inline]
+    fn tilt_beyond(&self, x: &[T; STATES], max: T) -> Option<T> {
+        if x[q::PSI_X].abs() + x[q::PSI_Y].abs() + tilt_slack::<T>() < max {
+            return None;
+        }
+        let tilt = self.tilt(x);
+        (tilt > max).then_some(tilt)
+    }
+}
+
+/// `16 sqrt(epsilon)` (rad; 2.4e-7 in `f64`, 5.5e-3 in `f32`): more than
+/// the computed tilt can exceed the exact one. The cosines and their product
+/// are within 4 epsilon of `c = cos psi_x cos psi_y`, which moves
+/// `acos c` by at most `sqrt(8 epsilon)` (at `c = 1`, where `acos` is
+/// steepest), and `acos` rounds by an ulp of at most pi.
+#[inline(always)]
+fn tilt_slack<T: Real>() -> T {
+    T::lit(16.0) * T::epsilon().sqrt()
 }
 
 impl<T: Real, const W: usize> Linearize<T, STATES, W> for Ballbot<T, W> {
@@ -664,6 +688,11 @@ impl<T: Real, const W: usize> BodyTilt<T, STATES> for Pushed<'_, T, W> {
     #[inline]
     fn tilt(&self, x: &[T; STATES]) -> T {
         self.model.tilt(x)
+    }
+
+    #[inline]
+    fn tilt_beyond(&self, x: &[T; STATES], max: T) -> Option<T> {
+        self.model.tilt_beyond(x, max)
     }
 }
 
