@@ -14,8 +14,9 @@
 //! fdlibm's three 33-bit parts of pi/2 (`n * part` is exact for
 //! `n <= 2^20`) and a tail, the two smaller parts subtracted by exact
 //! two-sums: no branch on the cancellation next to a multiple of pi/2, as
-//! `libm`'s reduction has. Then fdlibm's `__sin` and `__cos` polynomials on
-//! `|r| <= pi/4`, and the quadrant `n mod 4` chooses and signs the two by
+//! `libm`'s reduction has. Then fdlibm's sine and cosine polynomials on
+//! `|r| <= pi/4` (`__sin`, with the tail `y1` added beside the cube term,
+//! and `__cos`), and the quadrant `n mod 4` chooses and signs the two by
 //! bit masks. Up to pi/4 (no reduction) the bits are `libm`'s.
 //!
 //! Accuracy: the double nearest to a multiple of pi/2 below the limit is
