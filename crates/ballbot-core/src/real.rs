@@ -89,6 +89,12 @@ macro_rules! impl_real {
             fn lit(x: f64) -> Self {
                 x as $t
             }
+            $(
+                #[inline(always)]
+                fn sin_cos(self) -> (Self, Self) {
+                    $sin_cos(self)
+                }
+            )?
             #[inline(always)]
             fn to_f64(self) -> f64 {
                 self as f64
@@ -101,12 +107,6 @@ macro_rules! impl_real {
             fn cos(self) -> Self {
                 $cos(self)
             }
-            $(
-                #[inline(always)]
-                fn sin_cos(self) -> (Self, Self) {
-                    $sin_cos(self)
-                }
-            )?
             #[inline(always)]
             fn acos(self) -> Self {
                 $acos(self)
