@@ -210,12 +210,12 @@ fn a_run_is_the_sampled_loop_written_out_bit_for_bit() {
 /// where it is tightest: one angle near zero, limits just above the sum.
 #[test]
 fn the_fall_check_answers_as_the_tilt_does() {
-    use ballbot_core::models::ballbot::q;
+    use ballbot_core::models::ballbot::{q, TILT_SLACK};
     use ballbot_core::sim::BodyTilt;
     use ballbot_core::Real;
     fn check<T: Real>(robot: &Ballbot<T>) -> usize {
         let mut worst: f64 = 0.0;
-        let slack = 16.0 * T::epsilon().to_f64().sqrt();
+        let slack = TILT_SLACK;
         let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
         let mut uniform = || {
             state ^= state << 13;
@@ -242,8 +242,9 @@ fn the_fall_check_answers_as_the_tilt_does() {
                 shortcuts += usize::from(T::lit(sum) + T::lit(slack) < max);
             }
         }
-        // The slack's margin: the computed tilt stays well below sum + slack.
-        assert!(worst < 0.5, "the tilt exceeds the sum by {worst} slack");
+        // The slack's margin: the computed tilt stays well below sum + slack
+        // (16 sqrt(epsilon) would be 0.92 slack in f32).
+        assert!(worst < 0.05, "the tilt exceeds the sum by {worst} slack");
         eprintln!("{}: the tilt exceeds the sum by at most {worst:.3} slack", core::any::type_name::<T>());
         shortcuts
     }

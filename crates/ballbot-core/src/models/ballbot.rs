@@ -586,13 +586,13 @@ impl<T: Real, const W: usize> BodyTilt<T, STATES> for Ballbot<T, W> {
     }
 
     /// Without the tilt while `|psi_x| + |psi_y|` is below `max` by more
-    /// than [`tilt_slack`]: the exact tilt is at most that sum (the
+    /// than [`TILT_SLACK`]: the exact tilt is at most that sum (the
     /// spherical triangle inequality, while the sum is at most pi; beyond,
     /// `max` exceeds pi and every tilt), and the computed one exceeds the
     /// exact one by less than the slack.
     #[inline]
     fn tilt_beyond(&self, x: &[T; STATES], max: T) -> Option<T> {
-        if x[q::PSI_X].abs() + x[q::PSI_Y].abs() + tilt_slack::<T>() < max {
+        if x[q::PSI_X].abs() + x[q::PSI_Y].abs() + T::lit(TILT_SLACK) < max {
             return None;
         }
         let tilt = self.tilt(x);
@@ -600,15 +600,13 @@ impl<T: Real, const W: usize> BodyTilt<T, STATES> for Ballbot<T, W> {
     }
 }
 
-/// `16 sqrt(epsilon)` (rad; 2.4e-7 in `f64`, 5.5e-3 in `f32`): more than
-/// the computed tilt can exceed the exact one. The cosines and their product
-/// are within 4 epsilon of `c = cos psi_x cos psi_y`, which moves
-/// `acos c` by at most `sqrt(8 epsilon)` (at `c = 1`, where `acos` is
-/// steepest), and `acos` rounds by an ulp of at most pi.
-#[inline(always)]
-fn tilt_slack<T: Real>() -> T {
-    T::lit(16.0) * T::epsilon().sqrt()
-}
+/// More than the computed tilt can exceed the exact one (rad): 6e-3, above
+/// `16 sqrt(epsilon)` of `f32` (5.5e-3), the coarsest [`Real`]. The cosines
+/// and their product are within 4 epsilon of `c = cos psi_x cos psi_y`,
+/// which moves `acos c` by at most `sqrt(8 epsilon)` (at `c = 1`, where
+/// `acos` is steepest), and `acos` rounds by an ulp of at most pi. Below
+/// `max - TILT_SLACK` the fall check needs no tilt.
+pub const TILT_SLACK: f64 = 6e-3;
 
 impl<T: Real, const W: usize> Linearize<T, STATES, W> for Ballbot<T, W> {
     /// Exact Jacobians from the generated `dM/dq`, `dF/dq`, `dF/dq_dot` and `B(q)`.
