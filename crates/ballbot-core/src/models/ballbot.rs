@@ -471,13 +471,12 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
     /// motors' net torque on the body is `-w`.
     #[inline]
     pub fn torque_axis(&self, tau: &[T; W]) -> [T; 3] {
-        let mut w = [T::zero(); 3];
-        for (t, a) in tau.iter().zip(&self.axles) {
-            for (wk, ak) in w.iter_mut().zip(a) {
-                *wk += *t * *ak;
-            }
-        }
-        w
+        // The three components written out: as a loop over them inside the
+        // loop over the wheels, `opt-level = "s"` keeps both loops and `w`
+        // in memory, 130 instructions a call in the Cortex-M4F firmware.
+        tau.iter()
+            .zip(&self.axles)
+            .fold([T::zero(); 3], |[x, y, z], (t, a)| [x + *t * a[0], y + *t * a[1], z + *t * a[2]])
     }
 
     /// Mass matrix `M(q)` and forcing `F(q, q_dot, tau)` of `M q_ddot = F`.
