@@ -425,9 +425,9 @@ impl PyBallbot {
 }
 
 impl<const W: usize> Model<STATES, W> for Ballbot<f64, W> {
-    type Lanes = Ballbot<Lanes, W>;
+    type Lanes<const L: usize> = Ballbot<Lanes<L>, W>;
 
-    fn lanes(&self) -> Option<Ballbot<Lanes, W>> {
+    fn lanes<const L: usize>(&self) -> Option<Ballbot<Lanes<L>, W>> {
         Ballbot::new(self.params().map(Lanes::lit)).ok()
     }
 }

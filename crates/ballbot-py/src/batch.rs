@@ -2,8 +2,9 @@
 //!
 //! Each robot is advanced by [`rk4_step`], either alone or as one lane of
 //! the model in [`Lanes`] arithmetic, which gives every lane the bits of
-//! the lone `f64` step; so the result does not depend on the batch size or
-//! on how the rows are split between threads and lanes.
+//! the lone `f64` step; so the result does not depend on the batch size, on
+//! how the rows are split between threads and lanes, or on the instruction
+//! set ([`Isa`]) the kernel runs in.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
@@ -13,8 +14,9 @@ use std::thread;
 use ballbot_core::integrate::rk4_step;
 use ballbot_core::{Dynamics, Real};
 
-use crate::lanes::{Lanes, LANES};
+use crate::lanes::Lanes;
 use crate::signals::POLL;
+use crate::simd::{Isa, Kind};
 use crate::wrapped::Model;
 
 /// Robot-steps below which a batch stays on the calling thread: starting a
@@ -63,165 +65,304 @@ pub enum Stepped {
 
 /// Advances every row of `states` (`n x N`, row-major) by `steps` RK4 steps
 /// of `dt` (s) with the matching row of `torques` (`n x M`) held, in place,
-/// polling `stop` on this thread between steps. Returns how it ended, or
-/// the error of a worker thread that could not be started (its rows are
-/// then not stepped).
+/// with the kernel compiled for `isa`, polling `stop` on this thread between
+/// steps. Returns how it ended, or the error of a worker thread that could
+/// not be started (its rows are then not stepped).
 ///
 /// `torques` must hold `M` numbers per row of `states`.
+// The kernels beyond the baseline are unsafe to call: see `x86`.
+#[allow(unsafe_code)]
 pub fn rk4_in_place<S, const N: usize, const M: usize>(
     model: &S,
     states: &mut [f64],
     torques: &[f64],
     dt: f64,
     steps: usize,
+    isa: Isa,
     stop: &mut dyn Stop,
 ) -> std::io::Result<Stepped>
 where
     S: Model<N, M>,
 {
-    let rows = states.len() / N;
-    let threads = (rows.saturating_mul(steps) / MIN_WORK_PER_THREAD).clamp(1, cores());
-    let per_thread = rows.div_ceil(threads).next_multiple_of(LANES).max(LANES);
-    let lanes = model.lanes();
-    let model = &Models { scalar: model, lanes: lanes.as_ref() };
-    let cancel = &AtomicBool::new(false);
-    let mut chunks = states.chunks_mut(per_thread * N).zip(torques.chunks(per_thread * M)).enumerate();
-    let (done, finished) = mpsc::channel();
-    thread::scope(|scope| {
-        // The first chunk runs on this thread, the others on their own.
-        let first = chunks.next();
-        let handles = chunks
-            .map(|(k, (x, tau))| {
-                let done = done.clone();
-                thread::Builder::new().spawn_scoped(scope, move || {
-                    let mut stopped = |_| cancel.load(Ordering::Relaxed);
-                    let _ = done.send(rk4_rows(model, x, tau, dt, steps, k * per_thread, &mut stopped));
-                })
-            })
-            .collect::<Vec<_>>();
-        drop(done);
-        let mut stopped = |work| {
-            if cancel.load(Ordering::Relaxed) {
-                return true;
-            }
-            let stop_now = stop.poll(work);
-            if stop_now {
-                cancel.store(true, Ordering::Relaxed);
-            }
-            stop_now
-        };
-        let mut results =
-            vec![first.and_then(|(_, (x, tau))| rk4_rows(model, x, tau, dt, steps, 0, &mut stopped))];
-        let mut spawn_error = None;
-        let mut running = 0;
-        for handle in &handles {
-            match handle {
-                Ok(_) => running += 1,
-                Err(e) => spawn_error = Some(std::io::Error::new(e.kind(), e.to_string())),
-            }
+    let job = Job { states, torques, dt, steps, stop };
+    match isa.0 {
+        #[cfg(target_arch = "x86_64")]
+        Kind::Sse2 => job.run(&Models { scalar: model, lanes: model.lanes::<2>() }, rk4_rows),
+        #[cfg(target_arch = "x86_64")]
+        Kind::Avx2 => {
+            // SAFETY: an `Isa` of AVX2 exists only where the CPU has it.
+            let lanes = model.lanes::<4>().map(|l| unsafe { x86::Avx2::new(l) });
+            // SAFETY: as above.
+            job.run(&Models { scalar: model, lanes }, |m, c, s| unsafe { x86::avx2_rows(m, c, s) })
         }
-        while running > 0 {
-            match finished.recv_timeout(POLL) {
-                Ok(result) => {
-                    results.push(result);
-                    running -= 1;
-                }
-                Err(RecvTimeoutError::Timeout) => {
-                    if stop.check_now() {
-                        cancel.store(true, Ordering::Relaxed);
-                    }
-                }
-                // A worker ended without a result: it panicked; joining re-raises that.
-                Err(RecvTimeoutError::Disconnected) => break,
-            }
+        #[cfg(target_arch = "x86_64")]
+        Kind::Avx512f => {
+            // SAFETY: an `Isa` of AVX-512F exists only where the CPU has it.
+            let lanes = model.lanes::<8>().map(|l| unsafe { x86::Avx512f::new(l) });
+            // SAFETY: as above.
+            job.run(&Models { scalar: model, lanes }, |m, c, s| unsafe { x86::avx512f_rows(m, c, s) })
         }
-        for handle in handles.into_iter().flatten() {
-            if let Err(panic) = handle.join() {
-                std::panic::resume_unwind(panic);
-            }
-        }
-        if let Some(e) = spawn_error {
-            return Err(e);
-        }
-        if cancel.load(Ordering::Relaxed) {
-            return Ok(Stepped::Stopped);
-        }
-        let mut non_finite: Vec<usize> = results.into_iter().flatten().flatten().collect();
-        non_finite.sort_unstable();
-        Ok(Stepped::All { non_finite })
-    })
+        #[cfg(target_arch = "aarch64")]
+        Kind::Neon => job.run(&Models { scalar: model, lanes: model.lanes::<2>() }, rk4_rows),
+        #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+        Kind::Portable => job.run(&Models { scalar: model, lanes: model.lanes::<4>() }, rk4_rows),
+    }
 }
 
-/// A model in both arithmetics.
-struct Models<'a, S, L> {
-    scalar: &'a S,
-    lanes: Option<&'a L>,
+/// The arguments of [`rk4_in_place`] but the model.
+struct Job<'a> {
+    states: &'a mut [f64],
+    torques: &'a [f64],
+    dt: f64,
+    steps: usize,
+    stop: &'a mut dyn Stop,
 }
 
-/// Steps the rows of one chunk, [`LANES`] at a time where it can, calling
-/// `stopped` with the robot-steps done after each step; returns the indices
-/// (offset by `first_row`) of the rows that ended non-finite, or `None` if
-/// `stopped` said to stop.
-fn rk4_rows<S, L, const N: usize, const M: usize>(
-    model: &Models<'_, S, L>,
-    states: &mut [f64],
-    torques: &[f64],
+/// The rows one thread steps, from row `first_row` of the batch.
+pub(crate) struct Chunk<'a> {
+    states: &'a mut [f64],
+    torques: &'a [f64],
     dt: f64,
     steps: usize,
     first_row: usize,
+}
+
+impl Job<'_> {
+    /// Splits the rows between threads, in whole vectors of `L` rows, and
+    /// steps each chunk with `kernel`.
+    fn run<S, D, K, const N: usize, const M: usize, const L: usize>(
+        self,
+        model: &Models<'_, S, D>,
+        kernel: K,
+    ) -> std::io::Result<Stepped>
+    where
+        S: Dynamics<f64, N, M> + Sync,
+        D: Dynamics<Lanes<L>, N, M> + Sync,
+        K: Fn(&Models<'_, S, D>, Chunk<'_>, &mut dyn FnMut(usize) -> bool) -> Option<Vec<usize>> + Sync,
+    {
+        let Job { states, torques, dt, steps, stop } = self;
+        let rows = states.len() / N;
+        let threads = (rows.saturating_mul(steps) / MIN_WORK_PER_THREAD).clamp(1, cores());
+        let per_thread = rows.div_ceil(threads).next_multiple_of(L).max(L);
+        let cancel = &AtomicBool::new(false);
+        let kernel = &kernel;
+        let mut chunks =
+            states.chunks_mut(per_thread * N).zip(torques.chunks(per_thread * M)).enumerate().map(
+                |(k, (states, torques))| Chunk { states, torques, dt, steps, first_row: k * per_thread },
+            );
+        let (done, finished) = mpsc::channel();
+        thread::scope(|scope| {
+            // The first chunk runs on this thread, the others on their own.
+            let first = chunks.next();
+            let handles = chunks
+                .map(|chunk| {
+                    let done = done.clone();
+                    thread::Builder::new().spawn_scoped(scope, move || {
+                        let mut stopped = |_| cancel.load(Ordering::Relaxed);
+                        let _ = done.send(kernel(model, chunk, &mut stopped));
+                    })
+                })
+                .collect::<Vec<_>>();
+            drop(done);
+            let mut stopped = |work| {
+                if cancel.load(Ordering::Relaxed) {
+                    return true;
+                }
+                let stop_now = stop.poll(work);
+                if stop_now {
+                    cancel.store(true, Ordering::Relaxed);
+                }
+                stop_now
+            };
+            let mut results = vec![first.and_then(|chunk| kernel(model, chunk, &mut stopped))];
+            let mut spawn_error = None;
+            let mut running = 0;
+            for handle in &handles {
+                match handle {
+                    Ok(_) => running += 1,
+                    Err(e) => spawn_error = Some(std::io::Error::new(e.kind(), e.to_string())),
+                }
+            }
+            while running > 0 {
+                match finished.recv_timeout(POLL) {
+                    Ok(result) => {
+                        results.push(result);
+                        running -= 1;
+                    }
+                    Err(RecvTimeoutError::Timeout) => {
+                        if stop.check_now() {
+                            cancel.store(true, Ordering::Relaxed);
+                        }
+                    }
+                    // A worker ended without a result: it panicked; joining re-raises that.
+                    Err(RecvTimeoutError::Disconnected) => break,
+                }
+            }
+            for handle in handles.into_iter().flatten() {
+                if let Err(panic) = handle.join() {
+                    std::panic::resume_unwind(panic);
+                }
+            }
+            if let Some(e) = spawn_error {
+                return Err(e);
+            }
+            if cancel.load(Ordering::Relaxed) {
+                return Ok(Stepped::Stopped);
+            }
+            let mut non_finite: Vec<usize> = results.into_iter().flatten().flatten().collect();
+            non_finite.sort_unstable();
+            Ok(Stepped::All { non_finite })
+        })
+    }
+}
+
+/// A model in both arithmetics.
+pub(crate) struct Models<'a, S, D> {
+    scalar: &'a S,
+    lanes: Option<D>,
+}
+
+/// Steps the rows of one chunk, `L` at a time if the model has a lanes form
+/// (the last vector filled up with copies of the chunk's last row, whose
+/// results are dropped), calling `stopped` with the robot-steps done after
+/// each step; returns the indices (offset by `first_row`) of the rows that
+/// ended non-finite, or `None` if `stopped` said to stop.
+#[inline(always)]
+fn rk4_rows<S, D, const N: usize, const M: usize, const L: usize>(
+    model: &Models<'_, S, D>,
+    chunk: Chunk<'_>,
     stopped: &mut dyn FnMut(usize) -> bool,
 ) -> Option<Vec<usize>>
 where
     S: Dynamics<f64, N, M>,
-    L: Dynamics<Lanes, N, M>,
+    D: Dynamics<Lanes<L>, N, M>,
 {
-    let mut done = 0;
-    if let Some(lanes) = model.lanes {
-        let groups = states.chunks_exact_mut(N * LANES).zip(torques.chunks_exact(M * LANES));
-        for (x_rows, tau_rows) in groups {
-            let lane =
-                |rows: &[f64], width: usize, j: usize| Lanes(core::array::from_fn(|k| rows[k * width + j]));
-            let tau: [Lanes; M] = core::array::from_fn(|j| lane(tau_rows, M, j));
-            let mut x: [Lanes; N] = core::array::from_fn(|j| lane(x_rows, N, j));
+    let Chunk { states, torques, dt, steps, first_row } = chunk;
+    if let Some(lanes) = &model.lanes {
+        for (x_rows, tau_rows) in states.chunks_mut(N * L).zip(torques.chunks(M * L)) {
+            let rows = x_rows.len() / N;
+            let lane = |values: &[f64], width: usize, j: usize| {
+                Lanes(core::array::from_fn(|k| values[k.min(rows - 1) * width + j]))
+            };
+            let tau: [Lanes<L>; M] = core::array::from_fn(|j| lane(tau_rows, M, j));
+            let mut x: [Lanes<L>; N] = core::array::from_fn(|j| lane(x_rows, N, j));
             let h = Lanes::lit(dt);
             let mut interrupted = false;
             for _ in 0..steps {
                 x = rk4_step(lanes, Lanes::lit(0.0), &x, &tau, h);
-                if stopped(LANES) {
+                if stopped(rows) {
                     interrupted = true;
                     break;
                 }
             }
             for (j, xj) in x.iter().enumerate() {
-                for (k, v) in xj.0.iter().enumerate() {
+                for (k, v) in xj.0.iter().take(rows).enumerate() {
                     x_rows[k * N + j] = *v;
                 }
             }
             if interrupted {
                 return None;
             }
-            done += LANES;
         }
-    }
-    let rows = states[done * N..].chunks_exact_mut(N).zip(torques[done * M..].chunks_exact(M));
-    for (row, tau_row) in rows {
-        let tau: [f64; M] = core::array::from_fn(|j| tau_row[j]);
-        let mut x: [f64; N] = core::array::from_fn(|j| row[j]);
-        let mut interrupted = false;
-        for _ in 0..steps {
-            x = rk4_step(model.scalar, 0.0, &x, &tau, dt);
-            if stopped(1) {
-                interrupted = true;
-                break;
+    } else {
+        for (row, tau_row) in states.chunks_exact_mut(N).zip(torques.chunks_exact(M)) {
+            let tau: [f64; M] = core::array::from_fn(|j| tau_row[j]);
+            let mut x: [f64; N] = core::array::from_fn(|j| row[j]);
+            let mut interrupted = false;
+            for _ in 0..steps {
+                x = rk4_step(model.scalar, 0.0, &x, &tau, dt);
+                if stopped(1) {
+                    interrupted = true;
+                    break;
+                }
             }
-        }
-        row.copy_from_slice(&x);
-        if interrupted {
-            return None;
+            row.copy_from_slice(&x);
+            if interrupted {
+                return None;
+            }
         }
     }
     let bad = states.chunks_exact(N).enumerate().filter(|(_, row)| !row.iter().all(|v| v.is_finite()));
     Some(bad.map(|(i, _)| first_row + i).collect())
+}
+
+/// The kernel and the model's derivative compiled for the x86-64
+/// instruction sets beyond the baseline.
+///
+/// A function compiled for an instruction set (`#[target_feature]`) may
+/// only run where the CPU has it: the lanes models are made, and the kernels
+/// called, only for an [`Isa`], which exists only for a set the CPU has.
+/// The derivative gets a compiled function of its own: inlining the whole
+/// model into the kernel is up to the compiler, and a model left out of
+/// line would otherwise be compiled for the baseline.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod x86 {
+    use super::{rk4_rows, Chunk, Models};
+    use crate::lanes::Lanes;
+    use ballbot_core::Dynamics;
+
+    macro_rules! compiled_for {
+        ($isa:ident, $rows:ident, $feature:literal) => {
+            #[doc = concat!("A lanes model whose derivative runs in ", $feature, " instructions.")]
+            pub struct $isa<D>(D);
+
+            impl<D> $isa<D> {
+                #[doc = concat!("`model` for ", $feature, ".")]
+                ///
+                /// # Safety
+                ///
+                /// The CPU must have the instruction set.
+                pub unsafe fn new(model: D) -> Self {
+                    Self(model)
+                }
+            }
+
+            impl<D, const L: usize, const N: usize, const M: usize> Dynamics<Lanes<L>, N, M> for $isa<D>
+            where
+                D: Dynamics<Lanes<L>, N, M>,
+            {
+                #[inline(always)]
+                fn derivative(&self, t: Lanes<L>, x: &[Lanes<L>; N], u: &[Lanes<L>; M]) -> [Lanes<L>; N] {
+                    #[target_feature(enable = $feature)]
+                    unsafe fn derivative<D, const L: usize, const N: usize, const M: usize>(
+                        model: &D,
+                        t: Lanes<L>,
+                        x: &[Lanes<L>; N],
+                        u: &[Lanes<L>; M],
+                    ) -> [Lanes<L>; N]
+                    where
+                        D: Dynamics<Lanes<L>, N, M>,
+                    {
+                        model.derivative(t, x, u)
+                    }
+                    // SAFETY: `new`'s caller made sure the CPU has it.
+                    unsafe { derivative(&self.0, t, x, u) }
+                }
+            }
+
+            #[doc = concat!("[`rk4_rows`] in ", $feature, " instructions.")]
+            ///
+            /// # Safety
+            ///
+            /// The CPU must have the instruction set.
+            #[target_feature(enable = $feature)]
+            pub unsafe fn $rows<S, D, const N: usize, const M: usize, const L: usize>(
+                model: &Models<'_, S, $isa<D>>,
+                chunk: Chunk<'_>,
+                stopped: &mut dyn FnMut(usize) -> bool,
+            ) -> Option<Vec<usize>>
+            where
+                S: Dynamics<f64, N, M>,
+                D: Dynamics<Lanes<L>, N, M>,
+            {
+                rk4_rows(model, chunk, stopped)
+            }
+        };
+    }
+
+    compiled_for!(Avx2, avx2_rows, "avx2");
+    compiled_for!(Avx512f, avx512f_rows, "avx512f");
 }
 
 #[cfg(test)]
@@ -244,11 +385,14 @@ mod tests {
         }
     }
 
-    /// Every batch size and thread split gives the bits of stepping alone.
+    /// Every batch size and thread split gives the bits of stepping alone,
+    /// in every instruction set of this CPU.
     #[test]
     fn batch_equals_single_for_any_split() {
         let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
-        for rows in [1, 2, 7, 300, 1001, 3001] {
+        for (isa, rows) in
+            Isa::detected().into_iter().flat_map(|i| [1, 2, 7, 9, 300, 1001, 3001].map(|r| (i, r)))
+        {
             let x0: Vec<[f64; 10]> = (0..rows)
                 .map(|i| {
                     let mut s =
@@ -260,7 +404,8 @@ mod tests {
             let tau: Vec<[f64; 4]> = (0..rows).map(|i| [0.01 * (i % 5) as f64, -0.02, 0.0, 0.03]).collect();
             let mut flat: Vec<f64> = x0.iter().flatten().copied().collect();
             let flat_tau: Vec<f64> = tau.iter().flatten().copied().collect();
-            let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &flat_tau, 1e-3, 3, &mut Never).unwrap();
+            let end =
+                rk4_in_place::<_, 10, 4>(&model, &mut flat, &flat_tau, 1e-3, 3, isa, &mut Never).unwrap();
             assert_eq!(end, Stepped::All { non_finite: vec![] });
             for (i, (x, u)) in x0.iter().zip(&tau).enumerate() {
                 let mut single = *x;
@@ -270,7 +415,8 @@ mod tests {
                 let got = &flat[i * 10..(i + 1) * 10];
                 assert!(
                     got.iter().zip(&single).all(|(a, b)| a.to_bits() == b.to_bits()),
-                    "row {i} of {rows}"
+                    "row {i} of {rows} in {}",
+                    isa.name()
                 );
             }
         }
@@ -279,35 +425,42 @@ mod tests {
     #[test]
     fn empty_batch() {
         let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
-        let end = rk4_in_place::<_, 10, 4>(&model, &mut [], &[], 1e-3, 5, &mut Never).unwrap();
-        assert_eq!(end, Stepped::All { non_finite: vec![] });
+        for isa in Isa::detected() {
+            let end = rk4_in_place::<_, 10, 4>(&model, &mut [], &[], 1e-3, 5, isa, &mut Never).unwrap();
+            assert_eq!(end, Stepped::All { non_finite: vec![] });
+        }
     }
 
     #[test]
     fn non_finite_rows_are_reported_in_order() {
         let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
-        let rows = 6000;
-        let mut flat = vec![0.0; rows * 10];
-        for bad_row in [3, 2999, 5999] {
-            flat[bad_row * 10 + 7] = f64::NAN;
+        // 6001 rows: the last, non-finite, alone in its vector.
+        let rows = 6001;
+        for isa in Isa::detected() {
+            let mut flat = vec![0.0; rows * 10];
+            for bad_row in [3, 2999, 6000] {
+                flat[bad_row * 10 + 7] = f64::NAN;
+            }
+            let tau = vec![0.0; rows * 4];
+            let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, 1, isa, &mut Never).unwrap();
+            assert_eq!(end, Stepped::All { non_finite: vec![3, 2999, 6000] }, "{}", isa.name());
         }
-        let tau = vec![0.0; rows * 4];
-        let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, 1, &mut Never).unwrap();
-        assert_eq!(end, Stepped::All { non_finite: vec![3, 2999, 5999] });
     }
 
     /// A stopped batch leaves every row after a whole number of steps, on
-    /// one thread and split between threads.
+    /// one thread (11 rows: more than one vector of the widest lanes, and a
+    /// partial one) and split between threads.
     #[test]
     fn stopping_leaves_whole_steps() {
         let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
-        for rows in [3, 5000] {
+        for (isa, rows) in Isa::detected().into_iter().flat_map(|i| [11, 5000].map(|r| (i, r))) {
             let x0 = BallbotState::tilted(0.02, -0.01).to_array();
             let mut flat: Vec<f64> = (0..rows).flat_map(|_| x0).collect();
             let tau = vec![0.0; rows * 4];
-            let steps = 1000;
-            let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, steps, &mut After { work: 40 })
-                .unwrap();
+            let steps = 150;
+            let end =
+                rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, steps, isa, &mut After { work: 40 })
+                    .unwrap();
             assert_eq!(end, Stepped::Stopped);
             let mut after = vec![x0];
             for _ in 0..steps {
@@ -319,7 +472,7 @@ mod tests {
                 let k = k.expect("a row between two whole steps");
                 advanced += usize::from(k > 0);
             }
-            assert!(advanced > 0 && advanced < rows, "{advanced} of {rows} rows advanced");
+            assert!(advanced > 0 && advanced < rows, "{advanced} of {rows} rows advanced in {}", isa.name());
         }
     }
 }

@@ -180,10 +180,10 @@ impl PyCart {
 }
 
 impl Model<STATES, INPUTS> for Cart<f64> {
-    type Lanes = Cart<Lanes>;
+    type Lanes<const L: usize> = Cart<Lanes<L>>;
 
     /// Batch stepping runs the cart robot by robot.
-    fn lanes(&self) -> Option<Cart<Lanes>> {
+    fn lanes<const L: usize>(&self) -> Option<Cart<Lanes<L>>> {
         None
     }
 }

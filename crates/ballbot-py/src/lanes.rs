@@ -1,27 +1,26 @@
 //! [`Lanes`]: several robots' numbers carried through the core's generic
 //! code at once.
 //!
-//! The core is generic over its scalar ([`Real`]). `Lanes` is a scalar
-//! made of [`LANES`] `f64`s, and every operation on it is the `f64`
-//! operation applied lane by lane: IEEE `+ - * /` and square roots round
-//! each lane exactly as a lone `f64` would, and the elementary functions are
-//! the `f64` ones called once per lane. A model evaluated in `Lanes`
-//! therefore gives each lane the bits of its `f64` evaluation, while the
-//! compiler packs the arithmetic into SIMD instructions.
+//! The core is generic over its scalar ([`Real`]). `Lanes<L>` is a scalar
+//! made of `L` `f64`s, and every operation on it is the `f64` operation
+//! applied lane by lane: IEEE `+ - * /` and square roots round each lane
+//! exactly as a lone `f64` would, and the elementary functions are the
+//! `f64` ones called once per lane. No operation is fused (no FMA: Rust
+//! never lets LLVM contract `a * b + c`), in `Lanes` as in `f64`. A model
+//! evaluated in `Lanes` therefore gives each lane the bits of its `f64`
+//! evaluation, while the compiler packs the arithmetic into SIMD
+//! instructions of the width [`crate::simd`] compiles it for.
 
 use core::cmp::Ordering;
 use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
 use ballbot_core::Real;
 
-/// Robots per [`Lanes`] value.
-pub const LANES: usize = 4;
-
-/// [`LANES`] `f64`s computed side by side.
+/// `L` `f64`s computed side by side: `L` robots per evaluation.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Lanes(pub [f64; LANES]);
+pub struct Lanes<const L: usize>(pub [f64; L]);
 
-impl Lanes {
+impl<const L: usize> Lanes<L> {
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
         Self(self.0.map(f))
@@ -35,10 +34,10 @@ impl Lanes {
 
 /// An ordering only where every lane agrees (as for parameters, which are
 /// the same in every lane); `None` otherwise.
-impl PartialOrd for Lanes {
+impl<const L: usize> PartialOrd for Lanes<L> {
     fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
         let first = self.0[0].partial_cmp(&other.0[0]);
-        if (1..LANES).all(|i| self.0[i].partial_cmp(&other.0[i]) == first) {
+        if (1..L).all(|i| self.0[i].partial_cmp(&other.0[i]) == first) {
             first
         } else {
             None
@@ -48,7 +47,7 @@ impl PartialOrd for Lanes {
 
 macro_rules! lanewise {
     ($op:ident, $f:ident, $assign:ident, $assign_f:ident) => {
-        impl $op for Lanes {
+        impl<const L: usize> $op for Lanes<L> {
             type Output = Self;
             #[inline(always)]
             fn $f(self, other: Self) -> Self {
@@ -56,7 +55,7 @@ macro_rules! lanewise {
             }
         }
 
-        impl $assign for Lanes {
+        impl<const L: usize> $assign for Lanes<L> {
             #[inline(always)]
             fn $assign_f(&mut self, other: Self) {
                 *self = $op::$f(*self, other);
@@ -70,7 +69,7 @@ lanewise!(Sub, sub, SubAssign, sub_assign);
 lanewise!(Mul, mul, MulAssign, mul_assign);
 lanewise!(Div, div, DivAssign, div_assign);
 
-impl Neg for Lanes {
+impl<const L: usize> Neg for Lanes<L> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
@@ -78,10 +77,10 @@ impl Neg for Lanes {
     }
 }
 
-impl Real for Lanes {
+impl<const L: usize> Real for Lanes<L> {
     #[inline(always)]
     fn lit(x: f64) -> Self {
-        Self([x; LANES])
+        Self([x; L])
     }
     /// The first lane.
     fn to_f64(self) -> f64 {
@@ -140,14 +139,14 @@ impl Real for Lanes {
 mod tests {
     use super::*;
 
-    type Unary = (fn(Lanes) -> Lanes, fn(f64) -> f64);
-    type Binary = (fn(Lanes, Lanes) -> Lanes, fn(f64, f64) -> f64);
-
-    #[test]
-    fn every_operation_is_the_f64_one_per_lane() {
-        let a = Lanes([0.3, -1.7, 2.5e-300, 1e300]);
-        let b = Lanes([7.1, 0.2, -3.0, 1e-5]);
-        let unary: [Unary; 6] = [
+    /// Each operation on `Lanes<L>` is the f64 one per lane, for
+    /// lanes taken from a pool of awkward numbers.
+    fn every_operation_is_the_f64_one_per_lane_in<const L: usize>() {
+        const A: [f64; 8] = [0.3, -1.7, 2.5e-300, 1e300, -0.0, 5e-324, 3.0, -1e-8];
+        const B: [f64; 8] = [7.1, -2.0, -3.0, 1e-5, 2.0, -1e308, 0.5, f64::INFINITY];
+        let a = Lanes::<L>(core::array::from_fn(|i| A[i]));
+        let b = Lanes::<L>(core::array::from_fn(|i| B[i]));
+        let unary: [(fn(Lanes<L>) -> Lanes<L>, fn(f64) -> f64); 6] = [
             (Real::sin, <f64 as Real>::sin),
             (Real::cos, <f64 as Real>::cos),
             (Real::acos, <f64 as Real>::acos),
@@ -160,22 +159,42 @@ mod tests {
                 assert_eq!(x.to_bits(), y.to_bits());
             }
         }
-        let binary: [Binary; 5] = [
+        for v in [a, b] {
+            let (s, c) = v.sin_cos();
+            for i in 0..L {
+                assert_eq!(
+                    (s.0[i].to_bits(), c.0[i].to_bits()),
+                    (v.0[i].sin().to_bits(), v.0[i].cos().to_bits())
+                );
+            }
+        }
+        let binary: [(fn(Lanes<L>, Lanes<L>) -> Lanes<L>, fn(f64, f64) -> f64); 7] = [
             (Add::add, Add::add),
             (Sub::sub, Sub::sub),
             (Mul::mul, Mul::mul),
             (Div::div, Div::div),
             (Real::powf, <f64 as Real>::powf),
+            (Real::max, <f64 as Real>::max),
+            (Real::min, <f64 as Real>::min),
         ];
         for (lanes, scalar) in binary {
             let got = lanes(a, b);
-            for i in 0..LANES {
+            for i in 0..L {
                 assert_eq!(got.0[i].to_bits(), scalar(a.0[i], b.0[i]).to_bits());
             }
         }
-        assert_eq!(Lanes::lit(1.0).partial_cmp(&Lanes::lit(2.0)), Some(Ordering::Less));
+        assert_eq!(Lanes::<L>::lit(1.0).partial_cmp(&Lanes::lit(2.0)), Some(Ordering::Less));
         assert_eq!(a.partial_cmp(&b), None);
-        assert!(!Lanes([1.0, 2.0, f64::NAN, 0.0]).is_finite());
+        let mut one_nan = Lanes::<L>::lit(1.0);
+        one_nan.0[L - 1] = f64::NAN;
+        assert!(!one_nan.is_finite() && Lanes::<L>::lit(1.0).is_finite());
+    }
+
+    #[test]
+    fn every_operation_is_the_f64_one_per_lane() {
+        every_operation_is_the_f64_one_per_lane_in::<2>();
+        every_operation_is_the_f64_one_per_lane_in::<4>();
+        every_operation_is_the_f64_one_per_lane_in::<8>();
     }
 
     /// A clamp written against `Real` (as a model would add one) clamps each
@@ -189,7 +208,7 @@ mod tests {
         let x = Lanes([-5.0, 0.25, 7.0, -0.0]);
         let (lo, hi) = (Lanes([-1.0, -1.0, -1.0, 0.0]), Lanes([1.0, 2.0, 3.0, 1.0]));
         let got = clamp(x, lo, hi);
-        for i in 0..LANES {
+        for i in 0..4 {
             assert_eq!(got.0[i].to_bits(), clamp(x.0[i], lo.0[i], hi.0[i]).to_bits(), "lane {i}");
         }
         assert_eq!(got, Lanes([-1.0, 0.25, 3.0, -0.0]));
@@ -210,7 +229,7 @@ mod tests {
                     let degrees: [f64; W] =
                         core::array::from_fn(|i| 360.0 * i as f64 / W as f64 + irregular * (i % 2) as f64);
                     let model = Ballbot::new(BallbotParams::<f64>::default().with_wheel_azimuths_deg(degrees));
-                    model.unwrap().lanes().is_some()
+                    model.unwrap().lanes::<8>().is_some()
                 }, else false);
                 assert!(
                     lanes,

@@ -2,7 +2,8 @@
 //!
 //! The extension module `ballbot._ballbot` behind the Python package
 //! `ballbot`: the core's models, integrators and controllers on numpy
-//! arrays, batch stepping on every core without the GIL, and the errors
+//! arrays, batch stepping on every core without the GIL (in the widest
+//! vector instructions the CPU has, [`simd`]), and the errors
 //! that carry a failed run's outcome. The Python side (`python/ballbot`)
 //! re-exports it and adds the Gymnasium environments.
 //!
@@ -25,6 +26,7 @@ pub mod robots;
 pub mod scenario;
 pub mod signals;
 pub mod sim;
+pub mod simd;
 pub mod thesis;
 pub mod wrapped;
 
@@ -37,6 +39,8 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // code that a pending KeyboardInterrupt would break, and rust-numpy
     // panics when it cannot load it.
     numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
+    // BALLBOT_SIMD is read once, now: a set this CPU lacks fails the import.
+    simd::chosen_py()?;
     m.add_class::<ballbot::PyBallbot>()?;
     m.add_class::<thesis::PyThesisBallbot>()?;
     m.add_class::<cart::PyCart>()?;
@@ -51,5 +55,6 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robots, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robot, m)?)?;
+    m.add_function(wrap_pyfunction!(simd::simd, m)?)?;
     Ok(())
 }

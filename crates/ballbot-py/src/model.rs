@@ -134,6 +134,7 @@ pub fn step_batch<'py, S: Model<N, M>, const N: usize, const M: usize>(
     steps: i64,
     out: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let isa = crate::simd::chosen_py()?;
     let dt = positive("dt", dt)?;
     let steps = usize::try_from(steps)
         .ok()
@@ -183,7 +184,7 @@ pub fn step_batch<'py, S: Model<N, M>, const N: usize, const M: usize>(
     let tau = &*tau;
     let (end, signals) = py.detach(|| {
         let mut signals = Signals::new();
-        let end = batch::rk4_in_place::<S, N, M>(model, states, tau, dt, steps, &mut signals);
+        let end = batch::rk4_in_place::<S, N, M>(model, states, tau, dt, steps, isa, &mut signals);
         (end, signals)
     });
     drop(guard);

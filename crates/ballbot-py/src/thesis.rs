@@ -156,11 +156,11 @@ impl PyThesisBallbot {
 }
 
 impl Model<STATES, INPUTS> for ThesisBallbot<f64> {
-    type Lanes = ThesisBallbot<Lanes>;
+    type Lanes<const L: usize> = ThesisBallbot<Lanes<L>>;
 
     /// The thesis model solves with pivoting LU, whose pivot choice may
     /// differ between robots: batch stepping runs it robot by robot.
-    fn lanes(&self) -> Option<ThesisBallbot<Lanes>> {
+    fn lanes<const L: usize>(&self) -> Option<ThesisBallbot<Lanes<L>>> {
         None
     }
 }

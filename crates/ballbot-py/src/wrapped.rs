@@ -14,10 +14,10 @@ pub trait Model<const N: usize, const M: usize>:
     Dynamics<f64, N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
 {
     /// The same model in [`Lanes`] arithmetic, which batch stepping uses to
-    /// advance [`crate::lanes::LANES`] robots per evaluation.
-    type Lanes: Dynamics<Lanes, N, M> + Sync;
+    /// advance `L` robots per evaluation.
+    type Lanes<const L: usize>: Dynamics<Lanes<L>, N, M> + Sync;
 
-    /// The model with every parameter copied to all lanes; `None` makes
+    /// The model with every parameter copied to all `L` lanes; `None` makes
     /// batch stepping use the `f64` model alone.
-    fn lanes(&self) -> Option<Self::Lanes>;
+    fn lanes<const L: usize>(&self) -> Option<Self::Lanes<L>>;
 }

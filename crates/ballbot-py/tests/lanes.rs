@@ -1,9 +1,10 @@
-//! Batch stepping against stepping alone, bit for bit: the four-lane
-//! scalar (`Lanes`) that batch stepping evaluates the ballbot in gives each
-//! lane exactly the bits of the plain `f64` evaluation, for any four robots'
-//! states and torques, and `rk4_in_place` gives every row the bits of its
-//! own `rk4_step` loop whatever the number of rows; on the default four
-//! wheels and on three at random azimuths.
+//! Batch stepping against stepping alone, bit for bit: the lane scalar
+//! (`Lanes`) that batch stepping evaluates the ballbot in gives each lane
+//! exactly the bits of the plain `f64` evaluation, for any robots' states
+//! and torques in every width, and `rk4_in_place` gives every row the bits
+//! of its own `rk4_step` loop whatever the number of rows, in every
+//! instruction set this CPU has; on the default four wheels and on three at
+//! random azimuths.
 //!
 //! Bits are compared exactly, except that any NaN equals any NaN: the
 //! compiler may swap the operands of a commutative operation differently
@@ -14,7 +15,8 @@
 mod proptest_config;
 
 use _ballbot::batch::{rk4_in_place, Never, Stepped};
-use _ballbot::lanes::{Lanes, LANES};
+use _ballbot::lanes::Lanes;
+use _ballbot::simd::Isa;
 use _ballbot::wrapped::Model;
 use ballbot_core::integrate::rk4_step;
 use ballbot_core::models::ballbot::{INPUTS, STATES};
@@ -53,13 +55,24 @@ fn three_wheeler() -> impl Strategy<Value = Ballbot<f64, 3>> {
         })
 }
 
-/// Four robots' states and torques for `W` wheels.
+/// The widest lanes: 8 robots per evaluation.
+const LANES: usize = 8;
+
+/// [`LANES`] robots' states and torques for `W` wheels (drawn as one
+/// vector: nested array strategies of this size overflow a test thread's
+/// stack in a debug build).
 fn lanes_input<const W: usize>() -> impl Strategy<Value = ([[f64; STATES]; LANES], [[f64; W]; LANES])> {
-    use proptest::array::uniform;
-    (uniform(uniform(entry())), uniform(uniform(entry())))
+    proptest::collection::vec(entry(), LANES * (STATES + W)).prop_map(|v| {
+        let (x, tau) = v.split_at(LANES * STATES);
+        (
+            core::array::from_fn(|k| core::array::from_fn(|j| x[k * STATES + j])),
+            core::array::from_fn(|k| core::array::from_fn(|j| tau[k * W + j])),
+        )
+    })
 }
 
-/// Rows of states and torques for `W` wheels: whole groups of lanes and a rest.
+/// Rows of states and torques for `W` wheels: whole vectors of every width
+/// and a rest.
 fn batch_rows<const W: usize>() -> impl Strategy<Value = Vec<([f64; STATES], [f64; W])>> {
     proptest::collection::vec(
         (proptest::array::uniform(entry()), proptest::array::uniform(entry())),
@@ -72,12 +85,12 @@ fn same(a: f64, b: f64) -> bool {
 }
 
 /// Lane `k` of each entry of `v`.
-fn lane<const N: usize>(v: &[Lanes; N], k: usize) -> [f64; N] {
+fn lane<const N: usize>(v: &[Lanes<LANES>; N], k: usize) -> [f64; N] {
     core::array::from_fn(|j| v[j].0[k])
 }
 
 /// Entry `j` of every lane's array as one `Lanes` value.
-fn pack<const N: usize>(rows: &[[f64; N]; LANES]) -> [Lanes; N] {
+fn pack<const N: usize>(rows: &[[f64; N]; LANES]) -> [Lanes<LANES>; N] {
     core::array::from_fn(|j| Lanes(core::array::from_fn(|k| rows[k][j])))
 }
 
@@ -90,7 +103,7 @@ fn each_lane_is_f64<const W: usize>(
     dt: f64,
     steps: usize,
 ) -> Result<(), TestCaseError> {
-    let lanes = model.lanes().expect("the ballbot has a lanes form");
+    let lanes = model.lanes::<LANES>().expect("the ballbot has a lanes form");
     let (xl, tl) = (pack(x), pack(tau));
     let x_dot = lanes.derivative(Lanes::lit(0.0), &xl, &tl);
     let mut stepped = xl;
@@ -117,36 +130,48 @@ fn each_lane_is_f64<const W: usize>(
     Ok(())
 }
 
-/// `rk4_in_place` gives every row the bits of its own `rk4_step` loop and
-/// reports the rows that end non-finite.
+/// `rk4_in_place`, in every instruction set this CPU has, gives every row
+/// the bits of its own `rk4_step` loop and reports the rows that end
+/// non-finite.
 fn batch_rows_are_single<const W: usize>(
     model: &Ballbot<f64, W>,
     rows: &[([f64; STATES], [f64; W])],
     dt: f64,
     steps: usize,
 ) -> Result<(), TestCaseError> {
-    let mut states: Vec<f64> = rows.iter().flat_map(|(x, _)| *x).collect();
     let torques: Vec<f64> = rows.iter().flat_map(|(_, t)| *t).collect();
-    let stepped = rk4_in_place::<_, STATES, W>(model, &mut states, &torques, dt, steps, &mut Never).unwrap();
     let mut want_bad = Vec::new();
-    for (i, (x, tau)) in rows.iter().enumerate() {
-        let mut alone = *x;
-        for _ in 0..steps {
-            alone = rk4_step(model, 0.0, &alone, tau, dt);
-        }
-        let got = &states[i * STATES..(i + 1) * STATES];
-        prop_assert!(
-            got.iter().zip(&alone).all(|(a, b)| same(*a, *b)),
-            "row {}: {:?} vs {:?}",
-            i,
-            got,
+    let alone: Vec<[f64; STATES]> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, (x, tau))| {
+            let mut alone = *x;
+            for _ in 0..steps {
+                alone = rk4_step(model, 0.0, &alone, tau, dt);
+            }
+            if !alone.iter().all(|v| v.is_finite()) {
+                want_bad.push(i);
+            }
             alone
-        );
-        if !alone.iter().all(|v| v.is_finite()) {
-            want_bad.push(i);
+        })
+        .collect();
+    for isa in Isa::detected() {
+        let mut states: Vec<f64> = rows.iter().flat_map(|(x, _)| *x).collect();
+        let stepped =
+            rk4_in_place::<_, STATES, W>(model, &mut states, &torques, dt, steps, isa, &mut Never).unwrap();
+        for (i, want) in alone.iter().enumerate() {
+            let got = &states[i * STATES..(i + 1) * STATES];
+            prop_assert!(
+                got.iter().zip(want).all(|(a, b)| same(*a, *b)),
+                "row {} in {}: {:?} vs {:?}",
+                i,
+                isa.name(),
+                got,
+                want
+            );
         }
+        prop_assert_eq!(stepped, Stepped::All { non_finite: want_bad.clone() }, "{}", isa.name());
     }
-    prop_assert_eq!(stepped, Stepped::All { non_finite: want_bad });
     Ok(())
 }
 
