@@ -3,6 +3,8 @@
 1. Batch stepping: 4096 robots x 1000 RK4 steps of 1 ms, as one call
    (``steps=1000``) and as 1000 calls with new torques each step (how an RL
    loop uses it); and one robot stepped alone for the single-core rate.
+   Then the one-call batch in every vector instruction set the CPU has
+   (``BALLBOT_SIMD``), with its rate and ns per robot-derivative per core.
 2. The same 10 s closed-loop trajectory (LQR at 100 Hz, zero-order hold,
    adaptive RK45 at rtol 1e-6, atol 1e-9) through ``Ballbot.simulate`` and
    through ``scipy.integrate.solve_ivp`` on a NumPy right-hand side
@@ -17,7 +19,9 @@ crates).
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -74,7 +78,9 @@ def bench_batch(robots: int, steps: int, repeats: int) -> None:
     alone_steps = 200_000
     alone = best_of(repeats, lambda: robot.step_batch(single, tau[:1], 1e-9, steps=alone_steps))
     work = robots * steps
-    print(f"batch: {robots} robots x {steps} RK4 steps on {os.cpu_count()} cores")
+    simd = ballbot.simd()
+    print(f"batch: {robots} robots x {steps} RK4 steps on {os.cpu_count()} cores, "
+          f"{simd['isa']} ({simd['lanes']} lanes)")
     print(f"  one call (steps={steps}):   {one:7.3f} s  {work / one / 1e6:6.2f} M robot-steps/s")
     print(f"  {steps} calls (steps=1):   {calls:7.3f} s  {work / calls / 1e6:6.2f} M robot-steps/s")
     print(f"  one robot, one core:       {alone_steps / alone / 1e6:6.2f} M robot-steps/s "
@@ -82,6 +88,49 @@ def bench_batch(robots: int, steps: int, repeats: int) -> None:
     print(f"  processor time of the one-call batch: {core_seconds:.3f} core-s, "
           f"{work / core_seconds / 1e6:.2f} M robot-steps per core-second "
           f"(x{os.cpu_count()} cores = {os.cpu_count() * work / core_seconds / 1e6:.2f} M/s when they are free)")
+
+
+def batch_rate(robots: int, steps: int, repeats: int) -> dict[str, float | int | str]:
+    """One-call batch stepping (``robots`` x ``steps`` RK4 steps) in this
+    process's instruction set: the rate in wall time and per core-second."""
+    robot = ballbot.Ballbot()
+    rng = np.random.default_rng(0)
+    start = np.zeros((robots, 10))
+    start[:, 2:4] = rng.uniform(-1e-4, 1e-4, (robots, 2))
+    tau = np.zeros((robots, 4))
+    x = start.copy()
+
+    def one_call() -> None:
+        x[:] = start
+        robot.step_batch(x, tau, DT, steps=steps, out=x)
+
+    wall = best_of(repeats, one_call)
+    core_seconds = min(cpu_time(one_call) for _ in range(repeats))
+    work = robots * steps
+    return {
+        **ballbot.simd(),
+        "steps_per_s": work / wall,
+        "steps_per_core_s": work / core_seconds,
+        # Four derivatives per RK4 step.
+        "ns_per_derivative_per_core": core_seconds / (4 * work) * 1e9,
+    }
+
+
+def bench_batch_widths(robots: int, steps: int, repeats: int) -> None:
+    """:func:`batch_rate` in every instruction set this CPU has, each forced
+    by ``BALLBOT_SIMD`` in a fresh interpreter (the variable is read at import)."""
+    print(f"batch per vector width: {robots} robots x {steps} RK4 steps, one call, {os.cpu_count()} cores")
+    print("  isa      lanes  M robot-steps/s  M robot-steps/core-s  ns/robot-derivative/core")
+    for isa in ballbot.simd()["detected"]:
+        command = [sys.executable, __file__, "--rate-json", f"--robots={robots}", f"--steps={steps}",
+                   f"--repeats={repeats}"]
+        done = subprocess.run(command, env={**os.environ, "BALLBOT_SIMD": isa}, capture_output=True, text=True)
+        if done.returncode != 0:
+            print(f"  {isa}: failed: {done.stderr.strip()}")
+            continue
+        r = json.loads(done.stdout)
+        print(f"  {r['isa']:<8} {r['lanes']:>5}  {r['steps_per_s'] / 1e6:15.2f}  {r['steps_per_core_s'] / 1e6:20.2f}"
+              f"  {r['ns_per_derivative_per_core']:24.1f}")
 
 
 def sympy_rhs():
@@ -156,8 +205,17 @@ def main() -> None:
     parser.add_argument("--robots", type=int, default=4096)
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--rate-json", action="store_true",
+                        help="print batch_rate() in this process's instruction set as JSON, and nothing else")
+    parser.add_argument("--batch-only", action="store_true", help="only the batch benchmarks")
     args = parser.parse_args()
+    if args.rate_json:
+        print(json.dumps(batch_rate(args.robots, args.steps, args.repeats)))
+        return
     bench_batch(args.robots, args.steps, args.repeats)
+    bench_batch_widths(args.robots, args.steps, args.repeats)
+    if args.batch_only:
+        return
     bench_closed_loop(args.repeats)
 
 

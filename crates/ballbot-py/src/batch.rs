@@ -292,9 +292,11 @@ where
 /// A function compiled for an instruction set (`#[target_feature]`) may
 /// only run where the CPU has it: the lanes models are made, and the kernels
 /// called, only for an [`Isa`], which exists only for a set the CPU has.
-/// The derivative gets a compiled function of its own: inlining the whole
-/// model into the kernel is up to the compiler, and a model left out of
-/// line would otherwise be compiled for the baseline.
+/// The derivative gets a function of its own compiled for the set, which
+/// calls the model once, so that the compiler inlines the whole model there
+/// (a function left out of line is compiled for the baseline). The general
+/// path of an irregular wheel set, which the core keeps out of line, runs
+/// in baseline instructions.
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod x86 {
@@ -324,6 +326,11 @@ mod x86 {
             {
                 #[inline(always)]
                 fn derivative(&self, t: Lanes<L>, x: &[Lanes<L>; N], u: &[Lanes<L>; M]) -> [Lanes<L>; N] {
+                    // Out of line, so that the model (its one call) is
+                    // inlined here, in these instructions; inlined into the
+                    // kernel, it would leave the model four calls, each to
+                    // a copy compiled for the baseline.
+                    #[inline(never)]
                     #[target_feature(enable = $feature)]
                     unsafe fn derivative<D, const L: usize, const N: usize, const M: usize>(
                         model: &D,

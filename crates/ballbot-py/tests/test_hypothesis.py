@@ -316,7 +316,9 @@ finite_states = {
 def test_batch_equals_single_bitwise(name: str, data: st.DataObject, steps: int) -> None:
     model = MODELS[name]
     n, m = model.STATE_SIZE, model.INPUT_SIZE
-    rows = data.draw(st.integers(1, 11))  # whole groups of lanes and the rest
+    # Whole vectors of the batch path's lanes and a rest (test_simd.py runs
+    # this test in every instruction set).
+    rows = data.draw(st.integers(1, 2 * ballbot.simd()["lanes"] + 3))
     unit = st.floats(-1.0, 1.0, allow_subnormal=True)
     x = data.draw(hnp.arrays(np.float64, (rows, n), elements=unit)) * finite_states[n]
     tau = data.draw(hnp.arrays(np.float64, (rows, m), elements=unit))

@@ -16,7 +16,9 @@ builds one, whose ``INPUT_SIZE`` and array shapes follow its wheel count.
 ``ThesisBallbot`` is the thesis's own model and ``Cart`` the two-wheeled
 cart; ``run_scenario(path, log=...)`` runs a scenario file exactly as the
 ``ballbot run`` command does. ``ballbot.envs`` registers the Gymnasium
-environment ``ballbot/Balance-v0``.
+environment ``ballbot/Balance-v0``. ``step_batch`` runs in the widest
+vector instructions the CPU has (``simd()`` says which; the environment
+variable ``BALLBOT_SIMD``, read at import, forces a narrower one).
 
 Errors: bad arguments raise ``ValueError`` (wrong shape or value, naming
 the argument; also an array another thread's call is writing) or
@@ -43,6 +45,7 @@ from ballbot._ballbot import (
     robot,
     robots,
     run_scenario,
+    simd,
 )
 
 try:
@@ -65,4 +68,5 @@ __all__ = [
     "robot",
     "robots",
     "run_scenario",
+    "simd",
 ]

@@ -32,6 +32,15 @@ class _RobotDescription(TypedDict):
     source: str
     unstable_eigenvalue: float
 
+_Isa = Literal["sse2", "avx2", "avx512f", "neon", "portable"]
+
+class _Simd(TypedDict):
+    """The vector instruction set of batch stepping: see ``simd()``."""
+
+    lanes: int
+    isa: _Isa
+    detected: list[_Isa]
+
 __all__ = [
     "Ballbot",
     "BallbotPid",
@@ -47,6 +56,7 @@ __all__ = [
     "robot",
     "robots",
     "run_scenario",
+    "simd",
 ]
 
 class IntegrationError(RuntimeError):
@@ -226,6 +236,7 @@ class Cart(_Model):
 def run_scenario(path: _Path, *, log: _Path | None = None) -> dict[str, Any]: ...
 def robots() -> list[_RobotDescription]: ...
 def robot(name_or_path: _Path) -> _RobotDescription: ...
+def simd() -> _Simd: ...
 def lqr(
     A: npt.ArrayLike,
     B: npt.ArrayLike,
