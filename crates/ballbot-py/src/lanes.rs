@@ -139,6 +139,9 @@ impl<const L: usize> Real for Lanes<L> {
 mod tests {
     use super::*;
 
+    type Unary<const L: usize> = (fn(Lanes<L>) -> Lanes<L>, fn(f64) -> f64);
+    type Binary<const L: usize> = (fn(Lanes<L>, Lanes<L>) -> Lanes<L>, fn(f64, f64) -> f64);
+
     /// Each operation on `Lanes<L>` is the f64 one per lane, for
     /// lanes taken from a pool of awkward numbers.
     fn every_operation_is_the_f64_one_per_lane_in<const L: usize>() {
@@ -146,7 +149,7 @@ mod tests {
         const B: [f64; 8] = [7.1, -2.0, -3.0, 1e-5, 2.0, -1e308, 0.5, f64::INFINITY];
         let a = Lanes::<L>(core::array::from_fn(|i| A[i]));
         let b = Lanes::<L>(core::array::from_fn(|i| B[i]));
-        let unary: [(fn(Lanes<L>) -> Lanes<L>, fn(f64) -> f64); 6] = [
+        let unary: [Unary<L>; 6] = [
             (Real::sin, <f64 as Real>::sin),
             (Real::cos, <f64 as Real>::cos),
             (Real::acos, <f64 as Real>::acos),
@@ -168,7 +171,7 @@ mod tests {
                 );
             }
         }
-        let binary: [(fn(Lanes<L>, Lanes<L>) -> Lanes<L>, fn(f64, f64) -> f64); 7] = [
+        let binary: [Binary<L>; 7] = [
             (Add::add, Add::add),
             (Sub::sub, Sub::sub),
             (Mul::mul, Mul::mul),
