@@ -293,10 +293,12 @@ where
 /// only run where the CPU has it: the lanes models are made, and the kernels
 /// called, only for an [`Isa`], which exists only for a set the CPU has.
 /// The derivative gets a function of its own compiled for the set, which
-/// calls the model once, so that the compiler inlines the whole model there
-/// (a function left out of line is compiled for the baseline). The general
-/// path of an irregular wheel set, which the core keeps out of line, runs
-/// in baseline instructions.
+/// calls the model once: a model the compiler inlines there runs in the
+/// set's instructions, one it leaves out of line in the baseline's (still
+/// `L` lanes wide). Today LLVM inlines the small models but not the
+/// ballbot's derivative (its inlining cost is too high with the core's
+/// `#[inline]` hints), so the ballbot's derivative runs in SSE2 at every
+/// width and only the kernel around it (the RK4 stages) in the wider set.
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod x86 {
@@ -326,10 +328,10 @@ mod x86 {
             {
                 #[inline(always)]
                 fn derivative(&self, t: Lanes<L>, x: &[Lanes<L>; N], u: &[Lanes<L>; M]) -> [Lanes<L>; N] {
-                    // Out of line, so that the model (its one call) is
-                    // inlined here, in these instructions; inlined into the
-                    // kernel, it would leave the model four calls, each to
-                    // a copy compiled for the baseline.
+                    // Out of line, so that the model has one call, here,
+                    // where the compiler may inline it into these
+                    // instructions; inlined into the kernel, it would leave
+                    // the model four calls.
                     #[inline(never)]
                     #[target_feature(enable = $feature)]
                     unsafe fn derivative<D, const L: usize, const N: usize, const M: usize>(
