@@ -223,10 +223,11 @@ pub(crate) struct Models<'a, S, D> {
 }
 
 /// Steps the rows of one chunk, `L` at a time if the model has a lanes form
-/// (the last vector filled up with copies of the chunk's last row, whose
-/// results are dropped), calling `stopped` with the robot-steps done after
-/// each step; returns the indices (offset by `first_row`) of the rows that
-/// ended non-finite, or `None` if `stopped` said to stop.
+/// (a last vector at least half full filled up with copies of the chunk's
+/// last row, whose results are dropped; a smaller rest one row at a time),
+/// calling `stopped` with the robot-steps done after each step; returns the
+/// indices (offset by `first_row`) of the rows that ended non-finite, or
+/// `None` if `stopped` said to stop.
 #[inline(always)]
 fn rk4_rows<S, D, const N: usize, const M: usize, const L: usize>(
     model: &Models<'_, S, D>,
@@ -238,8 +239,18 @@ where
     D: Dynamics<Lanes<L>, N, M>,
 {
     let Chunk { states, torques, dt, steps, first_row } = chunk;
+    let all = states.len() / N;
+    let in_vectors = match model.lanes {
+        None => 0,
+        // A rest of under half a vector steps alone: a vector costs about
+        // as much as L / 2 robots stepped one at a time.
+        Some(_) if 2 * (all % L) < L => all - all % L,
+        Some(_) => all,
+    };
+    let (vector_states, single_states) = states.split_at_mut(in_vectors * N);
+    let (vector_torques, single_torques) = torques.split_at(in_vectors * M);
     if let Some(lanes) = &model.lanes {
-        for (x_rows, tau_rows) in states.chunks_mut(N * L).zip(torques.chunks(M * L)) {
+        for (x_rows, tau_rows) in vector_states.chunks_mut(N * L).zip(vector_torques.chunks(M * L)) {
             let rows = x_rows.len() / N;
             let lane = |values: &[f64], width: usize, j: usize| {
                 Lanes(core::array::from_fn(|k| values[k.min(rows - 1) * width + j]))
@@ -264,22 +275,21 @@ where
                 return None;
             }
         }
-    } else {
-        for (row, tau_row) in states.chunks_exact_mut(N).zip(torques.chunks_exact(M)) {
-            let tau: [f64; M] = core::array::from_fn(|j| tau_row[j]);
-            let mut x: [f64; N] = core::array::from_fn(|j| row[j]);
-            let mut interrupted = false;
-            for _ in 0..steps {
-                x = rk4_step(model.scalar, 0.0, &x, &tau, dt);
-                if stopped(1) {
-                    interrupted = true;
-                    break;
-                }
+    }
+    for (row, tau_row) in single_states.chunks_exact_mut(N).zip(single_torques.chunks_exact(M)) {
+        let tau: [f64; M] = core::array::from_fn(|j| tau_row[j]);
+        let mut x: [f64; N] = core::array::from_fn(|j| row[j]);
+        let mut interrupted = false;
+        for _ in 0..steps {
+            x = rk4_step(model.scalar, 0.0, &x, &tau, dt);
+            if stopped(1) {
+                interrupted = true;
+                break;
             }
-            row.copy_from_slice(&x);
-            if interrupted {
-                return None;
-            }
+        }
+        row.copy_from_slice(&x);
+        if interrupted {
+            return None;
         }
     }
     let bad = states.chunks_exact(N).enumerate().filter(|(_, row)| !row.iter().all(|v| v.is_finite()));
