@@ -14,7 +14,7 @@
 use core::cmp::Ordering;
 use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
-use ballbot_core::Real;
+use ballbot_core::{trig, Real};
 
 /// `L` `f64`s computed side by side: `L` robots per evaluation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,8 +95,13 @@ impl<const L: usize> Real for Lanes<L> {
         self.map(<f64 as Real>::cos)
     }
     #[inline(always)]
+    /// The core's branch-free kernel on every lane at once (it vectorises),
+    /// whose bits are those of `<f64 as Real>::sin_cos` within its limit;
+    /// the lone `f64` function lane by lane if any lane is beyond it.
     fn sin_cos(self) -> (Self, Self) {
-        let pairs = self.0.map(<f64 as Real>::sin_cos);
+        let within = self.0.iter().fold(true, |ok, x| ok & (x.abs() <= trig::KERNEL_LIMIT));
+        let pairs =
+            if within { self.0.map(trig::sin_cos_kernel) } else { self.0.map(<f64 as Real>::sin_cos) };
         (Self(pairs.map(|p| p.0)), Self(pairs.map(|p| p.1)))
     }
     #[inline(always)]
@@ -162,7 +167,11 @@ mod tests {
                 assert_eq!(x.to_bits(), y.to_bits());
             }
         }
-        for v in [a, b] {
+        // Every lane within the core's sine kernel's limit (the vector
+        // path), including angles that need its reduction.
+        const C: [f64; 8] = [1e5, -4.2066, 1.6e6, 0.785, -2.356, 100.0, 7.0, -1e6];
+        let within = Lanes::<L>(core::array::from_fn(|i| C[i]));
+        for v in [a, b, within] {
             let (s, c) = v.sin_cos();
             for i in 0..L {
                 assert_eq!(
