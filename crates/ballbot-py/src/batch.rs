@@ -305,10 +305,9 @@ where
 /// The derivative gets a function of its own compiled for the set, which
 /// calls the model once: a model the compiler inlines there runs in the
 /// set's instructions, one it leaves out of line in the baseline's (still
-/// `L` lanes wide). Today LLVM inlines the small models but not the
-/// ballbot's derivative (its inlining cost is too high with the core's
-/// `#[inline]` hints), so the ballbot's derivative runs in SSE2 at every
-/// width and only the kernel around it (the RK4 stages) in the wider set.
+/// `L` lanes wide). The core's feature `always-inline` makes the ballbot's
+/// derivative inline for this; its general (irregular wheel set) dynamics stay out of
+/// line and run in the baseline's instructions.
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod x86 {

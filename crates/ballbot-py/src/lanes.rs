@@ -20,12 +20,28 @@ use ballbot_core::{trig, Real};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes<const L: usize>(pub [f64; L]);
 
-impl<const L: usize> Lanes<L> {
-    #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        Self(self.0.map(f))
-    }
+/// `$f` (an `f64` function's path) on every lane of `$v`. A macro, not a
+/// method taking the function: a function item passed as a value is called
+/// through its out-of-line `Fn::call`, compiled for the baseline instruction
+/// set, which a kernel compiled for a wider set would leave on every call.
+macro_rules! per_lane {
+    ($v:expr, $($f:tt)+) => {
+        Lanes(core::array::from_fn(|i| $($f)+($v.0[i])))
+    };
+}
 
+/// As [`per_lane`], for a function of two results.
+macro_rules! per_lane_pair {
+    ($v:expr, $($f:tt)+) => {{
+        let (mut a, mut b) = ([0.0; L], [0.0; L]);
+        for i in 0..L {
+            (a[i], b[i]) = $($f)+($v.0[i]);
+        }
+        (Lanes(a), Lanes(b))
+    }};
+}
+
+impl<const L: usize> Lanes<L> {
     #[inline(always)]
     fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
         Self(core::array::from_fn(|i| f(self.0[i], other.0[i])))
@@ -73,7 +89,7 @@ impl<const L: usize> Neg for Lanes<L> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        self.map(Neg::neg)
+        per_lane!(self, Neg::neg)
     }
 }
 
@@ -88,11 +104,11 @@ impl<const L: usize> Real for Lanes<L> {
     }
     #[inline(always)]
     fn sin(self) -> Self {
-        self.map(<f64 as Real>::sin)
+        per_lane!(self, <f64 as Real>::sin)
     }
     #[inline(always)]
     fn cos(self) -> Self {
-        self.map(<f64 as Real>::cos)
+        per_lane!(self, <f64 as Real>::cos)
     }
     #[inline(always)]
     /// The core's branch-free kernel on every lane at once (it vectorises),
@@ -100,21 +116,29 @@ impl<const L: usize> Real for Lanes<L> {
     /// the lone `f64` function lane by lane if any lane is beyond it.
     fn sin_cos(self) -> (Self, Self) {
         let within = self.0.iter().fold(true, |ok, x| ok & (x.abs() <= trig::KERNEL_LIMIT));
-        let pairs =
-            if within { self.0.map(trig::sin_cos_kernel) } else { self.0.map(<f64 as Real>::sin_cos) };
-        (Self(pairs.map(|p| p.0)), Self(pairs.map(|p| p.1)))
+        if within {
+            per_lane_pair!(self, trig::sin_cos_kernel)
+        } else {
+            per_lane_pair!(self, <f64 as Real>::sin_cos)
+        }
     }
     #[inline(always)]
     fn acos(self) -> Self {
-        self.map(<f64 as Real>::acos)
+        per_lane!(self, <f64 as Real>::acos)
     }
+    /// `f64::sqrt` (the compiler's square root, `vsqrtpd` in AVX code), not
+    /// the core's `libm::sqrt`, whose x86 form is inline assembly of the
+    /// legacy-SSE `sqrtsd`: inside AVX code that instruction stalls on the
+    /// transition between the two encodings, costing the AVX kernels more
+    /// than their width gains. Both are IEEE square roots, correctly
+    /// rounded, so the bits are the same.
     #[inline(always)]
     fn sqrt(self) -> Self {
-        self.map(<f64 as Real>::sqrt)
+        per_lane!(self, f64::sqrt)
     }
     #[inline(always)]
     fn abs(self) -> Self {
-        self.map(<f64 as Real>::abs)
+        per_lane!(self, <f64 as Real>::abs)
     }
     #[inline(always)]
     fn powf(self, e: Self) -> Self {

@@ -499,7 +499,12 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
     /// Generalised accelerations `q_ddot = M^-1 F`: `M`, `F` and a flat
     /// `L D L^T` solve generated as one body (`docs/ballbot-wheels.md`, "The
     /// mass-matrix solve"); non-finite if `M` is not positive definite.
-    #[inline]
+    // Always inlined with the feature `always-inline`, as is `derivative`: a
+    // caller compiled for a wider instruction set (the Python batch's AVX
+    // kernels) runs the model in that set only if the model is inlined into
+    // it. Without it (the firmware) the four RK4 stages share one copy.
+    #[cfg_attr(feature = "always-inline", inline(always))]
+    #[cfg_attr(not(feature = "always-inline"), inline)]
     pub fn accelerations(&self, q: &[T; DOF], q_dot: &[T; DOF], tau: &[T; W]) -> [T; DOF] {
         let w = self.torque_axis(tau);
         by_layout!(self, gen::accelerations_balanced, gen::accelerations, (&self.cache, q, q_dot, &w))
@@ -731,7 +736,8 @@ impl<T: Real, const W: usize> BodyTilt<T, STATES> for Pushed<'_, T, W> {
 impl<T: Real, const W: usize> Dynamics<T, STATES, W> for Ballbot<T, W> {
     /// `(q_dot, q_ddot)`; non-finite if the mass matrix stops being positive
     /// definite (it cannot for valid parameters) or the state is not finite.
-    #[inline]
+    #[cfg_attr(feature = "always-inline", inline(always))]
+    #[cfg_attr(not(feature = "always-inline"), inline)]
     fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; W]) -> [T; STATES] {
         let (q, q_dot) = split_state(x);
         let q_ddot = self.accelerations(&q, &q_dot, tau);
