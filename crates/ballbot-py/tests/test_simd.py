@@ -106,11 +106,17 @@ def test_batch_tests_pass_in_every_set(isa: str) -> None:
     assert done.returncode == 0, done.stdout + done.stderr
 
 
-@pytest.mark.skipif("avx512f" not in DETECTED, reason="the alias names AVX-512F")
 def test_avx512_names_avx512f() -> None:
-    done = python("avx512", "-c", "import ballbot; print(ballbot.simd()['isa'])")
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "avx512f"
+    """``avx512`` is another name for ``avx512f``: the same set where the CPU
+    has it, and the same failed import where it does not."""
+    show = ("-c", "import ballbot; print(ballbot.simd()['isa'])")
+    alias, full = python("avx512", *show), python("avx512f", *show)
+    if "avx512f" in DETECTED:
+        assert (alias.returncode, alias.stdout.strip()) == (0, "avx512f"), alias.stderr
+    else:
+        assert alias.returncode == full.returncode == 1, (alias.stderr, full.stderr)
+        last = [done.stderr.strip().splitlines()[-1] for done in (alias, full)]
+        assert last[0].replace("BALLBOT_SIMD=avx512:", "BALLBOT_SIMD=avx512f:") == last[1]
 
 
 def import_error(simd: str | bytes) -> str:
