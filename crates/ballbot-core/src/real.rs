@@ -2,8 +2,9 @@
 //!
 //! [`Real`] is implemented for `f32` (the Cortex-M4F build) and `f64` (the
 //! host). Every elementary function is portable Rust (`libm`, the `f64`
-//! sine and cosine of [`trig`], or the `f32` ones below), so results do not depend on the platform's C
-//! library and stay bit-identical between runs and between machines.
+//! sine and cosine of [`trig`], or the `f32` ones below), so results do not
+//! depend on the platform's C library and stay bit-identical between runs
+//! and between machines.
 //! Tests implement the trait for dual numbers to differentiate the generated
 //! code exactly.
 

@@ -110,10 +110,10 @@ impl<const L: usize> Real for Lanes<L> {
     fn cos(self) -> Self {
         per_lane!(self, <f64 as Real>::cos)
     }
-    #[inline(always)]
     /// The core's branch-free kernel on every lane at once (it vectorises),
     /// whose bits are those of `<f64 as Real>::sin_cos` within its limit;
     /// the lone `f64` function lane by lane if any lane is beyond it.
+    #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
         let within = self.0.iter().fold(true, |ok, x| ok & (x.abs() <= trig::KERNEL_LIMIT));
         if within {
@@ -244,7 +244,7 @@ mod tests {
         let x = Lanes([-5.0, 0.25, 7.0, -0.0]);
         let (lo, hi) = (Lanes([-1.0, -1.0, -1.0, 0.0]), Lanes([1.0, 2.0, 3.0, 1.0]));
         let got = clamp(x, lo, hi);
-        for i in 0..4 {
+        for i in 0..got.0.len() {
             assert_eq!(got.0[i].to_bits(), clamp(x.0[i], lo.0[i], hi.0[i]).to_bits(), "lane {i}");
         }
         assert_eq!(got, Lanes([-1.0, 0.25, 3.0, -0.0]));
