@@ -145,8 +145,13 @@ pub struct Dopri5<T, const N: usize, const M: usize> {
     opts: Dopri5Options<T>,
     t: T,
     x: [T; N],
-    /// Next step size to try (s); 0 until chosen.
+    /// Next step size to try (s) before `growth`; 0 until chosen.
     h: T,
+    /// Error norm of the last accepted step and whether a rejection came
+    /// before it: the controller's factor on `h`, applied when the next step
+    /// starts, so that a stepper never stepped again (the closed loop's, at
+    /// the end of every sample) does not pay for its `powf`.
+    growth: Option<(T, bool)>,
     t_old: T,
     x_old: [T; N],
     /// Stages 1, 3, 4, 5, 6, 7 of the last accepted step; `k[5] = f(t, x, u)`.
@@ -177,6 +182,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
             t: t0,
             x: *x0,
             h: opts.h0,
+            growth: None,
             t_old: t0,
             x_old: *x0,
             k: [[T::zero(); N]; 6],
@@ -219,6 +225,10 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
         if !all_finite(&k1) {
             return Err(IntegrationError::NonFinite { t: t.to_f64() });
         }
+        if let Some((err, rejected)) = self.growth.take() {
+            let grow = o.max_factor.min(o.safety * err.powf(T::lit(-0.2)));
+            self.h *= if rejected { grow.min(T::one()) } else { grow };
+        }
         if self.h == T::zero() {
             self.h = self.initial_step(sys, u, &k1, t_limit);
         }
@@ -250,10 +260,9 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
             let e = lincomb(&[T::zero(); N], h, k.each_ref(), E.map(T::lit));
             let err = rms(N, |i| e[i] / (o.atol + o.rtol * x[i].abs().max(x_new[i].abs())));
             non_finite = !(all_finite(&x_new) && err.is_finite());
-            let factor = o.safety * err.powf(T::lit(-0.2));
             if err < T::one() && !non_finite {
-                let grow = o.max_factor.min(factor);
-                self.h = h * if rejected { grow.min(T::one()) } else { grow };
+                self.h = h;
+                self.growth = Some((err, rejected));
                 self.t_old = t;
                 self.x_old = x;
                 self.t = t_new;
@@ -263,7 +272,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
                 self.stats.accepted += 1;
                 return Ok(StepInfo { t_old: t, t: t_new });
             }
-            h *= o.min_factor.max(factor);
+            h *= o.min_factor.max(o.safety * err.powf(T::lit(-0.2)));
             rejected = true;
             self.stats.rejected += 1;
         }
@@ -367,12 +376,28 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
         let f1 = self.eval(sys, t0 + h0, &x1, u);
         let d2 = rms(N, |i| (f1[i] - f0[i]) / scale[i]) / h0;
         let tiny = T::lit(1e-15);
-        let h1 = if d1 <= tiny && d2 <= tiny {
-            T::lit(1e-6).max(h0 * T::lit(1e-3))
+        let cap = (T::lit(100.0) * h0).min(interval).min(o.max_step);
+        if d1 <= tiny && d2 <= tiny {
+            cap.min(T::lit(1e-6).max(h0 * T::lit(1e-3)))
         } else {
-            (T::lit(0.01) / d1.max(d2)).powf(T::lit(0.2))
-        };
-        (T::lit(100.0) * h0).min(h1).min(interval).min(o.max_step)
+            fifth_root_capped(T::lit(0.01) / d1.max(d2), cap)
+        }
+    }
+}
+
+/// `cap.min(q.powf(0.2))` for a step size `cap > 0` (s), bit for bit, without
+/// the `powf` when `q` exceeds `cap^5` twice over: the root then exceeds
+/// `cap` by `2^(1/5)`, far beyond the rounding of `powf` and of `cap^5`
+/// (three products). Below `cap = epsilon`, where `cap^5` could lose bits to
+/// underflow in `f32`, the root is always taken; an overflowing `cap^5` is
+/// infinite and takes it too.
+#[inline(always)]
+fn fifth_root_capped<T: Real>(q: T, cap: T) -> T {
+    let square = cap * cap;
+    if cap >= T::epsilon() && q > T::lit(2.0) * (square * square * cap) {
+        cap
+    } else {
+        cap.min(q.powf(T::lit(0.2)))
     }
 }
 
@@ -380,4 +405,61 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
 #[inline(always)]
 fn rms<T: Real>(n: usize, v: impl Fn(usize) -> T) -> T {
     (0..n).map(v).fold(T::zero(), |s, vi| s + vi * vi).sqrt() / T::lit(n as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fifth_root_capped;
+    use crate::Real;
+
+    /// The capped root equals the plain one bit for bit, on a grid of caps
+    /// and, for each, roots on both sides of the skip threshold `2 cap^5`
+    /// (within a few ulp, where a threshold without margin would differ),
+    /// near `cap^5` itself, and far away; plus NaN and infinite `q`.
+    fn capped_root_matches<T: Real>(next_up: impl Fn(T) -> T) {
+        let (mut skipped, mut rooted) = (0, 0);
+        for i in 0..4_000 {
+            // 1e-8 to 1e8 s: below epsilon, and past where cap^5 overflows f32.
+            let cap = T::lit(libm::pow(10.0, f64::from(i) * 4e-3 - 8.0));
+            let c5 = cap * cap * cap * cap * cap;
+            let mut qs = [T::lit(0.0); 10];
+            let (mut below, mut at) = (T::lit(2.0) * c5, c5);
+            for k in 0..4 {
+                qs[k] = below;
+                qs[4 + k] = at;
+                below = next_up(below);
+                at = next_up(at);
+            }
+            qs[8] = c5 * T::lit(1e6);
+            qs[9] = c5 * T::lit(1e-6);
+            for q in qs.into_iter().chain([T::lit(f64::NAN), T::lit(f64::INFINITY)]) {
+                let want = cap.min(q.powf(T::lit(0.2)));
+                let got = fifth_root_capped(q, cap);
+                assert!(
+                    got == want,
+                    "cap {:e}, q {:e}: {:e} vs {:e}",
+                    cap.to_f64(),
+                    q.to_f64(),
+                    got.to_f64(),
+                    want.to_f64()
+                );
+                if q > T::lit(2.0) * c5 {
+                    skipped += 1;
+                } else {
+                    rooted += 1;
+                }
+            }
+        }
+        assert!(skipped > 10_000 && rooted > 10_000, "{skipped} skipped, {rooted} rooted");
+    }
+
+    #[test]
+    fn capped_fifth_root_is_the_plain_one_in_f64() {
+        capped_root_matches(|x: f64| f64::from_bits(x.to_bits() + 1));
+    }
+
+    #[test]
+    fn capped_fifth_root_is_the_plain_one_in_f32() {
+        capped_root_matches(|x: f32| f32::from_bits(x.to_bits() + 1));
+    }
 }
