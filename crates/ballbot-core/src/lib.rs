@@ -31,6 +31,7 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+mod array;
 pub mod control;
 pub mod display;
 pub mod generated;

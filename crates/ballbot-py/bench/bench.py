@@ -30,7 +30,7 @@ import numpy as np
 import scipy.integrate
 
 import ballbot
-from timing import paired
+from timing import Paired, Timing, measured, paired
 
 ROOT = Path(__file__).resolve().parents[3]
 DT = 1e-3
@@ -161,11 +161,18 @@ def sympy_rhs():
     return rhs
 
 
-def bench_closed_loop(repeats: int, t_final: float = 10.0, rhs=None, rhs_name: str = "SymPy") -> dict[str, float]:
+def bench_closed_loop(
+    repeats: int, t_final: float = 10.0, rhs=None, rhs_name: str = "SymPy", calls: int = 20
+) -> dict[str, float]:
     """Times ``simulate`` and ``solve_ivp`` on the closed loop of ``t_final``
     seconds; ``rhs(t, x, tau)`` is scipy's right-hand side (the lambdified
     SymPy model unless given), ``rhs_name`` says what it is. Returns the
-    ratio, scipy's evaluation count and how far the trajectories differ."""
+    ratio, scipy's evaluation count and how far the trajectories differ.
+
+    One ``simulate`` takes about a millisecond. Timed alone right after
+    scipy's second-long run, it finds the caches and branch history that
+    run left behind: each round times that first call apart ("after
+    scipy"), then ``calls`` calls in a row, whose mean is the main figure."""
     robot = ballbot.Ballbot()
     a, b = robot.linearize()
     k, _ = ballbot.lqr(a, b, np.eye(robot.STATE_SIZE), np.eye(robot.INPUT_SIZE))
@@ -176,6 +183,13 @@ def bench_closed_loop(repeats: int, t_final: float = 10.0, rhs=None, rhs_name: s
 
     def ours():
         return robot.simulate(x0, t_final, controller, control_rate=rate, method="rk45", rtol=rtol, atol=atol)
+
+    first_calls: list[Timing] = []
+
+    def ours_in_a_row() -> None:
+        first_calls.append(measured(ours))
+        for _ in range(calls):
+            ours()
 
     rhs = sympy_rhs() if rhs is None else rhs
     samples = round(t_final * rate)
@@ -195,17 +209,25 @@ def bench_closed_loop(repeats: int, t_final: float = 10.0, rhs=None, rhs_name: s
         return np.array(states)
 
     scipy_states = scipy_run()
-    times = paired(ours, scipy_run, repeats)
+    rounds = paired(ours_in_a_row, scipy_run, repeats)
+    # first_calls[0] is paired()'s warm-up; each round's row leaves out its first call.
+    first = Paired(first_calls[1:], rounds.b)
+    times = Paired([Timing((t.wall - f.wall) / calls, (t.cpu - f.cpu) / calls) for t, f in zip(rounds.a, first.a)],
+                   rounds.b)
     _, states, _, outcome = ours()
     difference = np.max(np.abs(states - scipy_states)) / np.max(np.abs(states))
     print(f"closed loop: {t_final:g} s, LQR at {rate:g} Hz, RK45 rtol={rtol:g} atol={atol:g} ({outcome.kind}); "
           f"{repeats} rounds in turn, shortest times")
-    print(f"  ballbot.simulate:      {times.best_a() * 1e3:9.2f} ms wall, {times.best_a(cpu=True) * 1e3:9.2f} ms processor")
+    print(f"  ballbot.simulate:      {times.best_a() * 1e3:9.2f} ms wall, {times.best_a(cpu=True) * 1e3:9.2f} ms processor "
+          f"(mean of {calls} calls in a row)")
     print(f"  scipy solve_ivp/{rhs_name}: {times.best_b() * 1e3:9.2f} ms wall, "
           f"{times.best_b(cpu=True) * 1e3:9.2f} ms processor ({evaluations} right-hand-side calls)")
+    print(f"  the first call after scipy's run alone: {first.best_a(cpu=True) * 1e3:9.2f} ms processor, "
+          f"ratio {first.spread(cpu=True)}")
     print(f"  ratio: {times.spread(cpu=True)} processor, {times.spread()} wall; "
           f"trajectories differ by {difference:.1e} (relative to the largest state)")
-    return {"ratio": times.ratio(cpu=True), "evaluations": evaluations, "difference": difference}
+    return {"ratio": times.ratio(cpu=True), "ratio_first_call": first.ratio(cpu=True), "evaluations": evaluations,
+            "difference": difference}
 
 
 def main() -> None:

@@ -91,7 +91,9 @@ def derivative_rhs():
 
 def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: dict) -> None:
     rows = [("simulate vs solve_ivp, same problem and evaluations (processor time)",
-             f"{closed_loop['ratio']:.0f}x", ">= 1000x")]
+             f"{closed_loop['ratio']:.0f}x", ">= 1000x"),
+            ("  the same, simulate's first call after each scipy run",
+             f"{closed_loop['ratio_first_call']:.0f}x", "")]
     if peers is None:
         rows.append(("one RK4 step vs MuJoCo mj_step", "not measured: MuJoCo is not installed", ">= 10x"))
     else:

@@ -172,31 +172,42 @@ impl<const N: usize, const M: usize> Record<N, M> {
     }
 }
 
-/// Runs `sim` to its end, recording every sample and polling `signals`
-/// after each; `None` if a signal handler raised.
+/// Runs `sim` to its end, recording every sample; `None` if a signal
+/// handler raised.
+///
+/// The core asks whether to stop at least once a sample: before every
+/// Dopri5 step, and before every [`STOP_STRIDE`] RK4 substeps starting with
+/// the first. Each ask polls `signals` with `work`, the RK4 steps done since
+/// the previous ask, rounded up (see [`poll_work`]).
 fn run<S, C, const N: usize, const M: usize>(
     sim: &mut Simulation<f64, N, M>,
     model: &S,
     controller: &mut C,
     record: &mut Record<N, M>,
     signals: &mut Signals,
-    work_per_sample: usize,
+    work: usize,
 ) -> Option<CoreOutcome<f64>>
 where
     S: Model<N, M>,
     C: Controller<f64, N, M> + ?Sized,
 {
     loop {
-        // Long periods are cut short too: the core looks at `stop` every
-        // STOP_STRIDE plant steps.
-        match sim.step_or_stop(model, controller, || signals.poll(STOP_STRIDE)) {
+        match sim.step_or_stop(model, controller, || signals.poll(work)) {
             Ok(Some(sample)) => record.push(&sample),
             Ok(None) => return None,
             Err(outcome) => return Some(outcome),
         }
-        if signals.poll(work_per_sample) {
-            return None;
-        }
+    }
+}
+
+/// The work, in RK4 steps, between two of the core's asks to stop: up to
+/// [`STOP_STRIDE`] substeps for RK4 (the previous sample's, for the first
+/// ask of a sample), one step of six evaluations (two RK4 steps, rounded
+/// up) for Dopri5.
+fn poll_work(integrator: &PlantIntegrator<f64>) -> usize {
+    match *integrator {
+        PlantIntegrator::Rk4 { substeps } => substeps.min(STOP_STRIDE),
+        PlantIntegrator::Dopri5(_) => 2,
     }
 }
 
@@ -241,11 +252,7 @@ pub fn simulate<'py, S: Model<N, M>, const N: usize, const M: usize>(
     let x0 = vector::<N>(x0, "x0")?;
     let settings = options.settings::<N, M>()?;
     let period = settings.control_period;
-    // Work of a sample in RK4 steps; an adaptive sample counts as many.
-    let work_per_sample = match settings.integrator {
-        PlantIntegrator::Rk4 { substeps } => substeps,
-        PlantIntegrator::Dopri5(_) => usize::MAX / 2,
-    };
+    let work = poll_work(&settings.integrator);
     // One more than the periods, for the core's rounding of their count.
     let samples = (settings.duration / period).round() as usize + 1;
     let mut record = Record::<N, M>::with_capacity(samples)?;
@@ -253,11 +260,11 @@ pub fn simulate<'py, S: Model<N, M>, const N: usize, const M: usize>(
     let mut signals = Signals::new();
     let outcome = match controller_arg::<N, M>(controller)? {
         Control::Native(mut c) => {
-            py.detach(|| run(&mut sim, model, c.as_mut(), &mut record, &mut signals, work_per_sample))
+            py.detach(|| run(&mut sim, model, c.as_mut(), &mut record, &mut signals, work))
         }
         Control::Callable(function) => {
             let mut callback = Callback::<N, M> { function, error: None };
-            let run = run(&mut sim, model, &mut callback, &mut record, &mut signals, work_per_sample);
+            let run = run(&mut sim, model, &mut callback, &mut record, &mut signals, work);
             if let Some(e) = callback.error {
                 return Err(e);
             }

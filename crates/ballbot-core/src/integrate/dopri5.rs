@@ -6,6 +6,7 @@
 //! next (FSAL), so a step costs six derivative evaluations.
 
 use super::{all_finite, axpy, lincomb, IntegrationError};
+use crate::array::from_fn;
 use crate::{Dynamics, Real};
 
 // Butcher tableau, stages numbered 1 to 7 as in Hairer, Norsett & Wanner,
@@ -245,19 +246,19 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
             }
             let t_new = (t + h).min(t_limit);
             h = t_new - t;
-            let c = C.map(|c| t + T::lit(c) * h);
+            let c = |stage: usize| t + T::lit(C[stage]) * h;
             let f = |t, x: &[T; N]| sys.derivative(t, x, u);
-            let k2 = f(c[0], &lincomb(&x, h, [&k1], A2.map(T::lit)));
-            let k3 = f(c[1], &lincomb(&x, h, [&k1, &k2], A3.map(T::lit)));
-            let k4 = f(c[2], &lincomb(&x, h, [&k1, &k2, &k3], A4.map(T::lit)));
-            let k5 = f(c[3], &lincomb(&x, h, [&k1, &k2, &k3, &k4], A5.map(T::lit)));
-            let k6 = f(c[4], &lincomb(&x, h, [&k1, &k2, &k3, &k4, &k5], A6.map(T::lit)));
-            let x_new = lincomb(&x, h, [&k1, &k3, &k4, &k5, &k6], B.map(T::lit));
+            let k2 = f(c(0), &lincomb(&x, h, [&k1], lit(&A2)));
+            let k3 = f(c(1), &lincomb(&x, h, [&k1, &k2], lit(&A3)));
+            let k4 = f(c(2), &lincomb(&x, h, [&k1, &k2, &k3], lit(&A4)));
+            let k5 = f(c(3), &lincomb(&x, h, [&k1, &k2, &k3, &k4], lit(&A5)));
+            let k6 = f(c(4), &lincomb(&x, h, [&k1, &k2, &k3, &k4, &k5], lit(&A6)));
+            let x_new = lincomb(&x, h, [&k1, &k3, &k4, &k5, &k6], lit(&B));
             let k7 = f(t_new, &x_new);
             self.stats.evaluations += 6;
 
             let k = [k1, k3, k4, k5, k6, k7];
-            let e = lincomb(&[T::zero(); N], h, k.each_ref(), E.map(T::lit));
+            let e = lincomb(&[T::zero(); N], h, k.each_ref(), lit(&E));
             let err = rms(N, |i| e[i] / (o.atol + o.rtol * x[i].abs().max(x_new[i].abs())));
             non_finite = !(all_finite(&x_new) && err.is_finite());
             if err < T::one() && !non_finite {
@@ -288,9 +289,11 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
         }
         let h = self.t - self.t_old;
         let th = (t - self.t_old) / h;
-        let w =
-            P.map(|p| th * (T::lit(p[0]) + th * (T::lit(p[1]) + th * (T::lit(p[2]) + th * T::lit(p[3])))));
-        lincomb(&self.x_old, h, self.k.each_ref(), w)
+        let w: [T; 6] = from_fn(|j| {
+            let p = |m: usize| T::lit(P[j][m]);
+            th * (p(0) + th * (p(1) + th * (p(2) + th * p(3))))
+        });
+        lincomb(&self.x_old, h, self.k.each_ref(), |j| w[j])
     }
 
     /// Integrates to the last of `times` (s; non-decreasing, none before
@@ -367,7 +370,7 @@ impl<T: Real, const N: usize, const M: usize> Dopri5<T, N, M> {
     {
         let (o, t0, x0) = (self.opts, self.t, self.x);
         let interval = t_limit - t0;
-        let scale: [T; N] = core::array::from_fn(|i| o.atol + x0[i].abs() * o.rtol);
+        let scale: [T; N] = from_fn(|i| o.atol + x0[i].abs() * o.rtol);
         let d0 = rms(N, |i| x0[i] / scale[i]);
         let d1 = rms(N, |i| f0[i] / scale[i]);
         let small = T::lit(1e-5);
@@ -399,6 +402,12 @@ fn fifth_root_capped<T: Real>(q: T, cap: T) -> T {
     } else {
         cap.min(q.powf(T::lit(0.2)))
     }
+}
+
+/// The coefficients `c` as a function of their index, each rounded to `T`.
+#[inline(always)]
+fn lit<T: Real, const S: usize>(c: &[f64; S]) -> impl Fn(usize) -> T + '_ {
+    move |j| T::lit(c[j])
 }
 
 /// Root mean square of `v(0), ..., v(n - 1)`: `|v|_2 / sqrt(n)`.

@@ -16,6 +16,7 @@ mod rk4;
 pub use dopri5::{Dopri5, Dopri5Options, Stats, StepInfo};
 pub use rk4::{rk4_step, Rk4};
 
+use crate::array::from_fn;
 use crate::display::Num;
 use crate::Real;
 use core::fmt;
@@ -78,14 +79,19 @@ fn all_finite<T: Real, const N: usize>(x: &[T; N]) -> bool {
 /// `x + h * k`.
 #[inline(always)]
 fn axpy<T: Real, const N: usize>(x: &[T; N], h: T, k: &[T; N]) -> [T; N] {
-    core::array::from_fn(|i| x[i] + h * k[i])
+    from_fn(|i| x[i] + h * k[i])
 }
 
-/// `x + h * sum_j c[j] * k[j]`.
+/// `x + h * sum_j c(j) * k[j]`.
 #[inline(always)]
-fn lincomb<T: Real, const N: usize, const S: usize>(x: &[T; N], h: T, k: [&[T; N]; S], c: [T; S]) -> [T; N] {
-    core::array::from_fn(|i| {
-        let dy = (1..S).fold(c[0] * k[0][i], |dy, j| dy + c[j] * k[j][i]);
+fn lincomb<T: Real, const N: usize, const S: usize>(
+    x: &[T; N],
+    h: T,
+    k: [&[T; N]; S],
+    c: impl Fn(usize) -> T,
+) -> [T; N] {
+    from_fn(|i| {
+        let dy = (1..S).fold(c(0) * k[0][i], |dy, j| dy + c(j) * k[j][i]);
         x[i] + h * dy
     })
 }

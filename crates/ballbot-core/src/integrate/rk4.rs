@@ -1,6 +1,7 @@
 //! Classic fixed-step fourth-order Runge–Kutta.
 
 use super::{all_finite, axpy, IntegrationError};
+use crate::array::from_fn;
 use crate::{Dynamics, Real};
 
 /// One RK4 step of `dt` (s) from state `x` at time `t` (s) with input `u`
@@ -21,7 +22,7 @@ where
     // every step of the f32 firmware.
     let (sixth, third) = (T::lit(1.0 / 6.0), T::lit(1.0 / 3.0));
     let k = sys.derivative(t, x, u);
-    let mut sum = k.map(|k| sixth * k);
+    let mut sum = from_fn(|i| sixth * k[i]);
     let k = sys.derivative(t + half, &axpy(x, half, &k), u);
     add_scaled(&mut sum, third, &k);
     let k = sys.derivative(t + half, &axpy(x, half, &k), u);

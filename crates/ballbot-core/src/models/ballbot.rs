@@ -45,6 +45,7 @@
 //! [`crate::control::linearize_at_equilibrium`], which refuses a point that
 //! is no equilibrium).
 
+use crate::array::from_fn;
 use crate::generated::ballbot as gen;
 use crate::linalg::max_abs;
 use crate::real::Real;
@@ -383,13 +384,13 @@ impl<T: Real> BallbotState<T> {
     /// From the flat state vector.
     #[inline(always)]
     pub fn from_array(x: &[T; STATES]) -> Self {
-        Self { q: core::array::from_fn(|i| x[i]), q_dot: core::array::from_fn(|i| x[rate(i)]) }
+        Self { q: from_fn(|i| x[i]), q_dot: from_fn(|i| x[rate(i)]) }
     }
 
     /// The flat state vector.
     #[inline(always)]
     pub fn to_array(&self) -> [T; STATES] {
-        core::array::from_fn(|i| if i < DOF { self.q[i] } else { self.q_dot[i - DOF] })
+        from_fn(|i| if i < DOF { self.q[i] } else { self.q_dot[i - DOF] })
     }
 }
 

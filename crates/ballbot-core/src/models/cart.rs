@@ -21,6 +21,7 @@
 //!
 //! The equations are derived in `codegen/` (see `docs/cart-model.md`).
 
+use crate::array::from_fn;
 use crate::generated::cart as gen;
 use crate::models::ParamError;
 use crate::real::Real;
@@ -179,7 +180,7 @@ impl<T: Real> Cart<T> {
         let e = self.input_matrix(q);
         let c = self.velocity_terms(q, q_dot);
         let fr = self.friction_force(q, q_dot);
-        core::array::from_fn(|i| e[i][0] * tau[0] + e[i][1] * tau[1] - c[i] + fr[i])
+        from_fn(|i| e[i][0] * tau[0] + e[i][1] * tau[1] - c[i] + fr[i])
     }
 
     /// `q_ddot` and the lateral constraint force `lambda` (N, along the
@@ -196,7 +197,7 @@ impl<T: Real> Cart<T> {
                 let (a, beta) = gen::no_slip_constraint(q, q_dot);
                 let y_a = gen::ldl_solve(&factor, &a);
                 let lambda = (beta - dot3(&a, &y_f)) / dot3(&a, &y_a);
-                (core::array::from_fn(|i| y_f[i] + lambda * y_a[i]), lambda)
+                (from_fn(|i| y_f[i] + lambda * y_a[i]), lambda)
             }
         }
     }
