@@ -31,6 +31,9 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+#[cfg(feature = "std")]
+extern crate std;
+
 mod array;
 pub mod control;
 pub mod display;

@@ -145,8 +145,28 @@ macro_rules! impl_real {
     };
 }
 
-impl_real!(f32, sin_f32, cos_f32, libm::acosf, libm::sqrtf, libm::fabsf, libm::powf, sin_cos = sin_cos_f32);
-impl_real!(f64, trig::sin, trig::cos, libm::acos, libm::sqrt, libm::fabs, libm::pow, sin_cos = trig::sin_cos);
+/// Square roots: the compiler's with the feature `std` (see the crate's
+/// `Cargo.toml`), libm's without; correctly rounded either way.
+mod root {
+    #[inline(always)]
+    pub fn f32(x: f32) -> f32 {
+        #[cfg(feature = "std")]
+        return x.sqrt();
+        #[cfg(not(feature = "std"))]
+        return libm::sqrtf(x);
+    }
+
+    #[inline(always)]
+    pub fn f64(x: f64) -> f64 {
+        #[cfg(feature = "std")]
+        return x.sqrt();
+        #[cfg(not(feature = "std"))]
+        return libm::sqrt(x);
+    }
+}
+
+impl_real!(f32, sin_f32, cos_f32, libm::acosf, root::f32, libm::fabsf, libm::powf, sin_cos = sin_cos_f32);
+impl_real!(f64, trig::sin, trig::cos, libm::acos, root::f64, libm::fabs, libm::pow, sin_cos = trig::sin_cos);
 
 // Sine and cosine of `f32` without double precision.
 //
@@ -325,6 +345,29 @@ fn sin_cos_f32(x: f32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The square roots are libm's bit for bit, with or without `std`: on
+    /// 2^19 positive doubles evenly spaced in their bits (every binade,
+    /// subnormals included) with their negatives, the floats next to their
+    /// squares, the same in `f32`, and zeros and non-finite values.
+    #[test]
+    fn square_roots_are_libms() {
+        let same = |v: f64| {
+            assert_eq!(<f64 as Real>::sqrt(v).to_bits(), libm::sqrt(v).to_bits(), "f64 at {v:e}");
+            let w = v as f32;
+            assert_eq!(<f32 as Real>::sqrt(w).to_bits(), libm::sqrtf(w).to_bits(), "f32 at {w:e}");
+        };
+        for bits in (1..f64::INFINITY.to_bits()).step_by(1 << 44) {
+            let x = f64::from_bits(bits);
+            let square = x * x;
+            for v in [x, -x, square, f64::from_bits(square.to_bits() + 1)] {
+                same(v);
+            }
+        }
+        for v in [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            same(v);
+        }
+    }
 
     /// Error of `got` from the exact `want` in units of the last place of
     /// `want` rounded to `f32`.

@@ -126,15 +126,14 @@ impl<const L: usize> Real for Lanes<L> {
     fn acos(self) -> Self {
         per_lane!(self, <f64 as Real>::acos)
     }
-    /// `f64::sqrt` (the compiler's square root, `vsqrtpd` in AVX code), not
-    /// the core's `libm::sqrt`, whose x86 form is inline assembly of the
-    /// legacy-SSE `sqrtsd`: inside AVX code that instruction stalls on the
-    /// transition between the two encodings, costing the AVX kernels more
-    /// than their width gains. Both are IEEE square roots, correctly
-    /// rounded, so the bits are the same.
+    /// The core's square root per lane: with its feature `std` (on here)
+    /// the compiler's, `vsqrtpd` in AVX code, not libm's inline assembly of
+    /// the legacy-SSE `sqrtsd`, which stalls inside AVX code on the
+    /// transition between the two encodings (the AVX kernels lost more to
+    /// it than their width gained).
     #[inline(always)]
     fn sqrt(self) -> Self {
-        per_lane!(self, f64::sqrt)
+        per_lane!(self, <f64 as Real>::sqrt)
     }
     #[inline(always)]
     fn abs(self) -> Self {
