@@ -390,7 +390,12 @@ impl<T: Real> BallbotState<T> {
     /// The flat state vector.
     #[inline(always)]
     pub fn to_array(&self) -> [T; STATES] {
-        from_fn(|i| if i < DOF { self.q[i] } else { self.q_dot[i - DOF] })
+        // An array expression is built where the result goes; an array
+        // filled in a loop is built aside and copied there (a 640-byte
+        // `memcpy` after every derivative of 8 lanes).
+        let ([x, y, psi_x, psi_y, psi_z], [x_dot, y_dot, psi_x_dot, psi_y_dot, psi_z_dot]) =
+            (self.q, self.q_dot);
+        [x, y, psi_x, psi_y, psi_z, x_dot, y_dot, psi_x_dot, psi_y_dot, psi_z_dot]
     }
 }
 
