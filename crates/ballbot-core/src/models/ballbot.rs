@@ -475,14 +475,22 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
 
     /// The summed torque axis `w = sum_i tau_i a_i` (N m, B components): the
     /// motors' net torque on the body is `-w`.
-    #[inline]
+    #[cfg_attr(feature = "always-inline", inline(always))]
+    #[cfg_attr(not(feature = "always-inline"), inline)]
     pub fn torque_axis(&self, tau: &[T; W]) -> [T; 3] {
         // The three components written out: as a loop over them inside the
         // loop over the wheels, `opt-level = "s"` keeps both loops and `w`
-        // in memory, 130 instructions a call in the Cortex-M4F firmware.
-        tau.iter()
-            .zip(&self.axles)
-            .fold([T::zero(); 3], |[x, y, z], (t, a)| [x + *t * a[0], y + *t * a[1], z + *t * a[2]])
+        // in memory, 130 instructions a call in the Cortex-M4F firmware. A
+        // plain loop, not an iterator's `fold`, which stayed an out-of-line
+        // call, in the baseline instruction set, from the Python package's
+        // AVX kernels.
+        let (mut x, mut y, mut z) = (T::zero(), T::zero(), T::zero());
+        for (t, a) in tau.iter().zip(&self.axles) {
+            x += *t * a[0];
+            y += *t * a[1];
+            z += *t * a[2];
+        }
+        [x, y, z]
     }
 
     /// Mass matrix `M(q)` and forcing `F(q, q_dot, tau)` of `M q_ddot = F`.
