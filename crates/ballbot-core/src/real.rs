@@ -121,9 +121,15 @@ macro_rules! impl_real {
             fn acos(self) -> Self {
                 $acos(self)
             }
+            /// The compiler's square root with the feature `std` (see the
+            /// crate's `Cargo.toml`), libm's without; correctly rounded
+            /// either way.
             #[inline(always)]
             fn sqrt(self) -> Self {
-                $sqrt(self)
+                #[cfg(feature = "std")]
+                return <$t>::sqrt(self);
+                #[cfg(not(feature = "std"))]
+                return $sqrt(self);
             }
             #[inline(always)]
             fn abs(self) -> Self {
@@ -145,28 +151,8 @@ macro_rules! impl_real {
     };
 }
 
-/// Square roots: the compiler's with the feature `std` (see the crate's
-/// `Cargo.toml`), libm's without; correctly rounded either way.
-mod root {
-    #[inline(always)]
-    pub fn f32(x: f32) -> f32 {
-        #[cfg(feature = "std")]
-        return x.sqrt();
-        #[cfg(not(feature = "std"))]
-        return libm::sqrtf(x);
-    }
-
-    #[inline(always)]
-    pub fn f64(x: f64) -> f64 {
-        #[cfg(feature = "std")]
-        return x.sqrt();
-        #[cfg(not(feature = "std"))]
-        return libm::sqrt(x);
-    }
-}
-
-impl_real!(f32, sin_f32, cos_f32, libm::acosf, root::f32, libm::fabsf, libm::powf, sin_cos = sin_cos_f32);
-impl_real!(f64, trig::sin, trig::cos, libm::acos, root::f64, libm::fabs, libm::pow, sin_cos = trig::sin_cos);
+impl_real!(f32, sin_f32, cos_f32, libm::acosf, libm::sqrtf, libm::fabsf, libm::powf, sin_cos = sin_cos_f32);
+impl_real!(f64, trig::sin, trig::cos, libm::acos, libm::sqrt, libm::fabs, libm::pow, sin_cos = trig::sin_cos);
 
 // Sine and cosine of `f32` without double precision.
 //
