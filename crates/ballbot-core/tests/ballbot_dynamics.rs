@@ -364,8 +364,8 @@ proptest! {
         // Velocity of the centre of mass, exactly, from the kinetic energy's
         // own kinematics: v = J q_dot, cross-checked by the push power below.
         let (q, q_dot) = split_state(&x);
-        let q_f = model.generalised_force_at_com(&q, &force);
-        let push_power: f64 = q_f.iter().zip(&q_dot).map(|(a, b)| a * b).sum();
+        let q_f = model.generalised_force_at_com(q, &force);
+        let push_power: f64 = q_f.iter().zip(q_dot).map(|(a, b)| a * b).sum();
         let motor_power: f64 = model.wheel_speeds(&x).iter().zip(&tau).map(|(w, t)| w * t).sum();
         let rate = energy_rate(&p, &x, &x_dot);
         prop_assert!((rate - motor_power - push_power).abs() < 1e-9 * (1.0 + push_power.abs() + rate.abs()));
@@ -373,7 +373,7 @@ proptest! {
         // which is the rate of change of the body's potential energy divided by m g.
         let up = Pushed { model: &model, force: [0.0, 0.0, 1.0] };
         let lift: f64 =
-            model.generalised_force_at_com(&q, &up.force).iter().zip(&q_dot).map(|(a, b)| a * b).sum();
+            model.generalised_force_at_com(q, &up.force).iter().zip(q_dot).map(|(a, b)| a * b).sum();
         let xd: [Dual; 10] = core::array::from_fn(|i| Dual::new(x[i], if i < 5 { q_dot[i] } else { 0.0 }));
         let body_only = BallbotParams { wheel_mass: 1e-300, ..p };
         let (_, v) = dual_model(&body_only).energy(&xd);

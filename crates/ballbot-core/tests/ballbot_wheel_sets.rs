@@ -99,8 +99,8 @@ proptest! {
         let caches = [equally_spaced::<3>(&p, turn), equally_spaced::<4>(&p, turn), equally_spaced::<5>(&p, turn), equally_spaced::<6>(&p, turn)];
         for (n, k) in caches.iter().enumerate() {
             let (qv, qd) = split_state(&x);
-            let (m, f) = gen::mass_matrix_and_forcing(k, &qv, &qd, &w);
-            let (mb, fb) = gen::mass_matrix_and_forcing_balanced(k, &qv, &qd, &w);
+            let (m, f) = gen::mass_matrix_and_forcing(k, qv, qd, &w);
+            let (mb, fb) = gen::mass_matrix_and_forcing_balanced(k, qv, qd, &w);
             let flat = |m: [[f64; DOF]; DOF]| m.concat();
             prop_assert!(rel_err(&flat(mb), &flat(m), 1e-300) < 1e-12, "{} wheels: M {:?} vs {:?}", n + 3, mb, m);
             prop_assert!(rel_err(&fb, &f, 1e-12) < 1e-12, "{} wheels: F {:?} vs {:?}", n + 3, fb, f);

@@ -124,7 +124,7 @@ proptest! {
     fn implicit_matrix_is_symmetric_and_dominated_by_the_rotor_inertia(x in ballbot_state()) {
         let model = thesis();
         let (q, pi_dot) = split_state(&x);
-        let (a, _) = model.implicit_equations(&q, &pi_dot, &[0.0; 4]);
+        let (a, _) = model.implicit_equations(q, pi_dot, &[0.0; 4]);
         let mat = nalgebra::SMatrix::<f64, 5, 5>::from_fn(|i, j| a[i][j]);
         prop_assert_eq!(mat, mat.transpose(), "A not symmetric at {:?}", q);
         // With I_rot = 2.38 kg m^2 as printed, the thesis's A stays positive

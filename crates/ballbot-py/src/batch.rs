@@ -8,7 +8,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock, PoisonError};
 use std::thread;
 
 use ballbot_core::integrate::rk4_step;
@@ -23,6 +23,12 @@ use crate::wrapped::Model;
 /// thread and waking another core for it takes 50 to 500 us on a virtual
 /// machine, the time of a few hundred to a thousand RK4 steps.
 const MIN_WORK_PER_THREAD: usize = 2048;
+
+/// Blocks of rows a batch is cut into per thread: enough that the threads
+/// end within about one block (1/16 of each one's work) of each other
+/// however unevenly the machine runs them, few enough that taking one costs
+/// nothing next to stepping it.
+const BLOCKS_PER_THREAD: usize = 16;
 
 fn cores() -> usize {
     static CORES: OnceLock<usize> = OnceLock::new();
@@ -65,9 +71,8 @@ pub enum Stepped {
 
 /// Advances every row of `states` (`n x N`, row-major) by `steps` RK4 steps
 /// of `dt` (s) with the matching row of `torques` (`n x M`) held, in place,
-/// with the kernel compiled for `isa`, polling `stop` on this thread between
-/// steps. Returns how it ended, or the error of a worker thread that could
-/// not be started (its rows are then not stepped).
+/// with the kernel compiled for `isa`, on every core the work is worth,
+/// polling `stop` on this thread between steps. Returns how it ended.
 ///
 /// `torques` must hold `M` numbers per row of `states`.
 // The kernels beyond the baseline are unsafe to call: see `x86`.
@@ -80,7 +85,7 @@ pub fn rk4_in_place<S, const N: usize, const M: usize>(
     steps: usize,
     isa: Isa,
     stop: &mut dyn Stop,
-) -> std::io::Result<Stepped>
+) -> Stepped
 where
     S: Model<N, M>,
 {
@@ -118,7 +123,7 @@ struct Job<'a> {
     stop: &'a mut dyn Stop,
 }
 
-/// The rows one thread steps, from row `first_row` of the batch.
+/// A block of rows stepped by one thread, from row `first_row` of the batch.
 pub(crate) struct Chunk<'a> {
     states: &'a mut [f64],
     torques: &'a [f64],
@@ -128,13 +133,17 @@ pub(crate) struct Chunk<'a> {
 }
 
 impl Job<'_> {
-    /// Splits the rows between threads, in whole vectors of `L` rows, and
-    /// steps each chunk with `kernel`.
+    /// Steps the rows in blocks of whole vectors of `L` rows with `kernel`,
+    /// on as many threads as the work is worth: each thread takes the next
+    /// block left until none is, so a thread that another job on the
+    /// machine slows down takes fewer (a fixed share per thread would leave
+    /// the call waiting for the slowest), and the blocks of a thread the
+    /// system could not start are taken by the others.
     fn run<S, D, K, const N: usize, const M: usize, const L: usize>(
         self,
         model: &Models<'_, S, D>,
         kernel: K,
-    ) -> std::io::Result<Stepped>
+    ) -> Stepped
     where
         S: Dynamics<f64, N, M> + Sync,
         D: Dynamics<Lanes<L>, N, M> + Sync,
@@ -143,23 +152,31 @@ impl Job<'_> {
         let Job { states, torques, dt, steps, stop } = self;
         let rows = states.len() / N;
         let threads = (rows.saturating_mul(steps) / MIN_WORK_PER_THREAD).clamp(1, cores());
-        let per_thread = rows.div_ceil(threads).next_multiple_of(L).max(L);
+        let per_block = rows.div_ceil(threads * BLOCKS_PER_THREAD).next_multiple_of(L).max(L);
+        let blocks =
+            Mutex::new(states.chunks_mut(per_block * N).zip(torques.chunks(per_block * M)).enumerate().map(
+                |(k, (states, torques))| Chunk { states, torques, dt, steps, first_row: k * per_block },
+            ));
+        // The blocks left; a thread that panics holds no lock (`next` cannot panic).
+        let next_block = || blocks.lock().unwrap_or_else(PoisonError::into_inner).next();
+        // Every block this thread takes, or `None` once `stopped` said to stop.
+        let take_blocks = |stopped: &mut dyn FnMut(usize) -> bool| {
+            let mut non_finite = Vec::new();
+            while let Some(chunk) = next_block() {
+                non_finite.extend(kernel(model, chunk, stopped)?);
+            }
+            Some(non_finite)
+        };
+        let take_blocks = &take_blocks;
         let cancel = &AtomicBool::new(false);
-        let kernel = &kernel;
-        let mut chunks =
-            states.chunks_mut(per_thread * N).zip(torques.chunks(per_thread * M)).enumerate().map(
-                |(k, (states, torques))| Chunk { states, torques, dt, steps, first_row: k * per_thread },
-            );
         let (done, finished) = mpsc::channel();
         thread::scope(|scope| {
-            // The first chunk runs on this thread, the others on their own.
-            let first = chunks.next();
-            let handles = chunks
-                .map(|chunk| {
+            let handles = (1..threads)
+                .map(|_| {
                     let done = done.clone();
                     thread::Builder::new().spawn_scoped(scope, move || {
                         let mut stopped = |_| cancel.load(Ordering::Relaxed);
-                        let _ = done.send(kernel(model, chunk, &mut stopped));
+                        let _ = done.send(take_blocks(&mut stopped));
                     })
                 })
                 .collect::<Vec<_>>();
@@ -174,15 +191,8 @@ impl Job<'_> {
                 }
                 stop_now
             };
-            let mut results = vec![first.and_then(|chunk| kernel(model, chunk, &mut stopped))];
-            let mut spawn_error = None;
-            let mut running = 0;
-            for handle in &handles {
-                match handle {
-                    Ok(_) => running += 1,
-                    Err(e) => spawn_error = Some(std::io::Error::new(e.kind(), e.to_string())),
-                }
-            }
+            let mut results = vec![take_blocks(&mut stopped)];
+            let mut running = handles.iter().filter(|handle| handle.is_ok()).count();
             while running > 0 {
                 match finished.recv_timeout(POLL) {
                     Ok(result) => {
@@ -203,15 +213,12 @@ impl Job<'_> {
                     std::panic::resume_unwind(panic);
                 }
             }
-            if let Some(e) = spawn_error {
-                return Err(e);
-            }
             if cancel.load(Ordering::Relaxed) {
-                return Ok(Stepped::Stopped);
+                return Stepped::Stopped;
             }
             let mut non_finite: Vec<usize> = results.into_iter().flatten().flatten().collect();
             non_finite.sort_unstable();
-            Ok(Stepped::All { non_finite })
+            Stepped::All { non_finite }
         })
     }
 }
@@ -260,7 +267,8 @@ where
             let h = Lanes::lit(dt);
             let mut interrupted = false;
             for _ in 0..steps {
-                x = rk4_step(lanes, Lanes::lit(0.0), &x, &tau, h);
+                let next = rk4_step(lanes, Lanes::lit(0.0), &x, &tau, h);
+                x = if all_finite(&next) { next } else { redo_alone(model.scalar, &x, next, &tau, dt) };
                 if stopped(rows) {
                     interrupted = true;
                     break;
@@ -294,6 +302,44 @@ where
     }
     let bad = states.chunks_exact(N).enumerate().filter(|(_, row)| !row.iter().all(|v| v.is_finite()));
     Some(bad.map(|(i, _)| first_row + i).collect())
+}
+
+/// True if every lane of every number in `x` is finite; without a branch
+/// per number, so that it vectorises.
+#[inline(always)]
+fn all_finite<const L: usize, const N: usize>(x: &[Lanes<L>; N]) -> bool {
+    x.iter().flat_map(|v| v.0).fold(true, |finite, v| finite & v.is_finite())
+}
+
+/// `next`, the lanes' step from `x`, with each lane that is not finite
+/// stepped again alone in `f64`. Such a lane is either one the lanes'
+/// `sin_cos` left NaN (an angle beyond its kernel's limit, see [`Lanes`]),
+/// which the lone step computes, or one that diverged or started non-finite,
+/// which it gives the bits of stepping alone (an infinity where the lanes'
+/// NaN from the sine would be).
+#[cold]
+#[inline(never)]
+fn redo_alone<S, const N: usize, const M: usize, const L: usize>(
+    scalar: &S,
+    x: &[Lanes<L>; N],
+    mut next: [Lanes<L>; N],
+    tau: &[Lanes<L>; M],
+    dt: f64,
+) -> [Lanes<L>; N]
+where
+    S: Dynamics<f64, N, M>,
+{
+    for k in 0..L {
+        if !next.iter().all(|v| v.0[k].is_finite()) {
+            let before: [f64; N] = core::array::from_fn(|j| x[j].0[k]);
+            let u: [f64; M] = core::array::from_fn(|j| tau[j].0[k]);
+            let alone = rk4_step(scalar, 0.0, &before, &u, dt);
+            for (v, a) in next.iter_mut().zip(alone) {
+                v.0[k] = a;
+            }
+        }
+    }
+    next
 }
 
 /// The kernel and the model's derivative compiled for the x86-64
@@ -422,8 +468,7 @@ mod tests {
             let tau: Vec<[f64; 4]> = (0..rows).map(|i| [0.01 * (i % 5) as f64, -0.02, 0.0, 0.03]).collect();
             let mut flat: Vec<f64> = x0.iter().flatten().copied().collect();
             let flat_tau: Vec<f64> = tau.iter().flatten().copied().collect();
-            let end =
-                rk4_in_place::<_, 10, 4>(&model, &mut flat, &flat_tau, 1e-3, 3, isa, &mut Never).unwrap();
+            let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &flat_tau, 1e-3, 3, isa, &mut Never);
             assert_eq!(end, Stepped::All { non_finite: vec![] });
             for (i, (x, u)) in x0.iter().zip(&tau).enumerate() {
                 let mut single = *x;
@@ -440,11 +485,56 @@ mod tests {
         }
     }
 
+    /// Headings beyond the lanes' sine kernel, or crossing its limit within
+    /// a step (where the lanes leave NaN), get the bits of stepping alone,
+    /// in every instruction set of this CPU; next to rows the kernel takes.
+    #[test]
+    fn angles_beyond_the_sine_kernel_step_as_alone() {
+        use ballbot_core::models::ballbot::q;
+        use ballbot_core::trig::KERNEL_LIMIT;
+        let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
+        // (heading (rad), heading rate (rad/s)): the last two cross the limit
+        // in the first step's second stage.
+        let headings = [
+            (0.3, 0.0),
+            (-3e6, 0.5),
+            (1e300, 0.0),
+            (KERNEL_LIMIT - 1e-3, 10.0),
+            (-KERNEL_LIMIT + 1e-3, -10.0),
+        ];
+        let x0: Vec<[f64; 10]> = (0..17)
+            .map(|i| {
+                let (psi_z, rate) = headings[i % headings.len()];
+                let mut s = BallbotState::tilted(0.01 * (i % 3) as f64, -0.02);
+                (s.q[q::PSI_Z], s.q_dot[q::PSI_Z]) = (psi_z, rate);
+                s.to_array()
+            })
+            .collect();
+        let tau = vec![0.05; x0.len() * 4];
+        for isa in Isa::detected() {
+            let mut flat: Vec<f64> = x0.iter().flatten().copied().collect();
+            let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, 3, isa, &mut Never);
+            assert_eq!(end, Stepped::All { non_finite: vec![] }, "{}", isa.name());
+            for (i, x) in x0.iter().enumerate() {
+                let mut single = *x;
+                for _ in 0..3 {
+                    single = rk4_step(&model, 0.0, &single, &[0.05; 4], 1e-3);
+                }
+                let got = &flat[i * 10..(i + 1) * 10];
+                assert!(
+                    got.iter().zip(&single).all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "row {i} in {}: {got:?} vs {single:?}",
+                    isa.name()
+                );
+            }
+        }
+    }
+
     #[test]
     fn empty_batch() {
         let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
         for isa in Isa::detected() {
-            let end = rk4_in_place::<_, 10, 4>(&model, &mut [], &[], 1e-3, 5, isa, &mut Never).unwrap();
+            let end = rk4_in_place::<_, 10, 4>(&model, &mut [], &[], 1e-3, 5, isa, &mut Never);
             assert_eq!(end, Stepped::All { non_finite: vec![] });
         }
     }
@@ -460,7 +550,7 @@ mod tests {
                 flat[bad_row * 10 + 7] = f64::NAN;
             }
             let tau = vec![0.0; rows * 4];
-            let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, 1, isa, &mut Never).unwrap();
+            let end = rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, 1, isa, &mut Never);
             assert_eq!(end, Stepped::All { non_finite: vec![3, 2999, 6000] }, "{}", isa.name());
         }
     }
@@ -477,8 +567,7 @@ mod tests {
             let tau = vec![0.0; rows * 4];
             let steps = 150;
             let end =
-                rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, steps, isa, &mut After { work: 40 })
-                    .unwrap();
+                rk4_in_place::<_, 10, 4>(&model, &mut flat, &tau, 1e-3, steps, isa, &mut After { work: 40 });
             assert_eq!(end, Stepped::Stopped);
             let mut after = vec![x0];
             for _ in 0..steps {

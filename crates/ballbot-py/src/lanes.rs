@@ -10,6 +10,12 @@
 //! evaluated in `Lanes` therefore gives each lane the bits of its `f64`
 //! evaluation, while the compiler packs the arithmetic into SIMD
 //! instructions of the width [`crate::simd`] compiles it for.
+//!
+//! One exception keeps the hot path free of calls: [`Real::sin_cos`] is the
+//! core's vector kernel alone, NaN in a lane beyond the kernel's limit
+//! (where `f64` calls `libm`). The batch kernel steps such a lane again
+//! alone in `f64` (see `batch`), so a batch still gives every robot the bits
+//! of stepping it alone.
 
 use core::cmp::Ordering;
 use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -111,16 +117,27 @@ impl<const L: usize> Real for Lanes<L> {
         per_lane!(self, <f64 as Real>::cos)
     }
     /// The core's branch-free kernel on every lane at once (it vectorises),
-    /// whose bits are those of `<f64 as Real>::sin_cos` within its limit;
-    /// the lone `f64` function lane by lane if any lane is beyond it.
+    /// whose bits are those of `<f64 as Real>::sin_cos` within its limit
+    /// (`|x| <= trig::KERNEL_LIMIT`); NaN, both, in a lane beyond it or
+    /// not finite. No fallback to `libm` here: a call anywhere in the
+    /// derivative, even on a path never taken, made the compiler keep the
+    /// model's terms on the stack across it, half the kernel's
+    /// instructions. The NaN multiplies the results, off the kernel's
+    /// critical path, and leaves `-0.0` as it is.
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let within = self.0.iter().fold(true, |ok, x| ok & (x.abs() <= trig::KERNEL_LIMIT));
-        if within {
-            per_lane_pair!(self, trig::sin_cos_kernel)
-        } else {
-            per_lane_pair!(self, <f64 as Real>::sin_cos)
-        }
+        let (s, c) = per_lane_pair!(self, trig::sin_cos_kernel);
+        let within: Self =
+            Self(core::array::from_fn(
+                |i| {
+                    if self.0[i].abs() <= trig::KERNEL_LIMIT {
+                        1.0
+                    } else {
+                        f64::NAN
+                    }
+                },
+            ));
+        (s * within, c * within)
     }
     #[inline(always)]
     fn acos(self) -> Self {
@@ -197,10 +214,15 @@ mod tests {
         for v in [a, b, within] {
             let (s, c) = v.sin_cos();
             for i in 0..L {
-                assert_eq!(
-                    (s.0[i].to_bits(), c.0[i].to_bits()),
-                    (v.0[i].sin().to_bits(), v.0[i].cos().to_bits())
-                );
+                if v.0[i].abs() <= trig::KERNEL_LIMIT {
+                    assert_eq!(
+                        (s.0[i].to_bits(), c.0[i].to_bits()),
+                        (v.0[i].sin().to_bits(), v.0[i].cos().to_bits())
+                    );
+                } else {
+                    // 1e300, -1e308, infinity: left to the batch's f64 step.
+                    assert!(s.0[i].is_nan() && c.0[i].is_nan(), "lane {i}: {}", v.0[i]);
+                }
             }
         }
         let binary: [Binary<L>; 7] = [

@@ -9,7 +9,7 @@ use std::borrow::Cow;
 use ballbot_core::integrate::rk4_step;
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
@@ -188,7 +188,6 @@ pub fn step_batch<'py, S: Model<N, M>, const N: usize, const M: usize>(
         (end, signals)
     });
     drop(guard);
-    let end = end.map_err(|e| PyRuntimeError::new_err(format!("could not start a worker thread: {e}")))?;
     let bad = match end {
         Stepped::All { non_finite } => non_finite,
         Stepped::Stopped => return Err(signals.into_raised().unwrap_or_else(interrupted)),

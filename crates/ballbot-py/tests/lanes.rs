@@ -1,10 +1,11 @@
 //! Batch stepping against stepping alone, bit for bit: the lane scalar
 //! (`Lanes`) that batch stepping evaluates the ballbot in gives each lane
-//! exactly the bits of the plain `f64` evaluation, for any robots' states
-//! and torques in every width, and `rk4_in_place` gives every row the bits
-//! of its own `rk4_step` loop whatever the number of rows, in every
-//! instruction set this CPU has; on the default four wheels and on three at
-//! random azimuths.
+//! exactly the bits of the plain `f64` derivative, for any robots' states
+//! and torques in every width (NaN only in a lane with an angle beyond the
+//! lanes' sine kernel), and `rk4_in_place` gives every row the bits of its
+//! own `rk4_step` loop whatever the number of rows, in every instruction set
+//! this CPU has; on the default four wheels and on three at random
+//! azimuths.
 //!
 //! Bits are compared exactly, except that any NaN equals any NaN: the
 //! compiler may swap the operands of a commutative operation differently
@@ -19,8 +20,8 @@ use _ballbot::lanes::Lanes;
 use _ballbot::simd::Isa;
 use _ballbot::wrapped::Model;
 use ballbot_core::integrate::rk4_step;
-use ballbot_core::models::ballbot::{INPUTS, STATES};
-use ballbot_core::{Ballbot, BallbotParams, Dynamics, Real};
+use ballbot_core::models::ballbot::{q, INPUTS, STATES};
+use ballbot_core::{trig, Ballbot, BallbotParams, Dynamics, Real};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 use proptest_config::config;
@@ -94,37 +95,27 @@ fn pack<const N: usize>(rows: &[[f64; N]; LANES]) -> [Lanes<LANES>; N] {
     core::array::from_fn(|j| Lanes(core::array::from_fn(|k| rows[k][j])))
 }
 
-/// Each lane of the model in [`Lanes`] gives the bits of the `f64` model:
-/// the derivative and `steps` RK4 steps of `dt`.
+/// Each lane of the model's derivative in [`Lanes`] has the bits of the
+/// `f64` derivative, or is NaN where the lane has an angle the lanes' sine
+/// kernel does not take (which `rk4_in_place` steps again in `f64`).
 fn each_lane_is_f64<const W: usize>(
     model: &Ballbot<f64, W>,
     x: &[[f64; STATES]; LANES],
     tau: &[[f64; W]; LANES],
-    dt: f64,
-    steps: usize,
 ) -> Result<(), TestCaseError> {
     let lanes = model.lanes::<LANES>().expect("the ballbot has a lanes form");
-    let (xl, tl) = (pack(x), pack(tau));
-    let x_dot = lanes.derivative(Lanes::lit(0.0), &xl, &tl);
-    let mut stepped = xl;
-    for _ in 0..steps {
-        stepped = rk4_step(&lanes, Lanes::lit(0.0), &stepped, &tl, Lanes::lit(dt));
-    }
+    let x_dot = lanes.derivative(Lanes::lit(0.0), &pack(x), &pack(tau));
     for k in 0..LANES {
         let want = model.derivative(0.0, &x[k], &tau[k]);
         let got = lane(&x_dot, k);
-        prop_assert!(got.iter().zip(&want).all(|(a, b)| same(*a, *b)), "lane {}: {:?} vs {:?}", k, got, want);
-        let mut alone = x[k];
-        for _ in 0..steps {
-            alone = rk4_step(model, 0.0, &alone, &tau[k], dt);
-        }
-        let got = lane(&stepped, k);
+        let beyond_kernel = q::ANGLES.iter().any(|&i| x[k][i].is_nan() || x[k][i].abs() > trig::KERNEL_LIMIT);
+        let left_nan = beyond_kernel && got.iter().any(|v| v.is_nan());
         prop_assert!(
-            got.iter().zip(&alone).all(|(a, b)| same(*a, *b)),
+            left_nan || got.iter().zip(&want).all(|(a, b)| same(*a, *b)),
             "lane {}: {:?} vs {:?}",
             k,
             got,
-            alone
+            want
         );
     }
     Ok(())
@@ -157,8 +148,7 @@ fn batch_rows_are_single<const W: usize>(
         .collect();
     for isa in Isa::detected() {
         let mut states: Vec<f64> = rows.iter().flat_map(|(x, _)| *x).collect();
-        let stepped =
-            rk4_in_place::<_, STATES, W>(model, &mut states, &torques, dt, steps, isa, &mut Never).unwrap();
+        let stepped = rk4_in_place::<_, STATES, W>(model, &mut states, &torques, dt, steps, isa, &mut Never);
         for (i, want) in alone.iter().enumerate() {
             let got = &states[i * STATES..(i + 1) * STATES];
             prop_assert!(
@@ -179,23 +169,13 @@ proptest! {
     #![proptest_config(config(200))]
 
     #[test]
-    fn each_lane_is_the_f64_evaluation(
-        model in robot(),
-        (x, tau) in lanes_input::<INPUTS>(),
-        dt in 1e-4..1e-2,
-        steps in 1usize..4,
-    ) {
-        each_lane_is_f64(&model, &x, &tau, dt, steps)?;
+    fn each_lane_is_the_f64_evaluation(model in robot(), (x, tau) in lanes_input::<INPUTS>()) {
+        each_lane_is_f64(&model, &x, &tau)?;
     }
 
     #[test]
-    fn each_lane_is_the_f64_evaluation_on_three_wheels(
-        model in three_wheeler(),
-        (x, tau) in lanes_input::<3>(),
-        dt in 1e-4..1e-2,
-        steps in 1usize..4,
-    ) {
-        each_lane_is_f64(&model, &x, &tau, dt, steps)?;
+    fn each_lane_is_the_f64_evaluation_on_three_wheels(model in three_wheeler(), (x, tau) in lanes_input::<3>()) {
+        each_lane_is_f64(&model, &x, &tau)?;
     }
 }
 

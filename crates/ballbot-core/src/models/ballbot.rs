@@ -399,11 +399,17 @@ impl<T: Real> BallbotState<T> {
     }
 }
 
-/// Splits a flat state into `(q, q_dot)`.
+/// Splits a flat state into `(q, q_dot)`, in place: copies of the halves
+/// were kept on the stack at the start of every derivative of 8 lanes (40
+/// vector moves), as the general wheel set's out-of-line dynamics take them
+/// by reference.
 #[inline(always)]
-pub fn split_state<T: Real>(x: &[T; STATES]) -> ([T; DOF], [T; DOF]) {
-    let s = BallbotState::from_array(x);
-    (s.q, s.q_dot)
+pub fn split_state<T: Real>(x: &[T; STATES]) -> (&[T; DOF], &[T; DOF]) {
+    const { assert!(STATES == 2 * DOF) };
+    match (x.first_chunk::<DOF>(), x.last_chunk::<DOF>()) {
+        (Some(q), Some(q_dot)) => (q, q_dot),
+        _ => unreachable!("a state is DOF coordinates and DOF speeds"),
+    }
 }
 
 impl<T: Real, const W: usize> Ballbot<T, W> {
@@ -566,8 +572,8 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
     /// at the body's centre of mass: `M^-1 J^T p`.
     pub fn velocity_jump_at_com(&self, x: &[T; STATES], impulse: &[T; 3]) -> [T; DOF] {
         let (q, q_dot) = split_state(x);
-        let (m, _) = self.mass_matrix_and_forcing(&q, &q_dot, &[T::zero(); W]);
-        self.solve(&self.factor(&m), &self.generalised_force_at_com(&q, impulse))
+        let (m, _) = self.mass_matrix_and_forcing(q, q_dot, &[T::zero(); W]);
+        self.solve(&self.factor(&m), &self.generalised_force_at_com(q, impulse))
     }
 
     /// Kinetic and potential energy `(T, V)` (J) of a state.
@@ -579,14 +585,14 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
     /// Spin rates of the wheels relative to the body (rad/s), in wheel order.
     pub fn wheel_speeds(&self, x: &[T; STATES]) -> [T; W] {
         let (q, q_dot) = split_state(x);
-        let s = gen::drive_rate(&self.cache, &q, &q_dot);
+        let s = gen::drive_rate(&self.cache, q, q_dot);
         self.axles.map(|a| a[0] * s[0] + a[1] * s[1] + a[2] * s[2])
     }
 
     /// Angular velocity of the ball in the world frame (rad/s).
     pub fn ball_angular_velocity(&self, x: &[T; STATES]) -> [T; 3] {
         let (_, q_dot) = split_state(x);
-        gen::ball_angular_velocity(&self.cache, &q_dot)
+        gen::ball_angular_velocity(&self.cache, q_dot)
     }
 
     /// The input matrix `B(q) = dF/dtau` (5 x W): the generalised force of
@@ -664,7 +670,7 @@ impl<T: Real, const W: usize> Linearize<T, STATES, W> for Ballbot<T, W> {
     /// Exact Jacobians from the generated `dM/dq`, `dF/dq`, `dF/dq_dot` and `B(q)`.
     fn jacobians(&self, x: &[T; STATES], tau: &[T; W]) -> ([[T; STATES]; STATES], [[T; W]; STATES]) {
         let (q, q_dot) = split_state(x);
-        let (m, f) = self.mass_matrix_and_forcing(&q, &q_dot, tau);
+        let (m, f) = self.mass_matrix_and_forcing(q, q_dot, tau);
         let factor = self.factor(&m);
         let q_ddot = self.solve(&factor, &f);
         let dm = by_layout!(
@@ -680,7 +686,7 @@ impl<T: Real, const W: usize> Linearize<T, STATES, W> for Ballbot<T, W> {
             gen::forcing_jacobian,
             (&self.cache, &q, &q_dot, &w)
         );
-        let b_in = self.input_matrix(&q);
+        let b_in = self.input_matrix(q);
         let mut a = [[T::zero(); STATES]; STATES];
         let mut b = [[T::zero(); W]; STATES];
         for i in 0..DOF {
@@ -729,9 +735,9 @@ impl<T: Real, const W: usize> Dynamics<T, STATES, W> for Pushed<'_, T, W> {
     #[inline]
     fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; W]) -> [T; STATES] {
         let (q, q_dot) = split_state(x);
-        let q_ext = self.model.generalised_force_at_com(&q, &self.force);
-        let q_ddot = self.model.accelerations_with_force(&q, &q_dot, tau, &q_ext);
-        BallbotState { q: q_dot, q_dot: q_ddot }.to_array()
+        let q_ext = self.model.generalised_force_at_com(q, &self.force);
+        let q_ddot = self.model.accelerations_with_force(q, q_dot, tau, &q_ext);
+        BallbotState { q: *q_dot, q_dot: q_ddot }.to_array()
     }
 }
 
@@ -754,7 +760,7 @@ impl<T: Real, const W: usize> Dynamics<T, STATES, W> for Ballbot<T, W> {
     #[cfg_attr(not(feature = "always-inline"), inline)]
     fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; W]) -> [T; STATES] {
         let (q, q_dot) = split_state(x);
-        let q_ddot = self.accelerations(&q, &q_dot, tau);
-        BallbotState { q: q_dot, q_dot: q_ddot }.to_array()
+        let q_ddot = self.accelerations(q, q_dot, tau);
+        BallbotState { q: *q_dot, q_dot: q_ddot }.to_array()
     }
 }

@@ -98,13 +98,13 @@ impl<T: Real> ThesisBallbot<T> {
     /// With no torque `T + V` is conserved.
     pub fn energy(&self, x: &[T; STATES]) -> (T, T) {
         let (q, pi_dot) = split_state(x);
-        gen::energy(&self.cache, &q, &pi_dot)
+        gen::energy(&self.cache, q, pi_dot)
     }
 
     /// Wheel rates `theta_i_dot` from the thesis's rolling constraints (rad/s).
     pub fn wheel_speeds(&self, x: &[T; STATES]) -> [T; INPUTS] {
         let (_, pi_dot) = split_state(x);
-        gen::wheel_speeds(&self.cache, &pi_dot)
+        gen::wheel_speeds(&self.cache, pi_dot)
     }
 }
 
@@ -114,8 +114,8 @@ impl<T: Real> Dynamics<T, STATES, INPUTS> for ThesisBallbot<T> {
     #[inline]
     fn derivative(&self, _t: T, x: &[T; STATES], tau: &[T; INPUTS]) -> [T; STATES] {
         let (q, pi_dot) = split_state(x);
-        let pi_ddot = self.accelerations(&q, &pi_dot, tau);
-        BallbotState { q: pi_dot, q_dot: pi_ddot }.to_array()
+        let pi_ddot = self.accelerations(q, pi_dot, tau);
+        BallbotState { q: *pi_dot, q_dot: pi_ddot }.to_array()
     }
 }
 
@@ -129,9 +129,9 @@ impl<T: Real> Linearize<T, STATES, INPUTS> for ThesisBallbot<T> {
         tau: &[T; INPUTS],
     ) -> (Mat<T, STATES, STATES>, Mat<T, STATES, INPUTS>) {
         let (q, pi_dot) = split_state(x);
-        let (a, b) = self.implicit_equations(&q, &pi_dot, tau);
-        let da = gen::inertia_jacobian(&self.cache, &q);
-        let (db_dq, db_dv) = gen::forcing_jacobian(&self.cache, &q, &pi_dot);
+        let (a, b) = self.implicit_equations(q, pi_dot, tau);
+        let da = gen::inertia_jacobian(&self.cache, q);
+        let (db_dq, db_dv) = gen::forcing_jacobian(&self.cache, q, pi_dot);
         let db_du = self.input_matrix();
         let nan = T::lit(f64::NAN);
         let pi_ddot = lu_solve(&a, &b.map(|v| [v])).map_or([nan; 5], |x| x.map(|row| row[0]));

@@ -15,7 +15,7 @@ pub fn mass_matrix_law<const W: usize>(
     x: &[f64; STATES],
 ) -> Result<(), TestCaseError> {
     let (q, q_dot) = split_state(x);
-    let (m, _) = model.mass_matrix_and_forcing(&q, &q_dot, &[0.0; W]);
+    let (m, _) = model.mass_matrix_and_forcing(q, q_dot, &[0.0; W]);
     let mat = nalgebra::SMatrix::<f64, DOF, DOF>::from_fn(|i, j| m[i][j]);
     prop_assert_eq!(mat, mat.transpose(), "M not symmetric at {:?}", q);
     let min = mat.symmetric_eigenvalues().min();
