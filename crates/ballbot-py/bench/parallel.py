@@ -3,10 +3,15 @@
 The same batch (default 4096 robots x 1000 RK4 steps in one call) runs in
 a fresh Python process on every CPU this process may use, and in one pinned
 to a single CPU (``os.sched_setaffinity`` before ``ballbot`` is imported,
-so the batch sees one core), in turn (all, one, all, one, ...):
-efficiency = rate_all / (cores x rate_one). That compares the batch path
-with itself, not with single-robot stepping times cores (which overstates
-it: the batch path is faster per core).
+so the batch sees one core), in turn (all, one, all, one, ...), the pinned
+runs taking each usable CPU in turn: efficiency = rate_all / (the sum of
+each CPU's own rate), from each one's best run. That compares the batch
+path with itself, not with single-robot stepping times cores (which
+overstates it: the batch path is faster per core); and the CPUs with their
+own speeds (a virtual machine's CPUs need not run alike: the one that takes
+the interrupts, one whose host core is shared). Best runs, because another
+job on a shared machine can only slow a run down; the rounds' own ratios
+are printed beside.
 
 When the package reports its SIMD paths (``ballbot.simd()``), the
 measurement is repeated for each width this CPU supports, chosen with the
@@ -75,27 +80,45 @@ def spawn(robots: int, steps: int, repeats: int, cpu: int | None, simd: str | No
 
 @dataclass(frozen=True)
 class Efficiency:
-    """One width's batch on every usable CPU and pinned to one."""
+    """One width's batch on every usable CPU and pinned to one, round by round."""
 
     simd: dict[str, Any] | None
-    cores: int
+    cpus: list[int]
     work: int
     times: Paired
+    pinned: list[int]
+
+    @property
+    def cores(self) -> int:
+        return len(self.cpus)
 
     @property
     def rate_all(self) -> float:
         """Robot-steps per second on every core (best round)."""
         return self.work / self.times.best_a()
 
+    def rates_one(self) -> dict[int, float]:
+        """Robot-steps per second pinned to each CPU measured (its best round)."""
+        best: dict[int, float] = {}
+        for cpu, t in zip(self.pinned, self.times.b):
+            best[cpu] = min(best.get(cpu, t.wall), t.wall)
+        return {cpu: self.work / wall for cpu, wall in best.items()}
+
     @property
     def rate_one(self) -> float:
-        """Robot-steps per second on one core (best round)."""
-        return self.work / self.times.best_b()
+        """Robot-steps per second on one core: the mean of the CPUs measured."""
+        rates = self.rates_one()
+        return sum(rates.values()) / len(rates)
 
     @property
     def efficiency(self) -> float:
-        """rate_all / (cores x rate_one), from the median round."""
-        return self.times.ratio() / self.cores
+        """rate_all over the sum of every usable CPU's rate alone (a CPU
+        never pinned counts as the mean of those that were)."""
+        return self.rate_all / (self.cores * self.rate_one)
+
+    def round_efficiencies(self) -> list[float]:
+        """Each round's rate on every core over cores x that round's pinned rate."""
+        return [r / self.cores for r in self.times.ratios()]
 
     @property
     def efficiency_bound(self) -> float:
@@ -112,23 +135,29 @@ class Efficiency:
 
 
 def measure(robots: int, steps: int, repeats: int, rounds: int, simd: str | None) -> Efficiency:
-    """Every CPU against CPU 0 alone, in turn, ``rounds`` times."""
+    """Every CPU against one CPU alone, in turn, ``rounds`` times; the
+    pinned runs (the warm-up's first) go round the usable CPUs."""
     cpus = usable_cpus()
     seen: list[dict[str, Any]] = []
+    pinned: list[int] = []
 
-    def run(cpu: int | None):
-        def go() -> Timing:
-            result = spawn(robots, steps, repeats, cpu, simd)
-            seen.append(result)
-            return Timing(result["wall"], result["cpu"])
+    def all_cpus() -> Timing:
+        result = spawn(robots, steps, repeats, None, simd)
+        seen.append(result)
+        return Timing(result["wall"], result["cpu"])
 
-        return go
+    def one_cpu() -> Timing:
+        cpu = cpus[len(pinned) % len(cpus)]
+        pinned.append(cpu)
+        result = spawn(robots, steps, repeats, cpu, simd)
+        if result["cpus"] != 1:
+            raise RuntimeError(f"the benchmark process pinned to CPU {cpu} saw {result['cpus']} CPUs, not 1")
+        seen.append(result)
+        return Timing(result["wall"], result["cpu"])
 
-    times = paired(run(None), run(cpus[0]), rounds, measure=lambda go: go())
-    pinned = {result["cpus"] for result in seen[1::2]}
-    if pinned != {1}:
-        raise RuntimeError(f"the pinned benchmark process saw {pinned} CPUs, not 1")
-    return Efficiency(simd=seen[0]["simd"], cores=len(cpus), work=robots * steps, times=times)
+    times = paired(all_cpus, one_cpu, rounds, measure=lambda go: go())
+    # The warm-up's pinned run is not among the timed rounds.
+    return Efficiency(simd=seen[0]["simd"], cpus=cpus, work=robots * steps, times=times, pinned=pinned[1:])
 
 
 def widths() -> list[str | None]:
@@ -160,10 +189,12 @@ def run(robots: int, steps: int, repeats: int, rounds: int) -> list[Efficiency]:
     for simd in widths():
         e = measure(robots, steps, repeats, rounds, simd)
         results.append(e)
-        ratios = e.times.ratios()
+        rounds_range = e.round_efficiencies()
+        per_cpu = ", ".join(f"CPU {cpu} {rate / 1e6:.2f}" for cpu, rate in sorted(e.rates_one().items()))
         print(f"  {describe(e.simd)}: {e.cores} cores {e.rate_all / 1e6:6.2f} M robot-steps/s, "
-              f"1 core {e.rate_one / 1e6:6.2f} M/s ({e.ns_per_derivative:5.1f} processor-ns a robot-derivative); "
-              f"efficiency {e.efficiency:6.1%} (rounds {min(ratios) / e.cores:.1%}-{max(ratios) / e.cores:.1%}); "
+              f"1 core {e.rate_one / 1e6:6.2f} M/s ({per_cpu}; "
+              f"{e.ns_per_derivative:5.1f} processor-ns a robot-derivative); "
+              f"efficiency {e.efficiency:6.1%} (rounds {min(rounds_range):.1%}-{max(rounds_range):.1%}); "
               f"processor time {e.times.best_a(cpu=True):.2f} s on {e.cores} cores, "
               f"{e.times.best_b(cpu=True):.2f} s on one: at most {e.efficiency_bound:.1%} on a quiet machine")
     return results
@@ -173,7 +204,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     batch_arguments(parser)
     parser.add_argument("--repeats", type=count, default=2, help="timings inside each process (best kept)")
-    parser.add_argument("--rounds", type=count, default=3, help="pairs of processes timed in turn")
+    parser.add_argument("--rounds", type=count, default=6, help="pairs of processes timed in turn")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--cpu", type=int, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()

@@ -42,13 +42,15 @@ class Sizes:
     steps: int
     repeats: int
     rounds: int
+    parallel_rounds: int
     single_calls: int
     t_final: float
 
 
-FULL = Sizes(robots=ROBOTS, steps=STEPS, repeats=3, rounds=3, single_calls=20, t_final=10.0)
+# Parallel efficiency: three pinned runs on each of two CPUs.
+FULL = Sizes(robots=ROBOTS, steps=STEPS, repeats=3, rounds=3, parallel_rounds=6, single_calls=20, t_final=10.0)
 # Enough robots for two groups of the widest lanes (8).
-SMOKE = Sizes(robots=16, steps=10, repeats=1, rounds=1, single_calls=1, t_final=0.05)
+SMOKE = Sizes(robots=16, steps=10, repeats=1, rounds=1, parallel_rounds=1, single_calls=1, t_final=0.05)
 
 
 def cpu_name() -> str:
@@ -129,7 +131,7 @@ def main() -> None:
     print()
     bench.bench_batch(sizes.robots, sizes.steps, sizes.repeats)
     print()
-    widths = parallel.run(sizes.robots, sizes.steps, sizes.repeats, sizes.rounds)
+    widths = parallel.run(sizes.robots, sizes.steps, sizes.repeats, sizes.parallel_rounds)
     print()
     try:
         peers = mujoco_compare.run(sizes.robots, sizes.steps, sizes.single_calls, sizes.rounds)
