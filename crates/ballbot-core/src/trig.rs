@@ -141,8 +141,15 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if libm::fabs(x) <= KERNEL_LIMIT {
         within_limit(x)
     } else {
-        (libm::sin(x), libm::cos(x))
+        beyond_limit(x)
     }
+}
+
+/// `libm`'s sine and cosine, out of line and cold.
+#[cold]
+#[inline(never)]
+fn beyond_limit(x: f64) -> (f64, f64) {
+    (libm::sin(x), libm::cos(x))
 }
 
 /// `sin x` (rad), the bits of [`sin_cos`].
