@@ -58,5 +58,12 @@ def reference():
     }
 
 
+#: How far a fresh run may be from the checked-in fixture (see fixture_io):
+#: scipy's RK45 sums its stages through OpenBLAS, whose kernels round
+#: differently by CPU, and one period of the orbit magnifies that rounding
+#: to 7.6e-11 of the state between an AVX-512 Xeon and an AVX2 EPYC (the
+#: step and evaluation counts stay equal, and must).
+RTOL = 1e-8
+
 if __name__ == "__main__":
-    sys.exit(main(__doc__, "arenstorf_scipy.json", reference))
+    sys.exit(main(__doc__, "arenstorf_scipy.json", reference, rtol=RTOL))

@@ -88,5 +88,11 @@ def reference():
     }
 
 
+#: How far a fresh run may be from the checked-in fixture (see fixture_io):
+#: scipy's Riccati solvers run on OpenBLAS and LAPACK, whose kernels round
+#: differently by CPU: 7.7e-13 of the largest entry between an AVX-512 Xeon
+#: and an AVX2 EPYC.
+RTOL = 1e-9
+
 if __name__ == "__main__":
-    sys.exit(main(__doc__, "riccati_scipy.json", reference))
+    sys.exit(main(__doc__, "riccati_scipy.json", reference, rtol=RTOL))
