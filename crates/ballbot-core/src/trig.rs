@@ -177,10 +177,17 @@ pub fn cos(x: f64) -> f64 {
 /// and a single angle (a robot's tilt) usually takes it.
 #[inline(always)]
 fn within_limit(x: f64) -> (f64, f64) {
-    let a = libm::fabs(x);
-    if a <= FRAC_PI_4 {
-        (f64::from_bits(sin_poly(a, 0.0).to_bits() ^ (x.to_bits() & SIGN)), cos_poly(a, 0.0))
+    if libm::fabs(x) <= FRAC_PI_4 {
+        sin_cos_small(x)
     } else {
         sin_cos_kernel(x)
     }
+}
+
+/// [`sin_cos_kernel`]'s bits for `|x| <= pi/4` (rad), without its
+/// reduction; meaningless beyond.
+#[inline(always)]
+pub fn sin_cos_small(x: f64) -> (f64, f64) {
+    let a = libm::fabs(x);
+    (f64::from_bits(sin_poly(a, 0.0).to_bits() ^ (x.to_bits() & SIGN)), cos_poly(a, 0.0))
 }

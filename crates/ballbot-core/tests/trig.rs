@@ -153,7 +153,8 @@ fn non_finite_angles_give_nan() {
 }
 
 /// `sin_cos(x)` has the kernel's bits (the kernel is what the lanes of a
-/// batch run; the function skips its reduction below pi/4).
+/// batch run unless every lane is within pi/4; the function skips its
+/// reduction within pi/4, as `trig::sin_cos_small`).
 fn check_kernel(x: f64) {
     let (s, c) = sin_cos_kernel(x);
     assert_eq!((s.to_bits(), c.to_bits()), (Real::sin(x).to_bits(), Real::cos(x).to_bits()), "x = {x:e}");

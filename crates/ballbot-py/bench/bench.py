@@ -31,6 +31,7 @@ import scipy.integrate
 
 import ballbot
 from timing import Paired, Timing, measured, paired
+from workload import batch_start
 
 ROOT = Path(__file__).resolve().parents[3]
 DT = 1e-3
@@ -57,10 +58,7 @@ def cpu_time(run) -> float:
 
 def bench_batch(robots: int, steps: int, repeats: int) -> None:
     robot = ballbot.Ballbot()
-    rng = np.random.default_rng(0)
-    start = np.zeros((robots, 10))
-    start[:, 2:4] = rng.uniform(-1e-4, 1e-4, (robots, 2))  # stays finite for 1 s
-    tau = np.zeros((robots, 4))
+    start, tau = batch_start(robot, robots)
     x = start.copy()
 
     def one_call() -> None:
@@ -95,10 +93,7 @@ def batch_rate(robots: int, steps: int, repeats: int) -> dict[str, float | int |
     """One-call batch stepping (``robots`` x ``steps`` RK4 steps) in this
     process's instruction set: the rate in wall time and per core-second."""
     robot = ballbot.Ballbot()
-    rng = np.random.default_rng(0)
-    start = np.zeros((robots, 10))
-    start[:, 2:4] = rng.uniform(-1e-4, 1e-4, (robots, 2))
-    tau = np.zeros((robots, 4))
+    start, tau = batch_start(robot, robots)
     x = start.copy()
 
     def one_call() -> None:

@@ -125,7 +125,9 @@ def single(mujoco: ModuleType, model: Any, robot: ballbot.Ballbot, calls: int, r
     ``calls`` times from the same small tilt for 1 s: 1000 steps a call,
     and one call a step."""
     data = mujoco.MjData(model)
-    row, tau_row = batch_start(robot, 1)
+    # Heading 0: the MuJoCo model's transmission is its upright
+    # linearisation at heading 0 (mujoco/ballbot.xml).
+    row, tau_row = batch_start(robot, 1, headings=False)
     x0, tau = row[0].copy(), tau_row[0]
     steps = round(1.0 / DT)
 
@@ -173,7 +175,9 @@ def batch(
     """``mujoco.rollout`` against ``step_batch`` on every core: the same
     robots from the same states for the same steps."""
     cores = len(usable_cpus())
-    start, tau = batch_start(robot, robots)
+    # Heading 0, as in `single`; there the batch's sine skips its reduction
+    # for all three angles (the rates of parallel.py face every way).
+    start, tau = batch_start(robot, robots, headings=False)
     x = start.copy()
 
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS

@@ -14,19 +14,25 @@ if TYPE_CHECKING:  # not imported at run time: parallel.py pins its worker befor
 # The batch the performance aims are stated for: robots x RK4 steps of 1 ms.
 ROBOTS = 4096
 STEPS = 1000
-# The tilts psi_x, psi_y in the ballbot's state (docs/model.md).
+# The tilts psi_x, psi_y and the heading psi_z in the ballbot's state (docs/model.md).
 TILTS = slice(2, 4)
+HEADING = 4
 # Largest start tilt (rad): the unstable, uncontrolled robots stay finite
 # (and near upright) for 1 s.
 START_TILT = 1e-4
 
 
-def batch_start(robot: ballbot.Ballbot, robots: int) -> tuple[np.ndarray, np.ndarray]:
-    """Start states (``robots`` x state size) at random small tilts, seed 0,
-    and zero torques (``robots`` x input size)."""
+def batch_start(robot: ballbot.Ballbot, robots: int, headings: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Start states (``robots`` x state size) at random small tilts and,
+    with ``headings``, random headings in [-pi, pi), seed 0, and zero
+    torques (``robots`` x input size). Robots face every way in use: the
+    batch's sine skips its reduction only for angles within pi/4, so
+    headings of 0 alone would time it at its cheapest."""
     rng = np.random.default_rng(0)
     start = np.zeros((robots, robot.STATE_SIZE))
     start[:, TILTS] = rng.uniform(-START_TILT, START_TILT, (robots, 2))
+    if headings:
+        start[:, HEADING] = rng.uniform(-np.pi, np.pi, robots)
     return start, np.zeros((robots, robot.INPUT_SIZE))
 
 

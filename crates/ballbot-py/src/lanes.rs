@@ -119,14 +119,21 @@ impl<const L: usize> Real for Lanes<L> {
     /// The core's branch-free kernel on every lane at once (it vectorises),
     /// whose bits are those of `<f64 as Real>::sin_cos` within its limit
     /// (`|x| <= trig::KERNEL_LIMIT`); NaN, both, in a lane beyond it or
-    /// not finite. No fallback to `libm` here: a call anywhere in the
-    /// derivative, even on a path never taken, made the compiler keep the
-    /// model's terms on the stack across it, half the kernel's
-    /// instructions. The NaN multiplies the results, off the kernel's
-    /// critical path, and leaves `-0.0` as it is.
+    /// not finite. Without its reduction where every lane is within pi/4
+    /// (the tilts of a balancing robot), as the `f64` path does for one
+    /// angle: the same bits, half the operations. No fallback to `libm`
+    /// here: a call anywhere in the derivative, even on a path never taken,
+    /// made the compiler keep the model's terms on the stack across it,
+    /// half the kernel's instructions. The NaN multiplies the results, off
+    /// the kernel's critical path, and leaves `-0.0` as it is.
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = per_lane_pair!(self, trig::sin_cos_kernel);
+        let small = self.0.iter().fold(true, |ok, x| ok & (x.abs() <= core::f64::consts::FRAC_PI_4));
+        let (s, c) = if small {
+            per_lane_pair!(self, trig::sin_cos_small)
+        } else {
+            per_lane_pair!(self, trig::sin_cos_kernel)
+        };
         let within: Self =
             Self(core::array::from_fn(
                 |i| {
@@ -211,13 +218,24 @@ mod tests {
         // path), including angles that need its reduction.
         const C: [f64; 8] = [1e5, -4.2066, 1.6e6, 0.785, -2.356, 100.0, 7.0, -1e6];
         let within = Lanes::<L>(core::array::from_fn(|i| C[i]));
-        for v in [a, b, within] {
+        // Every lane within pi/4 (the path without the reduction), and
+        // pi/4 itself beside a lane beyond it (the kernel's path).
+        const PI_4: f64 = core::f64::consts::FRAC_PI_4;
+        const BELOW: f64 = 0.7853981633974482;
+        const SMALL: [f64; 8] = [BELOW, -0.3, 1e-300, -0.0, 0.0, 5e-324, -BELOW, -0.6];
+        const AT: [f64; 8] = [PI_4, -1.0, 1e-300, -0.0, -PI_4, 5e-324, BELOW, -0.6];
+        let small = Lanes::<L>(core::array::from_fn(|i| SMALL[i]));
+        let at = Lanes::<L>(core::array::from_fn(|i| AT[i]));
+        for v in [a, b, within, small, at] {
             let (s, c) = v.sin_cos();
             for i in 0..L {
                 if v.0[i].abs() <= trig::KERNEL_LIMIT {
+                    let (s_f64, c_f64) = <f64 as Real>::sin_cos(v.0[i]);
                     assert_eq!(
                         (s.0[i].to_bits(), c.0[i].to_bits()),
-                        (v.0[i].sin().to_bits(), v.0[i].cos().to_bits())
+                        (s_f64.to_bits(), c_f64.to_bits()),
+                        "lane {i} of {:?}",
+                        v.0
                     );
                 } else {
                     // 1e300, -1e308, infinity: left to the batch's f64 step.
