@@ -1,6 +1,8 @@
 """The tolerant fixture check: rounding-level differences pass, anything
 else fails (run by scripts/test)."""
 
+import copy
+
 from fixture_io import differ
 
 FIXTURE = {
@@ -12,8 +14,6 @@ FIXTURE = {
 
 def changed(path, value):
     """FIXTURE with the entry at `path` (keys and indices) set to `value`."""
-    import copy
-
     out = copy.deepcopy(FIXTURE)
     node = out
     for key in path[:-1]:

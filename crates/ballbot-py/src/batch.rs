@@ -229,10 +229,11 @@ pub(crate) struct Models<'a, S, D> {
     lanes: Option<D>,
 }
 
-/// Steps the rows of one chunk, `L` at a time if the model has a lanes form
-/// (a last vector at least half full filled up with copies of the chunk's
-/// last row, whose results are dropped; a smaller rest one row at a time),
-/// calling `stopped` with the robot-steps done after each step; returns the
+/// Steps the rows of one block, `L` at a time if the model has a lanes form
+/// (a last vector at least half full filled up with copies of the block's
+/// last row, whose results are dropped; a smaller rest one row at a time;
+/// a lane a vector step leaves non-finite stepped again alone, see
+/// [`redo_alone`]), calling `stopped` with the robot-steps done after each step; returns the
 /// indices (offset by `first_row`) of the rows that ended non-finite, or
 /// `None` if `stopped` said to stop.
 #[inline(always)]
