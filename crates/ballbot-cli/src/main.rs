@@ -1,7 +1,6 @@
 //! `ballbot`: run scenario files, write MCAP logs for Foxglove, plot them.
 
 mod numbers;
-mod output;
 mod plot;
 mod table;
 
@@ -41,9 +40,10 @@ use std::time::{Duration, Instant};
 use ballbot_core::control::Linearize;
 use ballbot_core::models::ballbot::STATES;
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
-use ballbot_scenario::robot::{self, Robot};
+use ballbot_robot::{self as robot, Robot};
 use ballbot_scenario::shipped;
 use ballbot_scenario::spec::TILT_HEADING;
+use ballbot_scenario::stability::unstable_eigenvalue;
 use ballbot_scenario::{
     design_lqr, run, LqrStates, RunError, RunOptions, RunOutcome, RunSummary, Scenario, Weights,
 };
@@ -84,7 +84,7 @@ enum Command {
     Run(RunArgs),
     /// List the shipped scenarios with their descriptions.
     List {
-        /// Folder of scenario files (default: the shipped scenarios/).
+        /// Folder of scenario files (default: the shipped scenarios).
         dir: Option<PathBuf>,
     },
     /// Validate scenario files without running them.
@@ -133,7 +133,8 @@ struct RunArgs {
 enum StatesArg {
     /// All 10 states (holds position and heading).
     Full,
-    /// The thesis's 6 tilt/heading states.
+    /// The thesis's 6 tilt/heading states (`tilt-heading` also taken).
+    #[value(name = "tilt_heading", alias = "tilt-heading")]
     TiltHeading,
 }
 
@@ -155,7 +156,7 @@ struct LqrArgs {
     #[arg(long)]
     robot: Option<String>,
     /// Which states the regulator weighs.
-    #[arg(long, value_enum, default_value = "tilt-heading")]
+    #[arg(long, value_enum, default_value = "tilt_heading")]
     states: StatesArg,
     /// Diagonal of Q, comma-separated (default: all ones).
     #[arg(long, value_delimiter = ',')]
@@ -231,7 +232,7 @@ fn main() -> ExitCode {
     match cli.command {
         None => run_command(RunArgs { scenario: None, output: None, no_log: false, json: false }),
         Some(Command::Run(args)) => run_command(args),
-        Some(Command::List { dir }) => list(&dir.unwrap_or_else(shipped::dir)),
+        Some(Command::List { dir }) => list(dir.as_deref()),
         Some(Command::Check { files }) => check(&files),
         Some(Command::Lqr(args)) => lqr_command(&args),
         Some(Command::Robots { json }) => robots_command(json),
@@ -253,15 +254,9 @@ fn run_command(args: RunArgs) -> ExitCode {
     if let Err(e) = stop_on_signals(&cancel, &signal) {
         return fail(exit::IO, format!("cannot handle signals: {e}"));
     }
-    let path = match &args.scenario {
-        Some(name_or_path) => match shipped::find(name_or_path) {
-            Ok(path) => path,
-            Err(e) => return fail(exit::USAGE, e),
-        },
-        None => shipped::dir().join("lqr.toml"),
-    };
-    let scenario = match Scenario::from_path(&path) {
-        Ok(s) => s,
+    let name_or_path = args.scenario.unwrap_or_else(|| PathBuf::from(shipped::DEFAULT));
+    let (scenario, source) = match shipped::load(&name_or_path) {
+        Ok(found) => found,
         Err(e) => return fail(exit::USAGE, e),
     };
     // Relative to the working directory, its missing folders created.
@@ -273,7 +268,8 @@ fn run_command(args: RunArgs) -> ExitCode {
     // Refuse a path the log must not replace before simulating anything
     // (the library checks again when it opens the log).
     if let Some(log) = &log {
-        if let Err(e) = output::prepare(log, &[&path]) {
+        let inputs: Vec<&Path> = source.file().into_iter().collect();
+        if let Err(e) = ballbot_scenario::output::prepare(log, &inputs) {
             return fail(run_error_code(&e), e);
         }
     }
@@ -345,19 +341,33 @@ fn print_summary(scenario: &Scenario, s: &RunSummary, wall: Duration) {
     }
 }
 
-fn list(dir: &Path) -> ExitCode {
-    let mut entries: Vec<PathBuf> = match std::fs::read_dir(dir) {
-        Ok(rd) => rd
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-            .collect(),
-        Err(e) => return fail(exit::IO, format!("cannot read {}: {e}", dir.display())),
+/// `ballbot list [DIR]`: the shipped scenarios, or the scenario files in
+/// `dir`, with their descriptions.
+fn list(dir: Option<&Path>) -> ExitCode {
+    let sources: Vec<shipped::Source> = match dir {
+        None => shipped::all(),
+        Some(dir) => {
+            let mut entries: Vec<PathBuf> = match std::fs::read_dir(dir) {
+                Ok(rd) => rd
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                    .collect(),
+                Err(e) => return fail(exit::IO, format!("cannot read {}: {e}", dir.display())),
+            };
+            if entries.is_empty() {
+                return fail(
+                    exit::USAGE,
+                    format!("{}: no scenario files (*.toml) in this folder", dir.display()),
+                );
+            }
+            entries.sort();
+            entries.into_iter().map(shipped::Source::File).collect()
+        }
     };
-    entries.sort();
     let mut code = ExitCode::SUCCESS;
     let mut rows = Vec::new();
-    for path in entries {
-        match Scenario::from_path(&path) {
+    for source in sources {
+        match source.read() {
             Ok(s) => rows.push(vec![s.name, s.description]),
             Err(e) => {
                 errln!("error: {e}");
@@ -374,8 +384,8 @@ fn list(dir: &Path) -> ExitCode {
 fn check(files: &[PathBuf]) -> ExitCode {
     let mut code = ExitCode::SUCCESS;
     for f in files {
-        match shipped::find(f).and_then(|path| Scenario::from_path(&path)) {
-            Ok(s) => outln!("{}: ok ({})", f.display(), s.description),
+        match shipped::load(f) {
+            Ok((s, _)) => outln!("{}: ok ({})", f.display(), s.description),
             Err(e) => {
                 errln!("error: {e}");
                 code = ExitCode::from(exit::USAGE);
@@ -399,7 +409,10 @@ fn overrides(names: &[&str], values: &mut [f64], params: &[(String, f64)]) -> Re
 
 /// `ballbot robots`: every shipped robot in an aligned table, or as JSON.
 fn robots_command(json: bool) -> ExitCode {
-    let robots = robot::shipped();
+    let robots = match robot::shipped() {
+        Ok(robots) => robots,
+        Err(e) => return fail(exit::USAGE, e.to_string()),
+    };
     let azimuths = |r: &Robot| {
         let deg: Vec<String> = r.azimuths_deg().iter().map(|d| format!("{d}")).collect();
         deg.join(", ")
@@ -413,7 +426,7 @@ fn robots_command(json: bool) -> ExitCode {
                     "wheels": r.wheels(),
                     "azimuths_deg": r.azimuths_deg(),
                     "zenith_deg": r.zenith_deg(),
-                    "unstable_eigenvalue": r.unstable_eigenvalue(),
+                    "unstable_eigenvalue": unstable_eigenvalue(r),
                     "torque_limit": r.torque_limit,
                     "description": r.description,
                     "source": r.source,
@@ -430,7 +443,7 @@ fn robots_command(json: bool) -> ExitCode {
                 r.name.clone(),
                 r.wheels().to_string(),
                 azimuths(r),
-                format!("{:.4}", r.unstable_eigenvalue()),
+                format!("{:.4}", unstable_eigenvalue(r)),
                 r.description.clone(),
             ]
         }))

@@ -6,8 +6,9 @@
 use std::fmt;
 use std::path::Path;
 
+use ballbot_robot::input::describe;
 use ballbot_scenario::log::Messages;
-use ballbot_scenario::output::{describe, io_message};
+use ballbot_scenario::output::io_message;
 use ballbot_scenario::RunError;
 use image::codecs::png::PngEncoder;
 use image::{ColorType, ImageEncoder};
@@ -18,7 +19,7 @@ use plotters::prelude::*;
 use serde_json::Value;
 
 use crate::numbers::unsigned_zero;
-use crate::output::prepare;
+use ballbot_scenario::output::prepare;
 
 /// Why a plot was not drawn.
 pub enum PlotError {

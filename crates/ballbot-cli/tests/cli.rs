@@ -376,7 +376,7 @@ fn final_tilt(s: &serde_json::Value) -> f64 {
 
 #[test]
 fn every_robot_ships_scenarios_that_balance_it_within_its_torque_limit() {
-    for robot in ballbot_scenario::robot::shipped() {
+    for robot in ballbot_robot::shipped().unwrap() {
         for kind in ["lqr", "pid"] {
             let name = format!("robot-{}-{kind}.toml", robot.name);
             let (out, s) = run_json(&name);
@@ -391,7 +391,7 @@ fn every_robot_ships_scenarios_that_balance_it_within_its_torque_limit() {
 
 #[test]
 fn robots_lists_every_shipped_robot_as_a_table_and_as_json() {
-    let robots = ballbot_scenario::robot::shipped();
+    let robots = ballbot_robot::shipped().unwrap();
     let out = bin().arg("robots").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
@@ -405,7 +405,10 @@ fn robots_lists_every_shipped_robot_as_a_table_and_as_json() {
         let wheels = &line[column("wheels")..];
         assert!(wheels.starts_with(&r.wheels().to_string()), "{line}");
         let eigenvalue = &line[column("unstable")..];
-        assert!(eigenvalue.starts_with(&format!("{:.4}", r.unstable_eigenvalue())), "{line}");
+        assert!(
+            eigenvalue.starts_with(&format!("{:.4}", ballbot_scenario::stability::unstable_eigenvalue(r))),
+            "{line}"
+        );
         assert!(line[column("description")..].starts_with(&r.description), "{line}");
     }
     let out = bin().args(["robots", "--json"]).output().unwrap();
@@ -417,7 +420,10 @@ fn robots_lists_every_shipped_robot_as_a_table_and_as_json() {
         assert_eq!(v["name"], r.name.as_str());
         assert_eq!(v["wheels"], r.wheels());
         assert_eq!(v["azimuths_deg"], serde_json::json!(r.azimuths_deg()));
-        assert_eq!(v["unstable_eigenvalue"].as_f64().unwrap(), r.unstable_eigenvalue());
+        assert_eq!(
+            v["unstable_eigenvalue"].as_f64().unwrap(),
+            ballbot_scenario::stability::unstable_eigenvalue(r)
+        );
         assert_eq!(v["torque_limit"].as_f64().unwrap(), r.torque_limit);
     }
 }
@@ -431,7 +437,7 @@ fn lqr_json(args: &[&str]) -> (Option<i32>, serde_json::Value, String) {
 
 #[test]
 fn lqr_designs_for_every_robot_with_overrides() {
-    for robot in ballbot_scenario::robot::shipped() {
+    for robot in ballbot_robot::shipped().unwrap() {
         let (code, doc, err) = lqr_json(&["--robot", &robot.name, "--states", "full"]);
         assert_eq!(code, Some(0), "{err}");
         assert_eq!(doc["gain"].as_array().unwrap().len(), robot.wheels(), "{doc}");
@@ -456,7 +462,7 @@ fn lqr_designs_for_every_robot_with_overrides() {
 
 /// The thesis robot's file on five wheels, named `pentagon`.
 fn pentagon() -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/thesis.toml"))
+    ballbot_robot::shipped_text("thesis")
         .unwrap()
         .replace("name = \"thesis\"", "name = \"pentagon\"")
         .replace("[90.0, 0.0, 270.0, 180.0]", "[0.0, 72.0, 144.0, 216.0, 288.0]")
@@ -513,4 +519,95 @@ fn a_broken_robot_file_is_bad_input_naming_its_place() {
         assert!(err.contains(&format!("broken.toml:{line}:13: invalid type: string \"heavy\"")), "{err}");
         assert!(err.contains("s.toml:5:9: robot: "), "{err}");
     }
+}
+
+#[test]
+fn an_unphysical_robot_file_is_bad_input_and_the_shipped_robots_stay_usable() {
+    // The robot of the report: a negative body mass. Given by path, every
+    // command that reads it refuses it with exit 2 at its line; listing
+    // and designing for the shipped robots still work.
+    let dir = tempfile::tempdir().unwrap();
+    let kugle = ballbot_robot::shipped_text("kugle").unwrap();
+    let bad = kugle.replacen("name = \"kugle\"", "name = \"heavy\"", 1).replacen(
+        "body_mass = ",
+        "body_mass = -",
+        1,
+    );
+    let path = dir.path().join("heavy.toml");
+    std::fs::write(&path, &bad).unwrap();
+    let line = bad.lines().position(|l| l.starts_with("body_mass")).unwrap() + 1;
+    let (code, _, err) = lqr_json(&["--robot", path.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains(&format!("heavy.toml:{line}:13: params.body_mass = -")), "{err}");
+    assert!(err.contains("must be positive"), "{err}");
+    let out = bin().args(["robots"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let (code, _, err) = lqr_json(&["--robot", "kugle"]);
+    assert_eq!(code, Some(0), "{err}");
+}
+
+#[test]
+fn unit_traps_get_a_hint_in_the_other_unit() {
+    // A contact zenith in degrees where radians belong.
+    let (code, _, err) = lqr_json(&["--robot", "kugle", "--param", "contact_zenith=40"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("must lie in (0, pi/2) rad"), "{err}");
+    assert!(err.contains("40 looks like degrees: 40 deg is 0.698"), "{err}");
+    assert!(!err.contains("degrees (in radians)"), "one unit per message: {err}");
+    // A robot file's zenith and azimuths in radians where degrees belong.
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to, expected) in [
+        ("zenith_deg = 38.8721", "zenith_deg = 0.678", "zenith_deg is in degrees"),
+        ("[90.0, 0.0, 270.0, 180.0]", "[1.5708, 0.0, 4.7124, 3.1416]", "azimuths_deg is in degrees"),
+    ] {
+        let thesis = ballbot_robot::shipped_text("thesis").unwrap();
+        assert!(thesis.contains(from), "{from}");
+        let path = dir.path().join("radians.toml");
+        std::fs::write(&path, thesis.replace("name = \"thesis\"", "name = \"radians\"").replace(from, to))
+            .unwrap();
+        let (code, _, err) = lqr_json(&["--robot", path.to_str().unwrap()]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains(expected) && err.contains("radians"), "{err}");
+    }
+}
+
+#[test]
+fn shipped_names_are_the_embedded_scenarios_whatever_the_working_directory_holds() {
+    // A user's own ./scenarios folder, with an `lqr.toml` of its own: a
+    // shipped name still means the shipped scenario, and `list` lists
+    // what ships.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("scenarios")).unwrap();
+    let mine = std::fs::read_to_string(scenarios().join("cart-arc.toml")).unwrap().replacen(
+        "description = \"",
+        "description = \"NOT SHIPPED ",
+        1,
+    );
+    std::fs::write(dir.path().join("scenarios/lqr.toml"), mine).unwrap();
+    let shipped = ballbot_scenario::shipped::find("lqr".as_ref()).unwrap().read().unwrap();
+    let out = bin().args(["check", "lqr"]).current_dir(dir.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains(&shipped.description) && !text.contains("NOT SHIPPED"), "{text}");
+    let out = bin().args(["list"]).current_dir(dir.path()).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("lqr-fast") && !text.contains("NOT SHIPPED"), "{text}");
+    let out = bin().args(["run", "--no-log", "--json", "lqr"]).current_dir(dir.path()).output().unwrap();
+    assert_eq!(summary(&out)["scenario"], "lqr");
+    assert!(summary(&out)["peak_tilt_deg"].is_number(), "the ballbot's run, not the cart's");
+    // A path that exists always wins over a name.
+    let out = bin().args(["check", "scenarios/lqr.toml"]).current_dir(dir.path()).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("NOT SHIPPED"));
+}
+
+#[test]
+fn a_misspelt_scenario_name_gets_a_suggestion_and_an_empty_folder_lists_nothing_as_an_error() {
+    let out = bin().args(["run", "--no-log", "lqr-fats"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("did you mean `lqr-fast`?"), "{err}");
+    let empty = tempfile::tempdir().unwrap();
+    let out = bin().arg("list").arg(empty.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no scenario files (*.toml) in this folder"));
 }

@@ -39,7 +39,7 @@ fn list_aligns_descriptions_after_the_longest_name() {
 
 #[test]
 fn lqr_gains_print_no_signed_zeros() {
-    for states in ["tilt-heading", "full"] {
+    for states in ["tilt_heading", "tilt-heading", "full"] {
         let out = stdout(&bin().args(["lqr", "--states", states]).output().unwrap());
         let signed: Vec<&str> = out
             .split_whitespace()

@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use ballbot_core::BallbotParams;
-use ballbot_scenario::robot::{self as files, Robot};
+use ballbot_robot::{self as files, Robot};
+use ballbot_scenario::stability::unstable_eigenvalue;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -36,16 +36,15 @@ pub fn load(name_or_path: &Path) -> PyResult<Robot> {
 /// ``azimuths_deg``, ``zenith_deg``, ``torque_limit`` (N m),
 /// ``description``, ``source``, ``unstable_eigenvalue`` (rad/s).
 fn describe<'py>(py: Python<'py>, robot: &Robot) -> PyResult<Bound<'py, PyDict>> {
-    let zenith = BallbotParams::<f64>::from_array(&robot.scalars).contact_zenith;
     let d = PyDict::new(py);
     d.set_item("name", &robot.name)?;
     d.set_item("wheels", robot.wheels())?;
     d.set_item("azimuths_deg", robot.azimuths_deg())?;
-    d.set_item("zenith_deg", zenith.to_degrees())?;
+    d.set_item("zenith_deg", robot.zenith_deg())?;
     d.set_item("torque_limit", robot.torque_limit)?;
     d.set_item("description", &robot.description)?;
     d.set_item("source", &robot.source)?;
-    d.set_item("unstable_eigenvalue", robot.unstable_eigenvalue())?;
+    d.set_item("unstable_eigenvalue", unstable_eigenvalue(robot))?;
     Ok(d)
 }
 
@@ -57,7 +56,8 @@ fn describe<'py>(py: Python<'py>, robot: &Robot) -> PyResult<Bound<'py, PyDict>>
 /// the upright robot falls). ``Ballbot.from_robot(name)`` builds one.
 #[pyfunction]
 pub fn robots(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
-    files::shipped().iter().map(|r| describe(py, r)).collect()
+    let robots = files::shipped().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    robots.iter().map(|r| describe(py, r)).collect()
 }
 
 /// The description (as in ``robots()``) of the shipped robot

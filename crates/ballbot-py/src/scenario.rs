@@ -16,7 +16,9 @@ use crate::signals::{Signals, POLL};
 /// Runs the scenario file ``path`` (or the shipped scenario of that name,
 /// as listed by ``ballbot list``) exactly as ``ballbot run`` does and
 /// returns its summary as a dict; writes the MCAP log to ``log`` if given
-/// (the same bytes the CLI writes for the same file).
+/// (the same bytes the CLI writes for the same file), creating its missing
+/// folders. A shipped name is looked up in the scenarios the package
+/// embeds, never in the working directory.
 ///
 /// Summary keys: ``scenario``, ``outcome`` (``"completed"``, ``"fell"``,
 /// ``"diverged"``), ``detail``, ``t_end`` (s), ``settling_time`` (s or
@@ -41,16 +43,19 @@ pub fn run_scenario<'py>(
     path: PathBuf,
     log: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let path =
+    let source =
         ballbot_scenario::shipped::find(&path).map_err(|e| PyFileNotFoundError::new_err(e.to_string()))?;
-    let scenario = ballbot_scenario::Scenario::from_path(&path).map_err(|e| {
+    let scenario = source.read().map_err(|e| {
         // Only the scenario file itself can be unreadable: a robot file it
         // names is reported with its place in the scenario.
         let own = e.location.is_none() && e.file == path.display().to_string();
-        own.then(|| unreadable(&path, &e.to_string())).flatten().unwrap_or_else(|| scenario_error(py, e))
+        let unreadable = source.file().filter(|_| own).and_then(|file| unreadable(file, &e.to_string()));
+        unreadable.unwrap_or_else(|| scenario_error(py, e))
     })?;
     if let Some(log) = &log {
-        ballbot_scenario::output::check_output(log, &[&path]).map_err(run_error)?;
+        // As `ballbot run` does: the path checked, its missing folders made.
+        let inputs: Vec<&std::path::Path> = source.file().into_iter().collect();
+        ballbot_scenario::output::prepare(log, &inputs).map_err(run_error)?;
     }
     let cancel = AtomicBool::new(false);
     // The run goes on a thread of its own while this one, which Python

@@ -101,7 +101,7 @@ def test_integer_and_list_inputs_are_accepted() -> None:
         ("wheel_spin_inertia", float("nan"), "must be finite"),
         ("ball_inertia_factor", 0.9, "must be at most 2/3"),
         ("body_inertia_z", 1.0, "exceeds the sum of the other two body inertias"),
-        ("contact_zenith", 1.6, "must lie in (0, 90) degrees"),
+        ("contact_zenith", 1.6, "must lie in (0, pi/2) rad"),
         ("gravity", -9.81, "must not be negative"),
     ],
 )

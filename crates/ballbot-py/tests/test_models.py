@@ -137,8 +137,14 @@ def test_run_scenario_runs_every_model_and_reports_bad_files(tmp_path: Path) -> 
                    'integrator = { kind = "rk4" }\n')
     with pytest.raises(ValueError, match=r"bad\.toml:5:12: duration = -1: expected a positive time"):
         ballbot.run_scenario(bad)
-    with pytest.raises(OSError, match="cannot write log"):
-        ballbot.run_scenario(SCENARIOS / "cart-arc.toml", log=tmp_path / "missing" / "x.mcap")
+    # As `ballbot run` does: the log's missing folders are made; a folder
+    # that cannot be made is an OSError naming it.
+    log = tmp_path / "missing" / "deeper" / "x.mcap"
+    assert ballbot.run_scenario(SCENARIOS / "cart-arc.toml", log=log)["log"] == log
+    assert log.is_file()
+    (tmp_path / "plain.txt").write_text("a file, not a folder")
+    with pytest.raises(OSError, match="cannot create the folder"):
+        ballbot.run_scenario(SCENARIOS / "cart-arc.toml", log=tmp_path / "plain.txt" / "x.mcap")
 
 
 def test_run_scenario_refuses_log_paths_that_cannot_take_a_log(tmp_path: Path) -> None:
@@ -177,6 +183,18 @@ def test_run_scenario_takes_shipped_names_as_the_cli_does(tmp_path: Path) -> Non
         ballbot.run_scenario(tmp_path / "missing.toml")
     with pytest.raises(IsADirectoryError, match="folder"):
         ballbot.run_scenario(tmp_path)
+
+
+def test_a_shipped_name_is_never_a_file_of_the_working_directory(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # A user's own ./scenarios/lqr.toml (here a cart): `lqr` still names the
+    # shipped scenario, embedded in the package; a misspelt name gets a guess.
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "lqr.toml").write_bytes((SCENARIOS / "cart-arc.toml").read_bytes())
+    monkeypatch.chdir(tmp_path)
+    summary = ballbot.run_scenario("lqr")
+    assert summary["scenario"] == "lqr" and summary["peak_tilt_deg"] is not None, summary
+    with pytest.raises(FileNotFoundError, match="did you mean `lqr-fast`"):
+        ballbot.run_scenario("lqr-fats")
 
 
 def test_scenario_errors_carry_their_file_line_and_column(tmp_path: Path) -> None:

@@ -4,26 +4,7 @@ use std::fmt;
 use std::ops::Range;
 use std::path::PathBuf;
 
-use ballbot_core::display::Num;
-
-/// A position in a scenario file (1-based line and column).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Location {
-    /// Line, from 1.
-    pub line: usize,
-    /// Column in characters, from 1.
-    pub column: usize,
-}
-
-impl Location {
-    /// The location of byte offset `offset` in `text`.
-    pub fn of(text: &str, offset: usize) -> Self {
-        let before = &text[..offset.min(text.len())];
-        let line = before.matches('\n').count() + 1;
-        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-        Self { line, column }
-    }
-}
+pub use ballbot_robot::Location;
 
 /// A scenario file that cannot be run: unreadable, malformed, or asking for
 /// something impossible.
@@ -57,28 +38,6 @@ impl fmt::Display for ScenarioError {
 }
 
 impl std::error::Error for ScenarioError {}
-
-/// `text` with every number of more than 20 characters (serde's message for a
-/// `1.8e308` where a string belongs spells out all 309 digits) rewritten in
-/// the exponent form of [`Num`].
-pub(crate) fn short_numbers(text: &str) -> String {
-    let is_number_char = |c: char| c.is_ascii_digit() || c == '.';
-    let mut out = String::with_capacity(text.len());
-    let mut rest = text;
-    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
-        let (before, from) = rest.split_at(start);
-        let len = from.find(|c: char| !is_number_char(c)).unwrap_or(from.len());
-        let (digits, after) = from.split_at(len);
-        out.push_str(before);
-        match digits.parse::<f64>() {
-            Ok(v) if digits.len() > 20 => out.push_str(&Num(v).to_string()),
-            _ => out.push_str(digits),
-        }
-        rest = after;
-    }
-    out.push_str(rest);
-    out
-}
 
 /// The text of a scenario and the name it is reported under.
 #[derive(Clone, Copy, Debug)]
@@ -129,20 +88,3 @@ impl fmt::Display for RunError {
 }
 
 impl std::error::Error for RunError {}
-
-#[cfg(test)]
-mod tests {
-    use super::short_numbers;
-
-    #[test]
-    fn long_numbers_in_messages_take_exponent_form() {
-        let long = format!("{:.1}", f64::MAX);
-        let text = format!("invalid type: floating point `{long}`, expected a string at 3.5, 12");
-        assert_eq!(
-            short_numbers(&text),
-            "invalid type: floating point `1.7976931348623157e308`, expected a string at 3.5, 12"
-        );
-        assert_eq!(short_numbers("no numbers"), "no numbers");
-        assert_eq!(short_numbers("12345678901234567890"), "12345678901234567890");
-    }
-}

@@ -17,18 +17,16 @@
 
 pub mod controller;
 pub mod error;
-pub mod files;
 pub mod log;
 pub mod model;
 pub mod output;
 pub mod record;
-pub mod robot;
 pub mod run;
 pub mod scene;
 pub mod shipped;
 pub mod spec;
+pub mod stability;
 
 pub use error::{Location, RunError, ScenarioError};
-pub use robot::{Robot, RobotError};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};
 pub use spec::{design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, Scenario, Weights};

@@ -1,9 +1,11 @@
 //! Where a log may be written: checks of its path made before anything is
 //! simulated or written, and the names of the I/O failures that end a log.
 
-use std::fs::{FileType, Metadata};
+use std::fs::Metadata;
 use std::io;
 use std::path::Path;
+
+use ballbot_robot::input::describe;
 
 use crate::error::RunError;
 
@@ -15,30 +17,6 @@ pub fn path_text_problem(text: &str) -> Option<&'static str> {
         Some("") => Some("the log path ends in a path separator: expected a file, not a folder"),
         Some("." | "..") => Some("the log path names a folder: expected a file"),
         _ => None,
-    }
-}
-
-/// What a file of type `kind` is, in words: "a folder", "a FIFO"...
-pub fn describe(kind: FileType) -> &'static str {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if kind.is_fifo() {
-            return "a FIFO";
-        }
-        if kind.is_socket() {
-            return "a socket";
-        }
-        if kind.is_block_device() || kind.is_char_device() {
-            return "a device";
-        }
-    }
-    if kind.is_dir() {
-        "a folder"
-    } else if kind.is_symlink() {
-        "a symbolic link"
-    } else {
-        "not a regular file"
     }
 }
 
@@ -104,4 +82,20 @@ pub(crate) fn disk_full() -> io::Error {
     {
         io::Error::new(io::ErrorKind::Other, "no space left on device (disk full)")
     }
+}
+
+/// Readies `path` for a file written from `inputs`, as every front end
+/// does: creates its missing folders (as `ballbot run` does for its
+/// default `runs/`), then refuses what [`check_output`] refuses. A path
+/// whose text names no file is refused before any folder is made.
+pub fn prepare(path: &Path, inputs: &[&Path]) -> Result<(), RunError> {
+    if path_text_problem(&path.to_string_lossy()).is_none() {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| RunError::Log {
+                path: path.to_owned(),
+                message: format!("cannot create the folder {}: {}", dir.display(), io_message(&e)),
+            })?;
+        }
+    }
+    check_output(path, inputs)
 }

@@ -5,13 +5,12 @@
 //! under both controllers; and a robot file the project does not ship, run
 //! with no code change.
 
-use std::path::Path;
-
 use ballbot_core::control::Linearize;
 use ballbot_core::models::ballbot::{q, rate, DEFAULT_WHEELS, STATES};
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
+use ballbot_robot::{self as robot, Robot};
 use ballbot_scenario::log::Messages;
-use ballbot_scenario::robot::{self, Robot};
+use ballbot_scenario::stability::unstable_eigenvalue;
 use ballbot_scenario::{run, RunOptions, RunOutcome, Scenario};
 use serde_json::Value;
 
@@ -32,7 +31,7 @@ fn eigenvalues(robot: &Robot, turn: f64) -> Vec<(f64, f64)> {
 
 #[test]
 fn turning_the_wheel_set_leaves_the_eigenvalues_unchanged() {
-    for robot in robot::shipped() {
+    for robot in robot::shipped().unwrap() {
         let upright = eigenvalues(&robot, 0.0);
         let scale = upright.iter().fold(1.0f64, |m, (re, im)| m.max(re.abs()).max(im.abs()));
         for turn in [0.3, 1.234_567, -2.0] {
@@ -44,7 +43,7 @@ fn turning_the_wheel_set_leaves_the_eigenvalues_unchanged() {
         }
         // The largest is the unstable tilt pole, the one the loader reports.
         let largest = upright.last().unwrap().0;
-        assert!((largest - robot.unstable_eigenvalue()).abs() < 1e-12 * largest, "{}", robot.name);
+        assert!((largest - unstable_eigenvalue(&robot)).abs() < 1e-12 * largest, "{}", robot.name);
     }
 }
 
@@ -76,7 +75,7 @@ fn lqr(wheels: usize) -> String {
 
 /// Pole-placement PID at 1.5 times the unstable eigenvalue.
 fn pid(robot: &Robot) -> String {
-    let bandwidth = 1.5 * robot.unstable_eigenvalue();
+    let bandwidth = 1.5 * unstable_eigenvalue(robot);
     format!("kind = \"pid\"\ntuning = {{ tilt_bandwidth = {bandwidth}, heading_bandwidth = 4.0 }}")
 }
 
@@ -101,7 +100,7 @@ fn balances(scenario: &Scenario, what: &str) {
 
 #[test]
 fn every_robot_balances_from_a_tenth_of_a_radian_under_lqr_and_pid() {
-    for robot in robot::shipped() {
+    for robot in robot::shipped().unwrap() {
         for (kind, controller) in [("lqr", lqr(robot.wheels())), ("pid", pid(&robot))] {
             let text = from_tilt(&robot.name, &controller);
             let scenario = Scenario::parse("robot.toml", "robot", &text).unwrap();
@@ -113,10 +112,8 @@ fn every_robot_balances_from_a_tenth_of_a_radian_under_lqr_and_pid() {
 /// A five-wheel robot the project does not ship: the thesis robot's numbers
 /// on five equally spaced wheels at 40 degrees.
 fn five_wheels() -> String {
-    let thesis =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/thesis.toml"))
-            .unwrap();
-    thesis
+    robot::shipped_text("thesis")
+        .unwrap()
         .replace("name = \"thesis\"", "name = \"pentagon\"")
         .replace("[90.0, 0.0, 270.0, 180.0]", "[10.0, 82.0, 154.0, 226.0, 298.0]")
         .replace("zenith_deg = 38.8721", "zenith_deg = 40.0")

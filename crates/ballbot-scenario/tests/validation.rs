@@ -14,8 +14,7 @@ use ballbot_scenario::{run, RunOptions, RunOutcome, Scenario, ScenarioError};
 use serde_json::Value;
 
 fn shipped(name: &str) -> String {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
-    std::fs::read_to_string(path).unwrap()
+    ballbot_scenario::shipped::text(name.trim_end_matches(".toml")).unwrap().to_owned()
 }
 
 /// The shipped scenario `name` with `from` replaced by `to` (which must occur).
@@ -102,7 +101,7 @@ fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degr
 
 #[test]
 fn a_scenario_file_too_large_or_not_text_is_refused_before_it_is_parsed() {
-    let limit = ballbot_scenario::robot::MAX_FILE_BYTES as usize;
+    let limit = ballbot_robot::MAX_FILE_BYTES as usize;
     let valid = shipped("lqr.toml");
     let big = tmp("big.toml");
     // Valid TOML all the same: a comment pads it past the limit.
@@ -308,4 +307,18 @@ fn a_wrongly_typed_huge_number_is_named_in_exponent_form() {
     let message = rejected(&text);
     assert!(message.contains("1.7976931348623157e308"), "{message}");
     assert!(!message.contains("179769313486231570000"), "{message}");
+}
+
+#[test]
+fn the_tilt_heading_states_have_the_command_lines_spelling_too() {
+    let snake = parse(&shipped("thesis-lqr.toml")).unwrap();
+    let kebab = parse(&edited("thesis-lqr.toml", "\"tilt_heading\"", "\"tilt-heading\"")).unwrap();
+    let (
+        ballbot_scenario::spec::ControllerSpec::Lqr { gain: a, .. },
+        ballbot_scenario::spec::ControllerSpec::Lqr { gain: b, .. },
+    ) = (&snake.controller, &kebab.controller)
+    else {
+        panic!("both are LQR")
+    };
+    assert_eq!(a, b);
 }

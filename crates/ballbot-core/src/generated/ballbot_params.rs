@@ -284,7 +284,7 @@ impl<T: Real, const W: usize> BallbotParams<T, W> {
         }
         let v = self.contact_zenith;
         if v <= T::zero() || v >= T::lit(core::f64::consts::FRAC_PI_2) {
-            return Err(ParamError::new("contact_zenith", v, "must lie in (0, 90) degrees (in radians)"));
+            return Err(ParamError::new("contact_zenith", v, "must lie in (0, pi/2) rad"));
         }
         let v = self.gravity;
         if v < T::zero() {

@@ -239,7 +239,7 @@ impl<T: Real, const W: usize> BallbotParams<T, W> {
     /// Each value must be finite and meet the rule in its field's doc
     /// (masses, radii, inertias and `k_b` positive; `k_b` at most 2/3, a thin
     /// shell, the largest a ball of radius `r_b` can have; `theta_c` in
-    /// (0, 90) degrees; `g` not negative); the body's inertias must satisfy
+    /// (0, pi/2) rad; `g` not negative); the body's inertias must satisfy
     /// the triangle inequality of a real rigid body. The wheel set: at least [`MIN_WHEELS`] wheels, each
     /// azimuth finite, no two wheels at one azimuth, and azimuths that span
     /// the plane (spread at least [`MIN_WHEEL_SPREAD`]), so that the input

@@ -20,7 +20,9 @@ pub const TILT_HEADING: [usize; 6] =
 pub enum LqrStates {
     /// All 10 states: holds position and heading.
     Full,
-    /// The thesis's 6 tilt/heading states: the ball drifts.
+    /// The thesis's 6 tilt/heading states: the ball drifts. Written
+    /// `tilt_heading`, as on the command line; `tilt-heading` is taken too.
+    #[serde(alias = "tilt-heading")]
     TiltHeading,
 }
 

@@ -10,8 +10,8 @@ use ballbot_core::{BallbotParams, ThesisParams};
 use serde::Deserialize;
 
 use crate::error::ScenarioError;
-use crate::files::read_text;
-use crate::robot::Robot;
+use ballbot_robot::input::read_text;
+use ballbot_robot::Robot;
 
 /// The models a scenario can simulate.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
@@ -31,7 +31,7 @@ pub enum ModelKind {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ModelSpec {
     /// The physical ballbot: the scenario's robot (default
-    /// [`crate::robot::DEFAULT`]) with the file's parameter overrides applied to
+    /// [`ballbot_robot::DEFAULT`]) with the file's parameter overrides applied to
     /// its [`Robot::scalars`].
     Ballbot(Robot),
     /// The thesis's model.

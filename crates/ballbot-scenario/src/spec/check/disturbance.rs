@@ -9,9 +9,9 @@ use toml::Spanned;
 
 use super::Checker;
 use crate::error::ScenarioError;
-use crate::robot::Robot;
 use crate::spec::raw::{DisturbanceKind, RawDisturbance};
 use crate::spec::Disturbance;
+use ballbot_robot::Robot;
 
 /// fast enough to pass `max_tilt` (rad) within one control `period` (s):
 /// past the fall threshold before the controller can answer. (A robot

@@ -10,7 +10,9 @@ use toml::Spanned;
 
 use super::raw::RawScenario;
 use super::{ControllerSpec, ModelKind, ModelSpec, OutputSpec, Scenario};
-use crate::error::{short_numbers, RunError, ScenarioError, Source};
+use ballbot_robot::input::short_numbers;
+
+use crate::error::{RunError, ScenarioError, Source};
 
 mod controller;
 mod disturbance;

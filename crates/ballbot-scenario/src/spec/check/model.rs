@@ -11,10 +11,10 @@ use toml::Spanned;
 
 use super::Checker;
 use crate::error::{Location, ScenarioError};
-use crate::robot::{self, Robot};
 use crate::spec::params::{overridden, param_error, with_overrides};
 use crate::spec::raw::{RawContact, RawInitial, RawModel};
 use crate::spec::{ModelKind, ModelSpec};
+use ballbot_robot::{self as robot, Robot};
 
 /// The scenario's robot (a shipped name or a path relative to `base`),
 /// with the file's overrides.
@@ -31,6 +31,8 @@ pub(super) fn robot_spec(c: &Checker<'_>, m: &RawModel, base: &Path) -> Result<R
     robot.scalars.copy_from_slice(&values);
     robot.check().map_err(|e| {
         let mut error = param_error(c, m, &e);
+        // The robot's words: a value that looks like degrees gets the hint.
+        error.message = format!("model: {}", robot.explain(&e));
         if error.location.is_none() {
             error.location = m.robot.as_ref().map(|r| Location::of(c.src.text, r.span().start));
         }
