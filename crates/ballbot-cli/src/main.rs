@@ -39,13 +39,15 @@ use std::time::{Duration, Instant};
 
 use ballbot_core::control::Linearize;
 use ballbot_core::models::ballbot::STATES;
-use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ThesisBallbot, ThesisParams};
+use ballbot_core::{BallbotParams, ThesisBallbot, ThesisParams};
 use ballbot_robot::{self as robot, Robot};
+use ballbot_scenario::plant::Plant;
 use ballbot_scenario::shipped;
 use ballbot_scenario::spec::TILT_HEADING;
 use ballbot_scenario::stability::unstable_eigenvalue;
 use ballbot_scenario::{
-    design_lqr, run, LqrStates, RunError, RunOptions, RunOutcome, RunSummary, Scenario, Weights,
+    design_lqr, run, LqrStates, ModelSpec, RunError, RunOptions, RunOutcome, RunSummary, Scenario,
+    ScenarioError, Weights,
 };
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -92,6 +94,9 @@ enum Command {
         /// Scenario files (TOML), or names of shipped scenarios (`ballbot list`).
         #[arg(required = true)]
         files: Vec<PathBuf>,
+        /// Override PATH=VALUE of every scenario checked (as for `run`), repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUE", value_parser = parse_set)]
+        set: Vec<(String, String)>,
     },
     /// Print the ballbot's LQR gain for weights Q and R.
     Lqr(LqrArgs),
@@ -127,6 +132,11 @@ struct RunArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Override PATH=VALUE of the scenario (`model.params.body_mass=12`,
+    /// `initial.q[2]=0.1`, `controller.q[3]=10`; VALUE in TOML, a bare word
+    /// taken as a string), repeatable, applied in order.
+    #[arg(long = "set", value_name = "PATH=VALUE", value_parser = parse_set)]
+    set: Vec<(String, String)>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -173,6 +183,25 @@ struct LqrArgs {
     /// Print the gain as JSON.
     #[arg(long)]
     json: bool,
+}
+
+fn parse_set(s: &str) -> Result<(String, String), String> {
+    let (path, value) = s.split_once('=').ok_or("expected PATH=VALUE, as in model.params.body_mass=12")?;
+    Ok((path.trim().to_owned(), value.trim().to_owned()))
+}
+
+/// The scenario `name_or_path` stands for, with the overrides `set`
+/// applied, resolved; and where it came from.
+fn resolve(
+    name_or_path: &Path,
+    set: &[(String, String)],
+) -> Result<(Scenario, shipped::Source), ScenarioError> {
+    let source = shipped::find(name_or_path)?;
+    let mut spec = source.spec()?;
+    for (path, value) in set {
+        spec.set_toml(path, value)?;
+    }
+    Ok((spec.resolve()?, source))
 }
 
 fn parse_param(s: &str) -> Result<(String, f64), String> {
@@ -230,10 +259,12 @@ fn fail(code: u8, message: impl std::fmt::Display) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        None => run_command(RunArgs { scenario: None, output: None, no_log: false, json: false }),
+        None => {
+            run_command(RunArgs { scenario: None, output: None, no_log: false, json: false, set: vec![] })
+        }
         Some(Command::Run(args)) => run_command(args),
         Some(Command::List { dir }) => list(dir.as_deref()),
-        Some(Command::Check { files }) => check(&files),
+        Some(Command::Check { files, set }) => check(&files, &set),
         Some(Command::Lqr(args)) => lqr_command(&args),
         Some(Command::Robots { json }) => robots_command(json),
         Some(Command::Plot { log, output }) => match plot::plot(&log, &output) {
@@ -255,7 +286,7 @@ fn run_command(args: RunArgs) -> ExitCode {
         return fail(exit::IO, format!("cannot handle signals: {e}"));
     }
     let name_or_path = args.scenario.unwrap_or_else(|| PathBuf::from(shipped::DEFAULT));
-    let (scenario, source) = match shipped::load(&name_or_path) {
+    let (scenario, source) = match resolve(&name_or_path, &args.set) {
         Ok(found) => found,
         Err(e) => return fail(exit::USAGE, e),
     };
@@ -381,10 +412,10 @@ fn list(dir: Option<&Path>) -> ExitCode {
     code
 }
 
-fn check(files: &[PathBuf]) -> ExitCode {
+fn check(files: &[PathBuf], set: &[(String, String)]) -> ExitCode {
     let mut code = ExitCode::SUCCESS;
     for f in files {
-        match shipped::load(f) {
+        match resolve(f, set) {
             Ok((s, _)) => outln!("{}: ok ({})", f.display(), s.description),
             Err(e) => {
                 errln!("error: {e}");
@@ -480,10 +511,8 @@ fn lqr_gain(args: &LqrArgs) -> Result<Vec<[f64; STATES]>, String> {
             let mut robot = robot::load(args.robot.as_deref().unwrap_or(robot::DEFAULT), Path::new(""))
                 .map_err(|e| format!("--robot: {e}"))?;
             overrides(&BallbotParams::<f64>::NAMES, &mut robot.scalars, &args.params)?;
-            with_wheel_count!(robot.wheels(), W => {
-                let model = robot.params::<W>().map_err(|e| e.message).and_then(|p| Ballbot::new(p).map_err(|e| e.to_string()))?;
-                design(&model, args)
-            }, else Err(format!("the robot has {} wheels", robot.wheels())))
+            let plant = Plant::build(&ModelSpec::Ballbot(robot.clone())).map_err(|e| robot.explain(&e))?;
+            ballbot_scenario::each_ballbot!(&plant, m => design(m, args), _ => Err("not a ballbot".to_owned()))
         }
         ModelArg::Thesis => {
             if args.robot.is_some() {

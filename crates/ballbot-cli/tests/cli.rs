@@ -611,3 +611,54 @@ fn a_misspelt_scenario_name_gets_a_suggestion_and_an_empty_folder_lists_nothing_
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no scenario files (*.toml) in this folder"));
 }
+
+#[test]
+fn set_overrides_a_scenario_by_path_for_run_and_check() {
+    // The override gives the run of the edited file, bit for bit.
+    let dir = tempfile::tempdir().unwrap();
+    let edited = dir.path().join("lqr.toml");
+    let text = std::fs::read_to_string(scenarios().join("lqr.toml")).unwrap();
+    std::fs::write(
+        &edited,
+        text.replace("duration = 10.0", "duration = 1.0")
+            .replace("q = [0.0, 0.0, 0.25,", "q = [0.0, 0.0, 0.1,"),
+    )
+    .unwrap();
+    let overridden = bin()
+        .args([
+            "run",
+            "--no-log",
+            "--json",
+            "lqr",
+            "--set",
+            "simulation.duration=1",
+            "--set",
+            "initial.q[2]=0.1",
+        ])
+        .output()
+        .unwrap();
+    let by_hand = bin().args(["run", "--no-log", "--json"]).arg(&edited).output().unwrap();
+    let (a, b) = (summary(&overridden), summary(&by_hand));
+    assert_eq!(a["final_state"], b["final_state"]);
+    assert_eq!(a["t_end"], 1.0);
+    // A bad value or path: exit 2, naming the path and the rule.
+    for (set, expected) in [
+        (
+            "model.params.body_mass=-1",
+            "model.params.body_mass: model: invalid parameter `body_mass` = -1: must be positive",
+        ),
+        ("nope.x=1", "nope.x: unknown field `nope`"),
+        ("initial.q[9]=1", "initial.q[9]: index 9 is out of range"),
+        ("simulation.duration", "expected PATH=VALUE"),
+    ] {
+        for command in ["run", "check"] {
+            let out = bin().args([command, "lqr", "--set", set]).output().unwrap();
+            assert_eq!(out.status.code(), Some(2), "{command} --set {set}");
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(err.contains(expected), "{command} --set {set}: {err}");
+        }
+    }
+    // A bare word is a string.
+    let out = bin().args(["check", "robot-kugle-lqr", "--set", "model.robot=rezero"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -10,6 +10,9 @@ use crate::integrate::{rk4_step, Dopri5, Dopri5Options, IntegrationError};
 use crate::real::Real;
 pub use crate::system::BodyTilt;
 use crate::system::Dynamics;
+pub use step::{Rk4Step, StepError};
+
+mod step;
 
 /// How the plant is integrated over one control period.
 #[derive(Clone, Copy, Debug, PartialEq)]

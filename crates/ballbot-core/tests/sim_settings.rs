@@ -252,3 +252,31 @@ fn the_fall_check_answers_as_the_tilt_does() {
     assert!(check(&model()) > 100_000);
     assert!(check(&Ballbot::new(BallbotParams::<f32>::default()).unwrap()) > 100_000);
 }
+
+#[test]
+fn a_rate_and_a_step_make_a_period_of_whole_rk4_steps_or_say_why() {
+    use ballbot_core::sim::{Rk4Step, StepError};
+    let two = Rk4Step::from_rate(1000.0, Some(5e-4)).unwrap();
+    assert_eq!((two.period, two.substeps), (1e-3, 2));
+    assert_eq!(two.h(), 5e-4);
+    assert_eq!(Rk4Step::from_rate(250.0, None).unwrap(), Rk4Step { period: 4e-3, substeps: 1 });
+    // A third of a period, which no double is exactly: within the rounding.
+    assert_eq!(Rk4Step::from_rate(1000.0, Some(1e-3 / 3.0)).unwrap().substeps, 3);
+    for rate in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(matches!(Rk4Step::from_rate(rate, None), Err(StepError::Rate(_))), "{rate}");
+    }
+    for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        assert!(matches!(Rk4Step::from_rate(1000.0, Some(dt)), Err(StepError::Dt(_))), "{dt}");
+    }
+    let e = Rk4Step::from_rate(1000.0, Some(3e-4)).unwrap_err();
+    assert_eq!(e.to_string(), "dt = 0.0003 s must divide the control period 0.001 s into whole steps");
+    // Longer than the period: no whole step fits.
+    assert!(matches!(Rk4Step::from_rate(1000.0, Some(2e-3)), Err(StepError::NotWhole { .. })));
+    let e = Rk4Step::from_rate(1000.0, Some(1e-12)).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        format!("dt = 1e-12 s makes 1e9 RK4 steps per control period of 0.001 s: at most {MAX_SUBSTEPS}")
+    );
+    let most = Rk4Step::from_rate(1.0, Some(1.0 / MAX_SUBSTEPS as f64)).unwrap();
+    assert_eq!(most.substeps, MAX_SUBSTEPS);
+}

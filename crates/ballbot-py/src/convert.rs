@@ -150,3 +150,18 @@ pub(crate) fn pair<'py>(
 ) -> PyResult<Bound<'py, PyTuple>> {
     PyTuple::new(py, [a, b])
 }
+
+/// The file path `value` gives (a ``str``, ``bytes`` or ``os.PathLike``,
+/// as ``os.fspath`` takes it; bytes decoded as ``os.fsdecode`` does); a
+/// ``TypeError`` naming `what` for anything else.
+pub(crate) fn fs_path(value: &Bound<'_, PyAny>, what: &str) -> PyResult<std::path::PathBuf> {
+    let os = value.py().import("os")?;
+    let path = os.call_method1("fspath", (value,)).map_err(|_| {
+        let kind = value.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+        PyTypeError::new_err(format!(
+            "{what}: expected a path (str, bytes or os.PathLike) or a scenario, got {kind}"
+        ))
+    })?;
+    let text: String = os.call_method1("fsdecode", (path,))?.extract()?;
+    Ok(text.into())
+}

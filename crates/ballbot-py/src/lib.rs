@@ -52,6 +52,8 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
     m.add_function(wrap_pyfunction!(control::lqr, m)?)?;
     m.add_function(wrap_pyfunction!(control::dlqr, m)?)?;
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<scenario::PyPlan>()?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robots, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robot, m)?)?;

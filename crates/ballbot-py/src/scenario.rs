@@ -1,17 +1,19 @@
 //! `ballbot.run_scenario`: the CLI's scenario runner, called from Python.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::thread;
 
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString, PyTuple};
 
-use crate::convert::array1;
+use crate::convert::{array1, fs_path};
 use crate::errors::{scenario_error, unreadable};
 use crate::signals::{Signals, POLL};
+use ballbot_scenario::Spec;
 
 /// Runs the scenario file ``path`` (or the shipped scenario of that name,
 /// as listed by ``ballbot list``) exactly as ``ballbot run`` does and
@@ -43,20 +45,40 @@ pub fn run_scenario<'py>(
     path: PathBuf,
     log: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let spec = spec_of(py, &path)?;
+    let plan = spec.resolve().map_err(|e| scenario_error(py, e))?;
+    run_plan(py, &plan, spec.origin.as_deref(), log)
+}
+
+/// The spec of the scenario file ``path``, or of the shipped scenario of
+/// that name: a missing one is ``FileNotFoundError``, an unreadable file the
+/// ``OSError`` of why, a malformed one ``ScenarioError``.
+fn spec_of(py: Python<'_>, path: &Path) -> PyResult<Spec> {
     let source =
-        ballbot_scenario::shipped::find(&path).map_err(|e| PyFileNotFoundError::new_err(e.to_string()))?;
-    let scenario = source.read().map_err(|e| {
+        ballbot_scenario::shipped::find(path).map_err(|e| PyFileNotFoundError::new_err(e.to_string()))?;
+    source.spec().map_err(|e| {
         // Only the scenario file itself can be unreadable: a robot file it
         // names is reported with its place in the scenario.
         let own = e.location.is_none() && e.file == path.display().to_string();
         let unreadable = source.file().filter(|_| own).and_then(|file| unreadable(file, &e.to_string()));
         unreadable.unwrap_or_else(|| scenario_error(py, e))
-    })?;
+    })
+}
+
+/// Runs `plan` as `ballbot run` does, writing its log to `log` (not over
+/// the scenario file `origin`), with Ctrl-C stopping it; the summary dict.
+fn run_plan<'py>(
+    py: Python<'py>,
+    plan: &ballbot_scenario::Scenario,
+    origin: Option<&Path>,
+    log: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyDict>> {
     if let Some(log) = &log {
         // As `ballbot run` does: the path checked, its missing folders made.
-        let inputs: Vec<&std::path::Path> = source.file().into_iter().collect();
+        let inputs: Vec<&Path> = origin.into_iter().collect();
         ballbot_scenario::output::prepare(log, &inputs).map_err(run_error)?;
     }
+    let scenario = plan;
     let cancel = AtomicBool::new(false);
     // The run goes on a thread of its own while this one, which Python
     // delivers signals to, checks for them.
@@ -121,5 +143,221 @@ fn run_error(e: ballbot_scenario::RunError) -> PyErr {
             PyValueError::new_err(e.to_string())
         }
         ballbot_scenario::RunError::Log { .. } => PyOSError::new_err(e.to_string()),
+    }
+}
+
+/// `value` (a Python value of a scenario: ``bool``, ``int``, ``float``,
+/// ``str``, a list, tuple or array of them, a dict with ``str`` keys) as a
+/// TOML value; `at` names it in errors.
+fn toml_value(value: &Bound<'_, PyAny>, at: &str) -> PyResult<toml::Value> {
+    if let Ok(b) = value.cast::<PyBool>() {
+        return Ok(toml::Value::Boolean(b.is_true()));
+    }
+    if let Ok(f) = value.cast::<PyFloat>() {
+        return Ok(toml::Value::Float(f.value()));
+    }
+    if let Ok(s) = value.cast::<PyString>() {
+        return Ok(toml::Value::String(s.to_str()?.to_owned()));
+    }
+    if let Ok(d) = value.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (k, v) in d.iter() {
+            let key: String = k.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "{at}: a key {} is no str",
+                    k.repr().map_or_else(|_| "?".into(), |r| r.to_string())
+                ))
+            })?;
+            let inner = if at.is_empty() { key.clone() } else { format!("{at}.{key}") };
+            table.insert(key, toml_value(&v, &inner)?);
+        }
+        return Ok(toml::Value::Table(table));
+    }
+    if value.cast::<PyList>().is_ok() || value.cast::<PyTuple>().is_ok() || value.hasattr("tolist")? {
+        let items = if value.hasattr("tolist")? { value.call_method0("tolist")? } else { value.clone() };
+        if items.cast::<PyList>().is_err() && items.cast::<PyTuple>().is_err() {
+            // A numpy scalar's tolist() is a plain number.
+            return toml_value(&items, at);
+        }
+        let list = items
+            .try_iter()?
+            .enumerate()
+            .map(|(i, item)| toml_value(&item?, &format!("{at}[{i}]")))
+            .collect::<PyResult<Vec<_>>>()?;
+        return Ok(toml::Value::Array(list));
+    }
+    if let Ok(i) = value.extract::<i64>() {
+        return Ok(toml::Value::Integer(i));
+    }
+    let kind = value.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+    Err(PyTypeError::new_err(format!(
+        "{at}: a {kind} is no scenario value: expected a bool, int, float or str, a list of them, or a dict"
+    )))
+}
+
+/// A scenario read but not yet resolved, with the overrides set on it:
+/// ``Scenario.load("lqr")`` (a shipped name, a file's path, TOML text or a
+/// dict), ``.with_overrides({"model.params.body_mass": 12.0, "initial.q[2]":
+/// 0.1})`` for another one, ``.plan()`` to resolve it (the model built and
+/// the controller designed once) and ``.run(log=...)`` to run it as ``ballbot
+/// run`` does. An override's bad value or unknown path raises
+/// ``ScenarioError`` naming the path and the rule.
+#[pyclass(name = "Scenario", module = "ballbot", frozen)]
+pub struct PyScenario {
+    spec: Spec,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// The scenario `source` stands for: a dict of its tables; TOML text (a
+    /// ``str`` with a line break or an ``=``, that names no file); else the
+    /// path of a scenario file (``str``, ``bytes`` or ``os.PathLike``) or the
+    /// name of a shipped one. Raises as ``run_scenario`` does.
+    #[staticmethod]
+    fn load(py: Python<'_>, source: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if source.cast::<PyDict>().is_ok() {
+            let toml::Value::Table(table) = toml_value(source, "")? else {
+                return Err(PyTypeError::new_err("a scenario dict must be a table"));
+            };
+            let spec = Spec::from_table("scenario", &table).map_err(|e| scenario_error(py, e))?;
+            return Ok(Self { spec });
+        }
+        let path: PathBuf = fs_path(source, "source")?;
+        let text = path.to_string_lossy();
+        if (text.contains('\n') || text.contains('=')) && std::fs::symlink_metadata(&path).is_err() {
+            let spec = Spec::parse("scenario text", "scenario", &text).map_err(|e| scenario_error(py, e))?;
+            return Ok(Self { spec });
+        }
+        Ok(Self { spec: spec_of(py, &path)? })
+    }
+
+    /// The same scenario with every ``path: value`` of `overrides` set, in
+    /// order (``model.params.body_mass``, ``initial.q[2]``,
+    /// ``controller.q[3]``, ``disturbance[0].t``).
+    fn with_overrides(&self, py: Python<'_>, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
+        let mut spec = self.spec.clone();
+        for (path, value) in overrides.iter() {
+            let path: String =
+                path.extract().map_err(|_| PyTypeError::new_err("an override's path must be a str"))?;
+            let value = toml_value(&value, &path)?;
+            spec.set(&path, value).map_err(|e| scenario_error(py, e))?;
+        }
+        Ok(Self { spec })
+    }
+
+    /// The scenario resolved: validated, its model built and its controller
+    /// designed. Raises ``ScenarioError`` naming the file's line or the
+    /// override's path.
+    fn plan(&self, py: Python<'_>) -> PyResult<PyPlan> {
+        let plan = self.spec.resolve().map_err(|e| scenario_error(py, e))?;
+        Ok(PyPlan { plan, origin: self.spec.origin.clone() })
+    }
+
+    /// Resolves and runs the scenario as ``run_scenario`` does; its summary.
+    #[pyo3(signature = (*, log = None))]
+    fn run<'py>(&self, py: Python<'py>, log: Option<PathBuf>) -> PyResult<Bound<'py, PyDict>> {
+        let plan = self.spec.resolve().map_err(|e| scenario_error(py, e))?;
+        run_plan(py, &plan, self.spec.origin.as_deref(), log)
+    }
+
+    /// Short name (the file stem).
+    #[getter]
+    fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    /// The scenario's TOML text, without the overrides.
+    #[getter]
+    fn text(&self) -> &str {
+        &self.spec.text
+    }
+
+    /// The overrides, in order: ``(path, value as TOML text)``.
+    #[getter]
+    fn overrides(&self) -> Vec<(String, String)> {
+        self.spec.overrides().iter().map(|o| (o.path.clone(), o.value.clone())).collect()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scenario({:?}, {} overrides)", self.spec.name, self.spec.overrides().len())
+    }
+}
+
+/// A resolved scenario, ready to run: what ``Scenario.plan()`` gives.
+#[pyclass(name = "Plan", module = "ballbot", frozen)]
+pub struct PyPlan {
+    plan: ballbot_scenario::Scenario,
+    origin: Option<PathBuf>,
+}
+
+#[pymethods]
+impl PyPlan {
+    /// Runs the plan as ``ballbot run`` does; its summary.
+    #[pyo3(signature = (*, log = None))]
+    fn run<'py>(&self, py: Python<'py>, log: Option<PathBuf>) -> PyResult<Bound<'py, PyDict>> {
+        run_plan(py, &self.plan, self.origin.as_deref(), log)
+    }
+
+    /// Short name.
+    #[getter]
+    fn name(&self) -> &str {
+        &self.plan.name
+    }
+
+    /// The model kind: ``"ballbot"``, ``"thesis"`` or ``"cart"``.
+    #[getter]
+    fn model(&self) -> String {
+        format!("{:?}", self.plan.model.kind()).to_lowercase()
+    }
+
+    /// The model's parameters after the overrides: ``{name: value}`` (SI, rad).
+    #[getter]
+    fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (name, value) in self.plan.model.parameters() {
+            d.set_item(name, value)?;
+        }
+        Ok(d)
+    }
+
+    /// The initial state ``(q, q_dot)``.
+    #[getter]
+    fn x0<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        array1(py, &self.plan.x0)
+    }
+
+    /// Simulated time (s).
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.plan.duration
+    }
+
+    /// The controller's sample period (s).
+    #[getter]
+    fn control_period(&self) -> f64 {
+        self.plan.control_period
+    }
+
+    /// The per-wheel torque limit (N m; ``inf`` for none).
+    #[getter]
+    fn torque_limit(&self) -> f64 {
+        self.plan.torque_limit
+    }
+
+    /// The LQR gain ``K`` of ``u = -K (x - x_ref)``, one row per wheel, as
+    /// designed; ``None`` for another controller.
+    #[getter]
+    fn gain<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray2<f64>>> {
+        match &self.plan.controller {
+            ballbot_scenario::spec::ControllerSpec::Lqr { gain, .. } => {
+                let rows: Vec<Vec<f64>> = gain.iter().map(|r| r.to_vec()).collect();
+                PyArray2::from_vec2(py, &rows).ok()
+            }
+            _ => None,
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Plan({:?}, {} model, {} s)", self.plan.name, self.model(), self.plan.duration)
     }
 }

@@ -3,7 +3,7 @@
 
 use ballbot_core::control::Controller;
 use ballbot_core::sim::{
-    ClosedLoop, Outcome as CoreOutcome, PlantIntegrator, Sample, Simulation, MAX_SUBSTEPS, STOP_STRIDE,
+    ClosedLoop, Outcome as CoreOutcome, PlantIntegrator, Rk4Step, Sample, Simulation, STOP_STRIDE,
 };
 use numpy::prelude::*;
 use numpy::PyArray1;
@@ -94,20 +94,9 @@ impl RunOptions<'_, '_> {
         let integrator = match (Method::parse(self.method)?, self.dt) {
             (Method::Rk4, None) => PlantIntegrator::Rk4 { substeps: 1 },
             (Method::Rk4, Some(dt)) => {
-                let steps = (period / positive("dt", dt)?).round();
-                if steps > MAX_SUBSTEPS as f64 {
-                    return Err(PyValueError::new_err(format!(
-                        "dt = {dt:e} s makes more than {MAX_SUBSTEPS} RK4 steps per control period"
-                    )));
-                }
-                if steps < 1.0 || (steps * dt - period).abs() > 1e-9 * period {
-                    return Err(PyValueError::new_err(format!(
-                        "dt must divide the control period 1/control_rate = {} s into whole steps, got {}",
-                        Num(period),
-                        Num(dt)
-                    )));
-                }
-                PlantIntegrator::Rk4 { substeps: steps as usize }
+                let step = Rk4Step::from_rate(self.control_rate, Some(positive("dt", dt)?))
+                    .map_err(|e| PyValueError::new_err(format!("{e} (the period is 1/control_rate)")))?;
+                PlantIntegrator::Rk4 { substeps: step.substeps }
             }
             (Method::Rk45, None) => PlantIntegrator::Dopri5(dopri5_options(self.rtol, self.atol)?),
             (Method::Rk45, Some(_)) => {

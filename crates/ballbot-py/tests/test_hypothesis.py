@@ -329,3 +329,18 @@ def test_batch_equals_single_bitwise(name: str, data: st.DataObject, steps: int)
             alone[i] = model.step(alone[i], tau[i], dt)
     assert_bits_equal(model.step_batch(x, tau, dt, steps=steps), alone, f"{name}, {rows} rows")
 
+
+
+SCENARIO_PATHS = [
+    "model.params.body_mass", "model.params.contact_zenith", "model.robot", "initial.q", "initial.q[2]",
+    "initial.q_dot[4]", "simulation.duration", "simulation.integrator.dt", "controller.q[3]", "controller.r",
+    "controller.rate", "controller.torque_limit", "disturbance[0].t", "output.state_rate", "description",
+]
+
+
+@given(st.data(), st.lists(st.one_of(st.sampled_from(SCENARIO_PATHS), st.text(max_size=12)), min_size=1, max_size=3))
+def test_scenario_overrides(data: st.DataObject, paths: list[str]) -> None:
+    # Any value at any path, real or not: a plan or a documented exception.
+    scenario = ballbot.Scenario.load("push-recovery")
+    overrides = {p: data.draw(st.one_of(hostile((5,), (10,), ()), st.booleans(), st.dictionaries(st.text(max_size=3), any_float, max_size=2))) for p in paths}
+    documented(lambda: scenario.with_overrides(overrides).plan())

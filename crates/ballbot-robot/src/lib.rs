@@ -28,6 +28,7 @@ pub mod input;
 mod read;
 pub mod robot;
 mod shipped;
+pub mod toml_text;
 pub mod units;
 mod write;
 

@@ -1,18 +1,23 @@
 //! A whole logged run: the shipped `lqr` scenario (10 s at 1 kHz control,
-//! two RK4 substeps, state logged at 100 Hz and the 3-D scene at 30 Hz).
+//! two RK4 substeps, state logged at 100 Hz and the 3-D scene at 30 Hz);
+//! and what a sweep pays per case: resolving a scenario with an override
+//! (parse, validate, design the LQR gain) beside running the resolved
+//! plan of a 1 s full-state LQR case without a log.
 //!
 //! Run with `cargo bench -p ballbot-scenario`.
 
 // criterion_group! generates an undocumented function.
 #![allow(missing_docs)]
 
-use ballbot_scenario::{run, RunOptions, Scenario};
+use ballbot_scenario::{run, shipped, RunOptions, Spec};
 use criterion::{criterion_group, criterion_main, Criterion};
-use std::path::Path;
+
+fn spec(name: &str) -> Spec {
+    shipped::find(name.as_ref()).and_then(|s| s.spec()).unwrap()
+}
 
 fn benches(c: &mut Criterion) {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/lqr.toml");
-    let scenario = Scenario::from_path(&file).unwrap();
+    let scenario = spec("lqr").resolve().unwrap();
     let log = std::env::temp_dir().join("ballbot-bench-lqr.mcap");
     let mut group = c.benchmark_group("scenario");
     group.sample_size(20);
@@ -23,6 +28,22 @@ fn benches(c: &mut Criterion) {
     group.finish();
     let bytes = std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0);
     println!("log size: {bytes} bytes");
+
+    // One case of a sweep: a 1 s full-state LQR scenario, a body mass set.
+    let mut case = spec("push-recovery");
+    case.set("simulation.duration", 1.0).unwrap().set("model.params.body_mass", 11.0).unwrap();
+    let plan = case.resolve().unwrap();
+    let mut group = c.benchmark_group("sweep_case");
+    group.bench_function("resolve", |b| b.iter(|| case.resolve().unwrap()));
+    group.bench_function("run_1s_no_log", |b| b.iter(|| run(&plan, RunOptions::default()).unwrap()));
+    group.bench_function("override_resolve_run_1s", |b| {
+        b.iter(|| {
+            let mut s = spec("push-recovery");
+            s.set("simulation.duration", 1.0).unwrap().set("model.params.body_mass", 11.0).unwrap();
+            run(&s.resolve().unwrap(), RunOptions::default()).unwrap()
+        })
+    });
+    group.finish();
 }
 
 criterion_group!(scenario, benches);

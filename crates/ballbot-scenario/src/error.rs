@@ -19,11 +19,20 @@ pub struct ScenarioError {
 }
 
 impl ScenarioError {
+    /// The error `message` about the value at `span` of `src`: at its line
+    /// and column in the file, or, for a value an override set, naming the
+    /// override's path instead.
     pub(crate) fn at(src: &Source<'_>, span: Option<Range<usize>>, message: impl Into<String>) -> Self {
-        Self {
-            file: src.name.to_owned(),
-            location: span.map(|s| Location::of(src.text, s.start)),
-            message: message.into(),
+        let message = message.into();
+        match span.as_ref().and_then(|s| src.override_at(s)) {
+            Some(path) => {
+                Self { file: src.name.to_owned(), location: None, message: format!("{path}: {message}") }
+            }
+            None => Self {
+                file: src.name.to_owned(),
+                location: span.map(|s| Location::of(src.text, s.start)),
+                message,
+            },
         }
     }
 }
@@ -39,13 +48,32 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-/// The text of a scenario and the name it is reported under.
+/// The text of a scenario, the name it is reported under, and the paths
+/// of the overrides set on it.
 #[derive(Clone, Copy, Debug)]
 pub struct Source<'a> {
     /// File name for messages.
     pub name: &'a str,
     /// The TOML text.
     pub text: &'a str,
+    /// The override paths, in the order they were set: the values they set
+    /// carry spans past the end of the text (see [`Self::override_span`]).
+    pub overrides: &'a [String],
+}
+
+impl Source<'_> {
+    /// The span the values of override `k` carry: past the end of the
+    /// text, one position per override, so that it is never a place in it.
+    pub fn override_span(&self, k: usize) -> Range<usize> {
+        let start = self.text.len() + 1 + k;
+        start..start + 1
+    }
+
+    /// The path of the override whose value has `span`, if one has.
+    pub fn override_at(&self, span: &Range<usize>) -> Option<&str> {
+        let k = span.start.checked_sub(self.text.len() + 1)?;
+        self.overrides.get(k).map(String::as_str)
+    }
 }
 
 /// Why a run could not produce its log. In every case no temporary file is

@@ -20,6 +20,7 @@ pub mod error;
 pub mod log;
 pub mod model;
 pub mod output;
+pub mod plant;
 pub mod record;
 pub mod run;
 pub mod scene;
@@ -29,4 +30,7 @@ pub mod stability;
 
 pub use error::{Location, RunError, ScenarioError};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};
-pub use spec::{design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, Scenario, Weights};
+pub use spec::{
+    design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, Override, Scenario, Spec,
+    Weights,
+};

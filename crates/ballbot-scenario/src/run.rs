@@ -5,17 +5,17 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ballbot_core::display::Num;
-use ballbot_core::models::cart::{self, Cart};
+use ballbot_core::models::cart;
 use ballbot_core::sim::{Outcome, Simulation};
-use ballbot_core::{with_wheel_count, Ballbot, ThesisBallbot};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
 use crate::error::RunError;
 use crate::model::LoggedModel;
+use crate::plant::{each_ballbot, Plant};
 use crate::record::channels::LogRecorder;
 use crate::record::summary::SummaryRecorder;
 use crate::record::{stride, End, Progress, Record, Recorder, Step};
-use crate::spec::{Disturbance, ModelSpec, Scenario};
+use crate::spec::{Disturbance, Scenario};
 
 pub use crate::model::SETTLED;
 pub use crate::record::summary::RunSummary;
@@ -84,23 +84,14 @@ pub struct RunOptions<'a> {
 /// scenario was changed after reading into settings that cannot run
 /// (nothing is written then); how the simulation ended is in the summary.
 pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunSummary, RunError> {
-    let invalid = |e: ballbot_core::ParamError| RunError::Invalid(e.to_string());
-    match &scenario.model {
-        ModelSpec::Ballbot(robot) => with_wheel_count!(robot.wheels(), W => {
-            let params = robot.params::<W>().map_err(|e| RunError::Invalid(e.to_string()))?;
-            let model = Ballbot::new(params).map_err(invalid)?;
-            run_model(&model, ballbot_controller::<W>(&scenario.controller)?, scenario, options)
-        }, else Err(RunError::Invalid(format!("the robot has {} wheels: expected 3 to 6", robot.wheels())))),
-        ModelSpec::Thesis(p) => {
-            let model = ThesisBallbot::new(*p).map_err(invalid)?;
-            run_model(&model, ballbot_controller(&scenario.controller)?, scenario, options)
-        }
-        ModelSpec::Cart(p, contact) => {
-            let model = Cart::new(*p, *contact).map_err(invalid)?;
+    each_ballbot!(&scenario.plant,
+        m => run_model(m, ballbot_controller(&scenario.controller)?, scenario, options),
+        Plant::Thesis(m) => run_model(m, ballbot_controller(&scenario.controller)?, scenario, options),
+        Plant::Cart(m) => {
             let ctrl = open_loop::<{ cart::STATES }, { cart::INPUTS }>(&scenario.controller)?;
-            run_model(&model, ctrl, scenario, options)
-        }
-    }
+            run_model(m, ctrl, scenario, options)
+        },
+    )
 }
 
 /// Sets up the simulation and the recorders of `scenario` on `model`, runs

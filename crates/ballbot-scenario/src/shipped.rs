@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use ballbot_robot::input::did_you_mean;
 
 use crate::error::ScenarioError;
-use crate::spec::Scenario;
+use crate::spec::{Scenario, Spec};
 
 include!(concat!(env!("OUT_DIR"), "/scenarios.rs"));
 
@@ -47,13 +47,18 @@ pub enum Source {
 }
 
 impl Source {
-    /// The scenario read and validated. A shipped one is reported as
+    /// The scenario read, not yet resolved. A shipped one is reported as
     /// `scenarios/NAME.toml`.
-    pub fn read(&self) -> Result<Scenario, ScenarioError> {
+    pub fn spec(&self) -> Result<Spec, ScenarioError> {
         match self {
-            Self::File(path) => Scenario::from_path(path),
-            Self::Shipped { name, text } => Scenario::parse(&format!("scenarios/{name}.toml"), name, text),
+            Self::File(path) => Spec::from_path(path),
+            Self::Shipped { name, text } => Spec::parse(&format!("scenarios/{name}.toml"), name, text),
         }
+    }
+
+    /// The scenario read and resolved.
+    pub fn read(&self) -> Result<Scenario, ScenarioError> {
+        self.spec()?.resolve()
     }
 
     /// The file, if the scenario is one: what a run's log must not replace.

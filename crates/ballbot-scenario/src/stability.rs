@@ -3,8 +3,11 @@
 
 use ballbot_core::control::Linearize;
 use ballbot_core::models::ballbot::STATES;
-use ballbot_core::{with_wheel_count, Ballbot};
+use ballbot_core::Ballbot;
 use ballbot_robot::Robot;
+
+use crate::plant::{each_ballbot, Plant};
+use crate::spec::ModelSpec;
 
 /// Most QR sweeps of the eigenvalue computation: a 10 x 10 matrix
 /// converges in a few dozen.
@@ -17,20 +20,21 @@ const SCHUR_ITERATIONS: usize = 10_000;
 /// its fields were changed by hand: loading validates them) or the
 /// eigenvalue iteration does not converge.
 pub fn unstable_eigenvalue(robot: &Robot) -> f64 {
-    with_wheel_count!(robot.wheels(), W => {
-        match robot.params::<W>().ok().and_then(|p| Ballbot::new(p).ok()) {
-            Some(model) => {
-                let (a, _) = model.jacobians(&model.trim(0.0).to_array(), &[0.0; W]);
-                let m = nalgebra::SMatrix::<f64, STATES, STATES>::from_fn(|i, j| a[i][j]);
-                // A bounded number of QR sweeps: a matrix that does not
-                // converge (hostile numbers) gives NaN, never a hang.
-                nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_ITERATIONS).map_or(f64::NAN, |schur| {
-                    schur.complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
-                })
-            }
-            None => f64::NAN,
-        }
-    }, else f64::NAN)
+    match Plant::build(&ModelSpec::Ballbot(robot.clone())) {
+        Ok(plant) => each_ballbot!(&plant, m => largest_real_part(m), _ => f64::NAN),
+        Err(_) => f64::NAN,
+    }
+}
+
+/// The largest real part of the eigenvalues of `model` at its rest state.
+fn largest_real_part<const W: usize>(model: &Ballbot<f64, W>) -> f64 {
+    let (a, _) = model.jacobians(&model.trim(0.0).to_array(), &[0.0; W]);
+    let m = nalgebra::SMatrix::<f64, STATES, STATES>::from_fn(|i, j| a[i][j]);
+    // A bounded number of QR sweeps: a matrix that does not converge
+    // (hostile numbers) gives NaN, never a hang.
+    nalgebra::linalg::Schur::try_new(m, f64::EPSILON, SCHUR_ITERATIONS).map_or(f64::NAN, |schur| {
+        schur.complex_eigenvalues().iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
+    })
 }
 
 #[cfg(test)]

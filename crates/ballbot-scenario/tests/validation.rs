@@ -79,11 +79,11 @@ fn a_fall_threshold_that_is_zero_in_radians_is_rejected() {
 #[test]
 fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degrees() {
     let pi_0 = "q = [0.0, 0.0, 0.25, -0.25, 0.25]";
-    // 5.0 meant as degrees on both ballbot models; the threshold lowered
-    // below the thesis's pi_0 (a tilt of 0.352 rad, 20.2 deg).
+    // 1.2 rad (69 deg) is past 60 degrees on both ballbot models; the
+    // threshold lowered below the thesis's pi_0 (a tilt of 0.352 rad, 20.2 deg).
     let cases = [
-        ("lqr.toml", pi_0, "q = [0.0, 0.0, 5.0, 0.0, 0.0]"),
-        ("thesis-lqr.toml", pi_0, "q = [0.0, 0.0, 0.0, 5.0, 0.0]"),
+        ("lqr.toml", pi_0, "q = [0.0, 0.0, 1.2, 0.0, 0.0]"),
+        ("thesis-lqr.toml", pi_0, "q = [0.0, 0.0, 0.0, 1.2, 0.0]"),
         ("pid-thesis-gains.toml", "max_tilt_deg = 60.0", "max_tilt_deg = 20.0"),
     ];
     for (name, from, to) in cases {
@@ -93,6 +93,22 @@ fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degr
         assert!(e.starts_with(&format!("edited.toml:{line}:")), "{name}: {e}");
         assert!(e.contains("initial tilt") && e.contains("max_tilt_deg"), "{name}: {e}");
         assert!(e.contains(" rad") && e.contains(" deg") && e.contains("radians"), "{name}: {e}");
+    }
+    // Tilts of a quarter turn or more: degrees, or a turn too many (6.2 rad
+    // is -4.8 deg, but a controller would see a 6.2 rad error).
+    for (name, at) in [("lqr.toml", 2), ("thesis-lqr.toml", 3)] {
+        for tilt in [5.0, 5.7, 6.0, 6.2, 12.0, -1.6, std::f64::consts::FRAC_PI_2] {
+            let mut q = [0.0; 5];
+            q[at] = tilt;
+            let text = edited(name, pi_0, &format!("q = {q:?}"));
+            let e = rejected(&text);
+            assert!(
+                e.contains("is outside (-pi/2, pi/2)") && e.contains("in radians, not degrees"),
+                "{tilt}: {e}"
+            );
+            let line = text.lines().position(|l| l.starts_with("q = ")).unwrap() + 1;
+            assert!(e.starts_with(&format!("edited.toml:{line}:")), "{name}: {e}");
+        }
     }
     // Just inside the threshold: accepted, and it runs.
     let text = edited("pid-thesis-gains.toml", "max_tilt_deg = 60.0", "max_tilt_deg = 20.4");

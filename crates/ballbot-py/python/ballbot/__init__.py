@@ -15,7 +15,9 @@ four-wheel robot, published three-wheel ones); ``Ballbot.from_robot("kugle")``
 builds one, whose ``INPUT_SIZE`` and array shapes follow its wheel count.
 ``ThesisBallbot`` is the thesis's own model and ``Cart`` the two-wheeled
 cart; ``run_scenario(path, log=...)`` runs a scenario file exactly as the
-``ballbot run`` command does. ``ballbot.envs`` registers the Gymnasium
+``ballbot run`` command does, and ``Scenario.load("lqr").with_overrides(
+{"model.params.body_mass": 12.0}).run()`` runs it with numbers changed by
+path (``.plan()`` resolves it without running). ``ballbot.envs`` registers the Gymnasium
 environment ``ballbot/Balance-v0``. ``step_batch`` runs in the widest
 vector instructions the CPU has (``simd()`` says which; the environment
 variable ``BALLBOT_SIMD``, read at import, forces a narrower one).
@@ -37,6 +39,8 @@ from ballbot._ballbot import (
     IntegrationError,
     Outcome,
     PidGains,
+    Plan,
+    Scenario,
     ScenarioError,
     StateFeedback,
     ThesisBallbot,
@@ -60,6 +64,8 @@ __all__ = [
     "IntegrationError",
     "Outcome",
     "PidGains",
+    "Plan",
+    "Scenario",
     "ScenarioError",
     "StateFeedback",
     "ThesisBallbot",

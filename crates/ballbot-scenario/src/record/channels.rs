@@ -255,11 +255,12 @@ impl<const N: usize, const M: usize> Recorder<N, M> for LogRecorder<'_, N, M> {
     }
 }
 
-/// The metadata record of a log: the scenario text and resolved settings.
+/// The metadata record of a log: the scenario text, its overrides and the
+/// resolved settings.
 fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
     let params: serde_json::Map<String, Value> =
         sc.model.parameters().into_iter().map(|(n, v)| (n.to_owned(), json!(v))).collect();
-    BTreeMap::from([
+    let mut metadata = BTreeMap::from([
         ("scenario".to_owned(), sc.text.clone()),
         ("name".to_owned(), sc.name.clone()),
         ("description".to_owned(), sc.description.clone()),
@@ -272,7 +273,14 @@ fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
             "time".to_owned(),
             "log time = simulation time in nanoseconds since the start of the run".to_owned(),
         ),
-    ])
+    ]);
+    // What was run is the text with these set on it, one `path = value` a
+    // line, in order (only a run with overrides has the entry).
+    if !sc.overrides.is_empty() {
+        let lines: Vec<String> = sc.overrides.iter().map(|o| format!("{} = {}", o.path, o.value)).collect();
+        metadata.insert("overrides".to_owned(), lines.join("\n"));
+    }
+    metadata
 }
 
 /// The robot a log's metadata names: the ballbot's robot, else the model kind.

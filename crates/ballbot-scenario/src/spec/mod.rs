@@ -7,12 +7,14 @@
 //! expected. See `scenarios/README.md` for the format.
 
 mod check;
+mod document;
 mod lqr;
 mod params;
 mod raw;
 mod scenario;
 
 pub use check::{traction_torque, MAX_FRICTION_COEFFICIENT};
+pub use document::{Override, Spec};
 pub use lqr::{design_lqr, DesignError, LqrStates, Weights, TILT_HEADING};
 pub use scenario::{
     ControllerKind, ControllerSpec, Disturbance, ModelKind, ModelSpec, OutputSpec, PidSpec, Scenario,

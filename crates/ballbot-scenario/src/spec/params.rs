@@ -56,10 +56,15 @@ pub(super) fn with_overrides(
     Ok(values)
 }
 
+/// The span of the file's `[model.params]` value that `e` is about, if it
+/// sets one.
+pub(super) fn param_span(m: &RawModel, e: &ParamError) -> Option<std::ops::Range<usize>> {
+    m.params.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span())
+}
+
 /// A parameter error at the override that caused it, if the file has one.
 pub(super) fn param_error(c: &Checker<'_>, m: &RawModel, e: &ParamError) -> ScenarioError {
-    let span = m.params.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span());
-    ScenarioError::at(&c.src, span, format!("model: {e}"))
+    ScenarioError::at(&c.src, param_span(m, e), format!("model: {e}"))
 }
 
 pub(super) fn overridden<P: ParamTable>(c: &Checker<'_>, m: &RawModel) -> Result<P, ScenarioError> {

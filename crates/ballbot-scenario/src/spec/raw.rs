@@ -45,8 +45,8 @@ pub(super) struct RawModel {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawInitial {
-    pub(super) q: Option<Spanned<Vec<f64>>>,
-    pub(super) q_dot: Option<Spanned<Vec<f64>>>,
+    pub(super) q: Option<Spanned<Vec<Spanned<f64>>>>,
+    pub(super) q_dot: Option<Spanned<Vec<Spanned<f64>>>>,
 }
 
 #[derive(Deserialize)]

@@ -9,8 +9,9 @@ use ballbot_core::sim::{ClosedLoop, PlantIntegrator};
 use ballbot_core::{BallbotParams, ThesisParams};
 use serde::Deserialize;
 
+use super::document::{Override, Spec};
 use crate::error::ScenarioError;
-use ballbot_robot::input::read_text;
+use crate::plant::Plant;
 use ballbot_robot::Robot;
 
 /// The models a scenario can simulate.
@@ -84,7 +85,7 @@ pub enum ControllerKind {
 }
 
 /// The controller of a scenario, designed and ready to run.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ControllerSpec {
     /// Zero torque.
     None,
@@ -192,7 +193,7 @@ pub struct OutputSpec {
 }
 
 /// A validated scenario.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
     /// Short name (the file stem).
     pub name: String,
@@ -200,8 +201,13 @@ pub struct Scenario {
     pub description: String,
     /// The scenario file's text, recorded in the log.
     pub text: String,
+    /// The overrides set on the file's values, in order, recorded in the
+    /// log beside the text.
+    pub overrides: Vec<Override>,
     /// The model and its parameters, with the file's overrides applied.
     pub model: ModelSpec,
+    /// The model built from them, once, when the scenario was resolved.
+    pub plant: Plant,
     /// Initial state `(q, q_dot)`: 10 numbers for the ballbot, 6 for the cart.
     pub x0: Vec<f64>,
     /// Simulated time (s).
@@ -240,21 +246,13 @@ impl Scenario {
     /// Anything but a regular file (a folder, a FIFO, a device) is refused
     /// before it is read.
     pub fn from_path(path: &Path) -> Result<Self, ScenarioError> {
-        let name = path.display().to_string();
-        let text = read_text(path).map_err(|why| ScenarioError {
-            file: name.clone(),
-            location: None,
-            message: format!("cannot read the scenario: {why}"),
-        })?;
-        let stem =
-            path.file_stem().map_or_else(|| "scenario".to_owned(), |s| s.to_string_lossy().into_owned());
-        super::check::scenario(&name, &stem, &text, Some(path))
+        Spec::from_path(path)?.resolve()
     }
 
     /// Validates scenario text; `file` names it in messages, `name` is its
     /// short name. A robot file it names by path is taken relative to the
     /// current folder (a file read by [`Self::from_path`]: to its folder).
     pub fn parse(file: &str, name: &str, text: &str) -> Result<Self, ScenarioError> {
-        super::check::scenario(file, name, text, None)
+        Spec::parse(file, name, text)?.resolve()
     }
 }

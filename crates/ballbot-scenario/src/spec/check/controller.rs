@@ -2,13 +2,13 @@
 
 use ballbot_core::control::{BallbotPid, Linearize, Pid, PidGains, PositionLoop, WheelMixer};
 use ballbot_core::display::Num;
-use ballbot_core::models::ballbot::{q as coord, ParamError, STATES};
-use ballbot_core::{with_wheel_count, Ballbot, ThesisBallbot};
+use ballbot_core::models::ballbot::{q as coord, STATES};
 use toml::Spanned;
 
 use super::limits::TorqueBound;
 use super::Checker;
 use crate::error::ScenarioError;
+use crate::plant::{each_ballbot, Plant};
 use crate::spec::raw::{RawController, RawGains, RawTarget};
 use crate::spec::{
     design_lqr, ControllerKind, ControllerSpec, DesignError, LqrStates, ModelSpec, PidSpec, TILT_HEADING,
@@ -43,6 +43,7 @@ pub(super) fn controller(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
     model: &ModelSpec,
+    plant: &Plant,
     period: f64,
     duration: f64,
     torques: TorqueBound,
@@ -111,20 +112,14 @@ pub(super) fn controller(
             }
             Ok(ControllerSpec::TorqueSchedule(steps))
         }
-        ControllerKind::Pid | ControllerKind::Lqr => {
-            let invalid = |e: ParamError| c.error(r.kind.span(), e.to_string());
-            match model {
-                ModelSpec::Ballbot(robot) => with_wheel_count!(robot.wheels(), W => {
-                    let params = robot.params::<W>().map_err(|e| c.error(r.kind.span(), e.message))?;
-                    balancing(c, raw, &Ballbot::new(params).map_err(invalid)?, period)
-                }, else Err(c.error(r.kind.span(), format!("the robot has {} wheels", robot.wheels())))),
-                ModelSpec::Thesis(p) => balancing(c, raw, &ThesisBallbot::new(*p).map_err(invalid)?, period),
-                ModelSpec::Cart(..) => Err(c.error(
-                    r.kind.span(),
-                    format!("controller kind `{name}` balances a ballbot; the cart takes `none` or `torque_schedule`"),
-                )),
-            }
-        }
+        ControllerKind::Pid | ControllerKind::Lqr => each_ballbot!(plant,
+            m => balancing(c, raw, m, period),
+            Plant::Thesis(m) => balancing(c, raw, m, period),
+            Plant::Cart(_) => Err(c.error(
+                r.kind.span(),
+                format!("controller kind `{name}` balances a ballbot; the cart takes `none` or `torque_schedule`"),
+            )),
+        ),
     }
 }
 

@@ -4,26 +4,18 @@ use std::cmp::Ordering;
 
 use ballbot_core::display::Num;
 use ballbot_core::sim::BodyTilt;
-use ballbot_core::{with_wheel_count, Ballbot, BallbotState};
+use ballbot_core::{Ballbot, BallbotState};
 use toml::Spanned;
 
 use super::Checker;
 use crate::error::ScenarioError;
 use crate::spec::raw::{DisturbanceKind, RawDisturbance};
 use crate::spec::Disturbance;
-use ballbot_robot::Robot;
 
-/// fast enough to pass `max_tilt` (rad) within one control `period` (s):
-/// past the fall threshold before the controller can answer. (A robot
-/// whose numbers build no model tips over: validation has refused it before.)
-pub(super) fn tips_over(robot: &Robot, impulse: &[f64; 3], period: f64, max_tilt: f64) -> bool {
-    with_wheel_count!(robot.wheels(), W => match robot.params::<W>().ok().and_then(|p| Ballbot::new(p).ok()) {
-        Some(model) => tips_over_model(&model, impulse, period, max_tilt),
-        None => true,
-    }, else true)
-}
-
-pub(super) fn tips_over_model<const W: usize>(
+/// Whether an impulse (N s) at the body's centre of mass on the upright
+/// robot is fast enough to pass `max_tilt` (rad) within one control
+/// `period` (s): past the fall threshold before the controller can answer.
+pub(super) fn tips_over<const W: usize>(
     model: &Ballbot<f64, W>,
     impulse: &[f64; 3],
     period: f64,

@@ -8,11 +8,10 @@ use ballbot_core::display::Num;
 use ballbot_core::sim::{ClosedLoop, SettingsError};
 use toml::Spanned;
 
-use super::raw::RawScenario;
+use super::document::Spec;
 use super::{ControllerSpec, ModelKind, ModelSpec, OutputSpec, Scenario};
-use ballbot_robot::input::short_numbers;
-
 use crate::error::{RunError, ScenarioError, Source};
+use crate::plant::each_ballbot;
 
 mod controller;
 mod disturbance;
@@ -79,26 +78,18 @@ impl Checker<'_> {
     }
 }
 
-/// [`Scenario::parse`] of the text of the file at `origin`, if it has one:
-/// its `output.path` is then checked as a run checks its log path (not the
-/// scenario itself, not a folder, link, FIFO or device), so that `check`
-/// refuses what `run` would.
-pub(super) fn scenario(
-    file: &str,
-    name: &str,
-    text: &str,
-    origin: Option<&Path>,
-) -> Result<Scenario, ScenarioError> {
-    let src = Source { name: file, text };
-    let raw: RawScenario = toml::from_str(text).map_err(|e| {
-        // The TOML error's own text repeats the location with a snippet;
-        // keep its message and report the location ours.
-        ScenarioError::at(&src, e.span(), short_numbers(e.message().trim_end()))
-    })?;
-    let c = Checker { src };
+/// The spec validated and resolved, its overrides in place. For the text of
+/// a file (its `origin`), its `output.path` is checked as a run checks its
+/// log path (not the scenario itself, not a folder, link, FIFO or device),
+/// so that `check` refuses what `run` would.
+pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
+    let paths = spec.override_paths();
+    let raw = spec.raw(&paths)?;
+    let (name, text, origin) = (spec.name.as_str(), spec.text.as_str(), spec.origin.as_deref());
+    let c = Checker { src: Source { name: &spec.file, text, overrides: &paths } };
     // A robot file is found relative to the scenario's folder.
     let base = origin.and_then(Path::parent).unwrap_or(Path::new(""));
-    let model = model::model_spec(&c, &raw.model, base)?;
+    let (model, plant) = model::model(&c, &raw.model, base)?;
     let x0 = model::initial_state(&c, raw.initial.as_ref(), &model)?;
     let sim = &raw.simulation;
     let duration = c.number(&sim.duration, "duration", |x| x > 0.0, "a positive time in seconds")?;
@@ -124,7 +115,7 @@ pub(super) fn scenario(
             ),
         ));
     }
-    let integrator = simulation::plant_integrator(&c, &sim.integrator, control_period)?;
+    let integrator = simulation::plant_integrator(&c, &sim.integrator, rate)?;
     let torque_limit = match raw_ctrl.and_then(|r| r.get_ref().torque_limit.as_ref()) {
         Some(v) => c.positive(v, "torque_limit (N m)")?,
         // A robot's torque limit holds unless the file says otherwise.
@@ -159,10 +150,10 @@ pub(super) fn scenario(
         };
         return Err(c.error(span, message));
     }
-    model::initial_tilt(&c, raw.initial.as_ref(), &model, &x0, max_tilt_deg)?;
+    model::initial_tilt(&c, raw.initial.as_ref(), &plant, &x0, max_tilt_deg)?;
     let torques = TorqueBound { limit: torque_limit, traction: traction_torque(&model) };
     let controller = match raw_ctrl {
-        Some(rc) => controller::controller(&c, rc, &model, control_period, duration, torques)?,
+        Some(rc) => controller::controller(&c, rc, &model, &plant, control_period, duration, torques)?,
         None => ControllerSpec::None,
     };
     if let (ModelSpec::Cart(..) | ModelSpec::Thesis(_), Some(d)) = (&model, raw.disturbances.first()) {
@@ -176,10 +167,7 @@ pub(super) fn scenario(
             format!("disturbances act on the physical ballbot's body; {which} takes none"),
         ));
     }
-    let tipping = |impulse: &[f64; 3]| match &model {
-        ModelSpec::Ballbot(robot) => disturbance::tips_over(robot, impulse, control_period, max_tilt),
-        ModelSpec::Thesis(_) | ModelSpec::Cart(..) => false,
-    };
+    let tipping = |impulse: &[f64; 3]| each_ballbot!(&plant, m => disturbance::tips_over(m, impulse, control_period, max_tilt), _ => false);
     let disturbances = raw
         .disturbances
         .iter()
@@ -215,7 +203,9 @@ pub(super) fn scenario(
         name: name.to_owned(),
         description: raw.description,
         text: text.to_owned(),
+        overrides: spec.overrides().to_vec(),
         model,
+        plant,
         x0,
         duration,
         control_period,

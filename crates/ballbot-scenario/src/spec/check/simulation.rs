@@ -1,8 +1,7 @@
 //! The plant integrator between control samples.
 
-use ballbot_core::display::Num;
 use ballbot_core::integrate::Dopri5Options;
-use ballbot_core::sim::{PlantIntegrator, MAX_SUBSTEPS};
+use ballbot_core::sim::{PlantIntegrator, Rk4Step};
 use toml::Spanned;
 
 use super::Checker;
@@ -12,7 +11,7 @@ use crate::spec::raw::{IntegratorKind, RawIntegrator};
 pub(super) fn plant_integrator(
     c: &Checker<'_>,
     raw: &Spanned<RawIntegrator>,
-    control_period: f64,
+    rate: f64,
 ) -> Result<PlantIntegrator<f64>, ScenarioError> {
     let i = raw.get_ref();
     let reject = |f: &Option<Spanned<f64>>, name: &str, kind: &str| match f {
@@ -24,34 +23,12 @@ pub(super) fn plant_integrator(
             reject(&i.rtol, "rtol", "rk4")?;
             reject(&i.atol, "atol", "rk4")?;
             let dt = match &i.dt {
-                Some(v) => c.positive(v, "dt (s)")?,
-                None => control_period,
+                Some(v) => Some(c.positive(v, "dt (s)")?),
+                None => None,
             };
-            let substeps = (control_period / dt).round();
-            if substeps > MAX_SUBSTEPS as f64 {
-                let span = i.dt.as_ref().map_or(raw.span(), |v| v.span());
-                return Err(c.error(
-                    span,
-                    format!(
-                        "dt = {} s makes {} RK4 steps per control period of {} s: at most {MAX_SUBSTEPS}",
-                        Num(dt),
-                        Num(substeps),
-                        Num(control_period)
-                    ),
-                ));
-            }
-            if substeps < 1.0 || (substeps * dt - control_period).abs() > 1e-9 * control_period {
-                let span = i.dt.as_ref().map_or(raw.span(), |v| v.span());
-                return Err(c.error(
-                    span,
-                    format!(
-                        "dt = {} s must divide the control period {} s into whole steps",
-                        Num(dt),
-                        Num(control_period)
-                    ),
-                ));
-            }
-            Ok(PlantIntegrator::Rk4 { substeps: substeps as usize })
+            let step = Rk4Step::from_rate(rate, dt)
+                .map_err(|e| c.error(i.dt.as_ref().map_or(raw.span(), |v| v.span()), e.to_string()))?;
+            Ok(PlantIntegrator::Rk4 { substeps: step.substeps })
         }
         IntegratorKind::Dopri5 => {
             reject(&i.dt, "dt", "dopri5")?;

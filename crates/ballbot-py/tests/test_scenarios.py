@@ -1,0 +1,79 @@
+"""Scenarios from Python as data: ``Scenario.load`` of a shipped name, a
+path, TOML text or a dict; overrides by path that resolve to the plan of
+the edited file; errors that name the path and the rule."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ballbot
+
+SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
+
+
+def test_a_scenario_loads_from_a_name_a_path_text_or_a_dict() -> None:
+    by_name = ballbot.Scenario.load("lqr")
+    by_path = ballbot.Scenario.load(SCENARIOS / "lqr.toml")
+    by_bytes = ballbot.Scenario.load(bytes(SCENARIOS / "lqr.toml"))
+    by_text = ballbot.Scenario.load((SCENARIOS / "lqr.toml").read_text())
+    assert by_name.name == by_path.name == by_bytes.name == "lqr" and by_text.name == "scenario"
+    plans = [s.plan() for s in (by_name, by_path, by_bytes, by_text)]
+    for p in plans[1:]:
+        assert (p.gain == plans[0].gain).all() and (p.x0 == plans[0].x0).all()
+    table = {
+        "description": "from a dict",
+        "model": {"kind": "ballbot", "robot": "kugle"},
+        "initial": {"q": np.array([0.0, 0.0, 0.05, 0.0, 0.0])},
+        "simulation": {"duration": 1.0, "integrator": {"kind": "rk4"}},
+        "controller": {"kind": "lqr", "states": "full", "q": [1.0] * 10, "r": [1, 1, 1]},
+        "disturbance": [{"kind": "impulse", "t": 0.5, "impulse": (0.5, 0.0, 0.0)}],
+    }
+    summary = ballbot.Scenario.load(table).run()
+    assert summary["outcome"] == "completed" and summary["peak_tilt_deg"] is not None, summary
+
+
+def test_overrides_resolve_to_the_plan_of_the_edited_file(tmp_path: Path) -> None:
+    text = (SCENARIOS / "lqr.toml").read_text()
+    edited = tmp_path / "lqr.toml"
+    edited.write_text(text.replace("q = [0.0, 0.0, 0.25, -0.25, 0.25]", "q = [0.0, 0.0, 0.1, -0.25, 0.25]")
+                      .replace("q = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]", "q = [1.0, 1.0, 1.0, 10.0, 1.0, 1.0]"))
+    scenario = ballbot.Scenario.load("lqr").with_overrides({"initial.q[2]": 0.1, "controller.q[3]": 10})
+    assert scenario.overrides == [("initial.q[2]", "0.1"), ("controller.q[3]", "10")]
+    plan, by_hand = scenario.plan(), ballbot.Scenario.load(edited).plan()
+    assert (plan.gain == by_hand.gain).all() and (plan.x0 == by_hand.x0).all()
+    assert plan.gain.shape == (4, 10) and plan.model == "ballbot"
+    heavier = ballbot.Scenario.load("lqr").with_overrides({"model.params.body_mass": 12.0}).plan()
+    assert heavier.parameters["body_mass"] == 12.0 and (heavier.gain != plan.gain).any()
+    # Runs as the edited file does, bit for bit.
+    a = scenario.with_overrides({"simulation.duration": 1.0}).run()
+    b = ballbot.Scenario.load(edited).with_overrides({"simulation.duration": 1.0}).run()
+    assert a["t_end"] == 1.0 and (a["final_state"] == b["final_state"]).all()
+    # The original is unchanged.
+    assert ballbot.Scenario.load("lqr").overrides == []
+
+
+def test_an_override_error_names_the_path_and_the_rule() -> None:
+    lqr = ballbot.Scenario.load("lqr")
+    with pytest.raises(ballbot.ScenarioError, match=r"model\.params\.body_mass: .*= -1: must be positive") as e:
+        lqr.with_overrides({"model.params.body_mass": -1.0}).plan()
+    assert e.value.line is None and e.value.column is None
+    with pytest.raises(ballbot.ScenarioError, match=r"nope\.x: unknown field `nope`"):
+        lqr.with_overrides({"nope.x": 1}).plan()
+    with pytest.raises(ballbot.ScenarioError, match=r"initial\.q\[9\]: index 9 is out of range"):
+        lqr.with_overrides({"initial.q[9]": 1.0})
+    with pytest.raises(ballbot.ScenarioError, match=r"is outside \(-pi/2, pi/2\).*radians, not degrees"):
+        lqr.with_overrides({"initial.q[2]": 6.2}).plan()
+    with pytest.raises(TypeError, match=r"simulation\.duration: a object is no scenario value"):
+        lqr.with_overrides({"simulation.duration": object()})
+    with pytest.raises(TypeError, match="path must be a str"):
+        lqr.with_overrides({1: 2.0})  # type: ignore[dict-item]
+    with pytest.raises(TypeError, match="expected a path"):
+        ballbot.Scenario.load(3.5)  # type: ignore[arg-type]
+    with pytest.raises(FileNotFoundError, match="did you mean `lqr-fast`"):
+        ballbot.Scenario.load("lqr-fats")
+    # TOML text: its syntax is checked when loaded, the rest when resolved.
+    with pytest.raises(ballbot.ScenarioError, match="scenario text:1:"):
+        ballbot.Scenario.load("description = [\n")
+    with pytest.raises(ballbot.ScenarioError, match="scenario text:1:15: invalid type: integer"):
+        ballbot.Scenario.load("description = 1\n").plan()
