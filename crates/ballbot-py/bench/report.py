@@ -91,7 +91,7 @@ def derivative_rhs():
     return lambda t, x, tau: robot.derivative(x, tau)
 
 
-def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: dict) -> None:
+def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: dict, *, smoke: bool) -> None:
     rows = [("simulate vs solve_ivp, same problem and evaluations (processor time)",
              f"{closed_loop['ratio']:.0f}x", ">= 1000x"),
             ("  the same, simulate's first call after each scipy run",
@@ -112,9 +112,10 @@ def summary(widths: list[parallel.Efficiency], peers: dict | None, closed_loop: 
         rows.append((f"parallel efficiency, {width}",
                      f"{e.efficiency:.1%} (at most {e.efficiency_bound:.1%} from processor time)", ">= 90 %"))
     label = max(len(row[0]) for row in rows)
-    print("summary (the performance aims in brackets)")
+    # A smoke run's numbers mean nothing: no aims beside them.
+    print("summary" if smoke else "summary (the performance aims in brackets)")
     for name, figure, aim in rows:
-        print(f"  {name:{label}s}  {figure}" + (f"  ({aim})" if aim else ""))
+        print(f"  {name:{label}s}  {figure}" + (f"  ({aim})" if aim and not smoke else ""))
 
 
 def main() -> None:
@@ -144,7 +145,7 @@ def main() -> None:
     else:
         closed_loop = bench.bench_closed_loop(sizes.repeats, sizes.t_final)
     print()
-    summary(widths, peers, closed_loop)
+    summary(widths, peers, closed_loop, smoke=args.smoke)
 
 
 if __name__ == "__main__":

@@ -386,7 +386,7 @@ crate::model_class! {
             let azimuths = self.robot.azimuths();
             let same = |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
             if !same(azimuths, &defaults.wheel_azimuths) {
-                let degrees: Vec<f64> = azimuths.iter().map(|r| r.to_degrees()).collect();
+                let degrees: Vec<f64> = azimuths.iter().map(|r| ballbot_robot::units::degrees(*r)).collect();
                 changed.push(format!("wheel_azimuths_deg={degrees:?}"));
             }
             format!("Ballbot({})", changed.join(", "))

@@ -303,7 +303,10 @@ def test_pickling_keeps_the_wheel_set_bit_for_bit() -> None:
         x = tilted(model, 0.1)
         assert_bits_equal(clone.derivative(x, np.ones(3)), model.derivative(x, np.ones(3)), name)
     turned = ballbot.Ballbot(wheel_azimuths_deg=[0.0, 120.0, 240.0])
-    assert repr(turned) == f"Ballbot(wheel_azimuths_deg={[math.degrees(math.radians(d)) for d in (0, 120, 240)]})"
+    # The degrees as written (not 119.99999999999999), which build the same robot.
+    assert repr(turned) == "Ballbot(wheel_azimuths_deg=[0.0, 120.0, 240.0])"
+    again = eval(repr(turned), {"Ballbot": ballbot.Ballbot})
+    assert_bits_equal(again.wheel_azimuths, turned.wheel_azimuths, "repr")
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -115,3 +115,38 @@ fn a_log_path_that_is_not_utf8_serialises() {
     let json = serde_json::to_value(&summary).unwrap();
     assert!(json["log"].as_str().unwrap().ends_with("log-\u{fffd}.mcap"), "{json}");
 }
+
+#[test]
+fn an_interrupted_run_reports_the_settling_it_saw() {
+    // The lqr scenario settles near 5.5 s of its 10; stopped at 8 s it has
+    // been settled for 2.5 s, and says so, as a completed run does.
+    let s = scenario("lqr.toml");
+    let full = unlogged(&s);
+    let settled = full.settling_time.expect("lqr settles");
+    assert!(settled < 8.0, "{settled}");
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let mut stop_at_8 = |t: f64| {
+        if t >= 8.0 {
+            cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    };
+    let options = RunOptions { cancel: Some(&cancel), progress: Some(&mut stop_at_8), ..Default::default() };
+    let stopped = run(&s, options).unwrap();
+    assert!(
+        matches!(stopped.outcome, RunOutcome::Interrupted { t } if (8.0..9.0).contains(&t)),
+        "{:?}",
+        stopped.outcome
+    );
+    assert_eq!(stopped.settling_time, Some(settled));
+    // Stopped before it settled: not settled.
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let mut stop_at_2 = |t: f64| {
+        if t >= 2.0 {
+            cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    };
+    let early =
+        run(&s, RunOptions { cancel: Some(&cancel), progress: Some(&mut stop_at_2), ..Default::default() })
+            .unwrap();
+    assert_eq!(early.settling_time, None);
+}

@@ -338,3 +338,41 @@ fn the_tilt_heading_states_have_the_command_lines_spelling_too() {
     };
     assert_eq!(a, b);
 }
+
+#[test]
+fn messages_say_what_to_write() {
+    // The integrator's kind alone is its short form.
+    let short =
+        parse(&edited("lqr.toml", "integrator = { kind = \"rk4\", dt = 0.0005 }", "integrator = \"rk4\""))
+            .unwrap();
+    let table = parse(&edited(
+        "lqr.toml",
+        "integrator = { kind = \"rk4\", dt = 0.0005 }",
+        "integrator = { kind = \"rk4\" }",
+    ))
+    .unwrap();
+    assert_eq!(short.integrator, table.integrator);
+    for bad in ["integrator = 3", "integrator = [\"rk4\"]"] {
+        let e = rejected(&edited("lqr.toml", "integrator = { kind = \"rk4\", dt = 0.0005 }", bad));
+        assert!(e.contains("expected an integrator: \"rk4\", \"dopri5\" or a table"), "{bad}: {e}");
+        assert!(!e.contains("Raw"), "no internal names: {e}");
+    }
+    let e = rejected(&edited(
+        "lqr.toml",
+        "integrator = { kind = \"rk4\", dt = 0.0005 }",
+        "integrator = \"euler\"",
+    ));
+    assert!(e.contains("unknown variant `euler`, expected `rk4` or `dopri5`"), "{e}");
+    // A table written twice names itself.
+    let e = rejected(&format!("{}\n[simulation]\nduration = 1.0\n", shipped("lqr.toml")));
+    assert!(e.contains("duplicate key `simulation`"), "{e}");
+    // A pid without its gains, with both kinds, with half of them.
+    let tuning = "tuning = { tilt_bandwidth = 8.0, heading_bandwidth = 4.0 }";
+    let e = rejected(&edited("pid.toml", tuning, ""));
+    assert!(e.contains("pid needs its gains: `tuning`"), "{e}");
+    let gains = "tilt = { kp = 1.0 }\nheading = { kp = 1.0 }";
+    let e = rejected(&edited("pid.toml", tuning, &format!("{tuning}\n{gains}")));
+    assert!(e.contains("not both"), "{e}");
+    let e = rejected(&edited("pid.toml", tuning, "tilt = { kp = 1.0 }"));
+    assert!(e.contains("needs both `tilt` and `heading`"), "{e}");
+}

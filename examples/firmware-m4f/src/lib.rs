@@ -273,7 +273,7 @@ pub fn write_report<W: fmt::Write>(
     outcome: &Outcome<F32>,
 ) -> fmt::Result {
     let limit = Number(F32(TORQUE_LIMIT as f32), Style::Hex);
-    writeln!(out, "result robot {ROBOT} wheels {WHEELS} torque_limit {limit} N m")?;
+    writeln!(out, "result robot {ROBOT} wheels {WHEELS} torque_limit {limit} (f32 bits, N m)")?;
     writeln!(out, "result sqrt_checksum {:08x}", sqrt_checksum())?;
     writeln!(out, "result riccati_doublings {}", run.riccati_iterations())?;
     for (i, row) in run.gain().iter().enumerate() {
@@ -286,7 +286,7 @@ pub fn write_report<W: fmt::Write>(
     write_numbers(out, "result", Style::Hex, run, outcome)?;
     let verdict = if balanced(outcome, run.tilt()) { "balanced" } else { "NOT balanced" };
     let bound = Number(F32(BALANCED_TILT as f32), Style::Hex);
-    writeln!(out, "result verdict {verdict} (bound: completed and tilt < {bound} rad)")?;
+    writeln!(out, "result verdict {verdict} (bound: completed and tilt < {bound}, f32 bits, rad)")?;
     #[cfg(feature = "decimal")]
     {
         let (limit, bound) = (TORQUE_LIMIT as f32, BALANCED_TILT as f32);

@@ -155,8 +155,9 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Recorder<N, M> for Su
                     t: e.t,
                     state: e.x.to_vec(),
                     position: model.position(e.x),
+                    // An interrupted run reports the settling it saw.
                     settled: self.body_angles
-                        && e.outcome == RunOutcome::Completed
+                        && matches!(e.outcome, RunOutcome::Completed | RunOutcome::Interrupted { .. })
                         && model.settled(e.x, self.heading),
                 });
             }

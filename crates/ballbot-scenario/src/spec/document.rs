@@ -307,8 +307,18 @@ impl Spec {
     fn document_in<'s>(&'s self, src: &Source<'_>) -> Result<Spanned<DeTable<'s>>, ScenarioError> {
         // The TOML error's own text repeats the location with a snippet;
         // keep its message and report the location ours.
-        let mut doc = DeTable::parse(&self.text)
-            .map_err(|e| ScenarioError::at(src, e.span(), short_numbers(e.message().trim_end())))?;
+        let mut doc = DeTable::parse(&self.text).map_err(|e| {
+            let mut message = short_numbers(e.message().trim_end());
+            // The parser's words name no key: add the one written twice.
+            let key = e
+                .span()
+                .and_then(|s| self.text.get(s))
+                .map(|k| k.trim_matches(|c: char| c == '[' || c == ']' || c.is_whitespace()));
+            if let (true, Some(key)) = (message == "duplicate key", key) {
+                message = format!("duplicate key `{key}`: a table or key may appear once (merge the two)");
+            }
+            ScenarioError::at(src, e.span(), message)
+        })?;
         for (k, o) in self.overrides.iter().enumerate() {
             let span = src.override_span(k);
             let shown = format!("{} = {}", o.path, o.value);

@@ -53,7 +53,7 @@ pub(super) struct RawInitial {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawSimulation {
     pub(super) duration: Spanned<f64>,
-    pub(super) integrator: Spanned<RawIntegrator>,
+    pub(super) integrator: Spanned<AnyIntegrator>,
     pub(super) max_tilt_deg: Option<Spanned<f64>>,
 }
 
@@ -64,6 +64,8 @@ pub(super) enum IntegratorKind {
     Dopri5,
 }
 
+/// The integrator: a table, or its kind alone (`integrator = "rk4"`, the
+/// defaults for the rest).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawIntegrator {
@@ -71,6 +73,32 @@ pub(super) struct RawIntegrator {
     pub(super) dt: Option<Spanned<f64>>,
     pub(super) rtol: Option<Spanned<f64>>,
     pub(super) atol: Option<Spanned<f64>>,
+}
+
+/// The integrator in either form: `integrator = "rk4"` or `integrator = {
+/// kind = "rk4", ... }`; anything else is refused naming the two forms.
+pub(super) struct AnyIntegrator(pub(super) RawIntegrator);
+
+impl<'de> Deserialize<'de> for AnyIntegrator {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = RawIntegrator;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(
+                    "an integrator: \"rk4\", \"dopri5\" or a table such as { kind = \"rk4\", dt = 0.0005 }",
+                )
+            }
+            fn visit_str<E: serde::de::Error>(self, kind: &str) -> Result<RawIntegrator, E> {
+                let kind = IntegratorKind::deserialize(serde::de::value::StrDeserializer::<E>::new(kind))?;
+                Ok(RawIntegrator { kind, dt: None, rtol: None, atol: None })
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<RawIntegrator, A::Error> {
+                RawIntegrator::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+            }
+        }
+        d.deserialize_any(Visitor).map(Self)
+    }
 }
 
 #[derive(Deserialize)]

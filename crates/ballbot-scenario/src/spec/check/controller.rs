@@ -185,11 +185,18 @@ pub(super) fn pid<const W: usize>(
             }
             p
         }
-        _ => {
-            return Err(c.error(
-                r.kind.span(),
-                "pid needs either `tuning` (bandwidths) or both `tilt` and `heading` gains, not both",
-            ))
+        (None, None, None) => return Err(c.error(
+            r.kind.span(),
+            "pid needs its gains: `tuning` (bandwidths, the gains placed for the robot) or both `tilt` and \
+                 `heading` (explicit gains)",
+        )),
+        (Some(t), _, _) => {
+            return Err(
+                c.error(t.span(), "pid takes `tuning` or explicit `tilt` and `heading` gains, not both")
+            )
+        }
+        (None, Some(_), None) | (None, None, Some(_)) => {
+            return Err(c.error(r.kind.span(), "pid with explicit gains needs both `tilt` and `heading`"))
         }
     };
     if r.tuning.is_some() {

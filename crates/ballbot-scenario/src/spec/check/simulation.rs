@@ -6,14 +6,14 @@ use toml::Spanned;
 
 use super::Checker;
 use crate::error::ScenarioError;
-use crate::spec::raw::{IntegratorKind, RawIntegrator};
+use crate::spec::raw::{AnyIntegrator, IntegratorKind};
 
 pub(super) fn plant_integrator(
     c: &Checker<'_>,
-    raw: &Spanned<RawIntegrator>,
+    raw: &Spanned<AnyIntegrator>,
     rate: f64,
 ) -> Result<PlantIntegrator<f64>, ScenarioError> {
-    let i = raw.get_ref();
+    let i = &raw.get_ref().0;
     let reject = |f: &Option<Spanned<f64>>, name: &str, kind: &str| match f {
         Some(v) => Err(c.error(v.span(), format!("`{name}` is not used by integrator `{kind}`"))),
         None => Ok(()),
