@@ -16,6 +16,15 @@ fn spec(name: &str) -> Spec {
     shipped::find(name.as_ref()).and_then(|s| s.spec()).unwrap()
 }
 
+/// A 1 s full-state LQR case with a push and a kick, its body mass set.
+fn sweep_case() -> Spec {
+    let mut s = spec("push-recovery");
+    s.set("simulation.duration", 1.0).unwrap();
+    s.set("disturbance[0].t", 0.2).unwrap().set("disturbance[1].t", 0.6).unwrap();
+    s.set("model.params.body_mass", 11.0).unwrap();
+    s
+}
+
 fn benches(c: &mut Criterion) {
     let scenario = spec("lqr").resolve().unwrap();
     let log = std::env::temp_dir().join("ballbot-bench-lqr.mcap");
@@ -29,19 +38,15 @@ fn benches(c: &mut Criterion) {
     let bytes = std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0);
     println!("log size: {bytes} bytes");
 
-    // One case of a sweep: a 1 s full-state LQR scenario, a body mass set.
-    let mut case = spec("push-recovery");
-    case.set("simulation.duration", 1.0).unwrap().set("model.params.body_mass", 11.0).unwrap();
+    // One case of a sweep: the push-recovery scenario shortened to 1 s (its
+    // push and kick within it), a body mass set.
+    let case = sweep_case();
     let plan = case.resolve().unwrap();
     let mut group = c.benchmark_group("sweep_case");
     group.bench_function("resolve", |b| b.iter(|| case.resolve().unwrap()));
     group.bench_function("run_1s_no_log", |b| b.iter(|| run(&plan, RunOptions::default()).unwrap()));
     group.bench_function("override_resolve_run_1s", |b| {
-        b.iter(|| {
-            let mut s = spec("push-recovery");
-            s.set("simulation.duration", 1.0).unwrap().set("model.params.body_mass", 11.0).unwrap();
-            run(&s.resolve().unwrap(), RunOptions::default()).unwrap()
-        })
+        b.iter(|| run(&sweep_case().resolve().unwrap(), RunOptions::default()).unwrap())
     });
     group.finish();
 }
