@@ -55,6 +55,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyScenario>()?;
     m.add_class::<scenario::PyPlan>()?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robots, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robot, m)?)?;
     m.add_function(wrap_pyfunction!(simd::simd, m)?)?;

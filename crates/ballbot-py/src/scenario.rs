@@ -8,7 +8,7 @@ use std::thread;
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyList, PyString, PyTuple};
+use pyo3::types::{IntoPyDict, PyBool, PyDict, PyFloat, PyList, PyString, PyTuple};
 
 use crate::convert::{array1, fs_path};
 use crate::errors::{scenario_error, unreadable};
@@ -360,4 +360,47 @@ impl PyPlan {
     fn __repr__(&self) -> String {
         format!("Plan({:?}, {} model, {} s)", self.plan.name, self.model(), self.plan.duration)
     }
+}
+
+/// Reads the log ``path`` (an MCAP file that ``ballbot run`` or
+/// ``run_scenario`` wrote) into numpy arrays, every number exactly as the
+/// run had it: ``times`` (n,) and ``states`` (n, state size) of the logged
+/// states, named by ``state_names``; ``control_times`` (m,), ``commands``
+/// and ``applied`` (m, wheels) of the logged control samples (N m); and
+/// ``name``, ``model``, ``robot``, ``scenario`` (the file's text),
+/// ``overrides``, ``parameters`` (dict, SI and rad), ``wheel_azimuths_deg``.
+/// A missing file raises ``FileNotFoundError``, a file that is no such log
+/// ``ValueError`` saying why.
+#[pyfunction]
+pub fn read_log<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let path = fs_path(path, "path")?;
+    let bytes = std::fs::read(&path).map_err(|e| {
+        let message = format!("cannot read {}: {e}", path.display());
+        unreadable(&path, &message).unwrap_or_else(|| PyOSError::new_err(message))
+    })?;
+    let log = py
+        .detach(|| ballbot_scenario::reader::read_log(&bytes))
+        .map_err(|why| PyValueError::new_err(format!("{}: {why}", path.display())))?;
+    let table = |rows: &[Vec<f64>], width: usize| -> PyResult<Bound<'py, PyArray2<f64>>> {
+        if rows.is_empty() {
+            return Ok(PyArray2::zeros(py, [0, width], false));
+        }
+        PyArray2::from_vec2(py, rows).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))
+    };
+    let wheels = log.applied.first().map_or(0, Vec::len);
+    let d = PyDict::new(py);
+    d.set_item("times", array1(py, &log.times))?;
+    d.set_item("states", table(&log.states, log.state_names.len())?)?;
+    d.set_item("state_names", &log.state_names)?;
+    d.set_item("control_times", array1(py, &log.control_times))?;
+    d.set_item("commands", table(&log.commands, wheels)?)?;
+    d.set_item("applied", table(&log.applied, wheels)?)?;
+    d.set_item("name", &log.name)?;
+    d.set_item("model", &log.model)?;
+    d.set_item("robot", &log.robot)?;
+    d.set_item("scenario", &log.scenario)?;
+    d.set_item("overrides", &log.overrides)?;
+    d.set_item("parameters", log.parameters.into_iter().collect::<Vec<_>>().into_py_dict(py)?)?;
+    d.set_item("wheel_azimuths_deg", &log.wheel_azimuths_deg)?;
+    Ok(d)
 }

@@ -77,3 +77,27 @@ def test_an_override_error_names_the_path_and_the_rule() -> None:
         ballbot.Scenario.load("description = [\n")
     with pytest.raises(ballbot.ScenarioError, match="scenario text:1:15: invalid type: integer"):
         ballbot.Scenario.load("description = 1\n").plan()
+
+
+def test_a_log_reads_back_as_arrays_exactly(tmp_path: Path) -> None:
+    log = tmp_path / "runs" / "kugle.mcap"
+    scenario = ballbot.Scenario.load("robot-kugle-lqr").with_overrides(
+        {"simulation.duration": 0.5, "output.state_rate": 1000.0})
+    summary = scenario.run(log=log)
+    data = ballbot.read_log(log)
+    assert data["robot"] == "kugle" and data["model"] == "ballbot" and data["name"] == "robot-kugle-lqr"
+    assert "simulation.duration = 0.5" in data["overrides"]
+    assert data["states"].shape == (summary["samples"] + 1, 10) and data["states"].dtype == np.float64
+    assert data["applied"].shape == (summary["samples"], 3) and data["commands"].shape == data["applied"].shape
+    assert data["state_names"][:3] == ["x", "y", "psi_x"]
+    # The final state is the run's own, to the bit.
+    assert data["states"][-1].tobytes() == summary["final_state"].tobytes()
+    assert data["times"][-1] == summary["t_end"] == 0.5
+    assert data["parameters"] == scenario.plan().parameters
+    with pytest.raises(FileNotFoundError):
+        ballbot.read_log(tmp_path / "missing.mcap")
+    (tmp_path / "text.mcap").write_text("no log")
+    with pytest.raises(ValueError, match="not an MCAP log"):
+        ballbot.read_log(tmp_path / "text.mcap")
+    with pytest.raises(IsADirectoryError):
+        ballbot.read_log(tmp_path)

@@ -21,6 +21,7 @@ pub mod log;
 pub mod model;
 pub mod output;
 pub mod plant;
+pub mod reader;
 pub mod record;
 pub mod run;
 pub mod scene;

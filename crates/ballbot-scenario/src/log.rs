@@ -219,7 +219,7 @@ impl Log {
 /// The largest record or decompressed chunk (bytes) accepted in a log of
 /// `len` bytes: 64 times the file, between 1 MiB and 256 MiB. ballbot's own
 /// logs use chunks under 1 MiB; a larger size can only be corruption.
-fn record_limit(len: usize) -> usize {
+pub(crate) fn record_limit(len: usize) -> usize {
     len.saturating_mul(64).clamp(1 << 20, 256 << 20)
 }
 

@@ -61,7 +61,8 @@ pub fn named(names: &[&str], v: &[f64]) -> Value {
     names.iter().zip(v).map(|(n, x)| ((*n).to_owned(), json!(x))).collect::<serde_json::Map<_, _>>().into()
 }
 
-const BALLBOT_Q: [&str; DOF] = ["x", "y", "psi_x", "psi_y", "psi_z"];
+/// The ballbot's coordinates `q`, as the state message names them.
+pub(crate) const BALLBOT_Q: [&str; DOF] = ["x", "y", "psi_x", "psi_y", "psi_z"];
 
 /// Settled when both tilts are within [`SETTLED`] of zero and the heading
 /// of its target.
@@ -166,7 +167,8 @@ impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
     }
 }
 
-const CART_Q: [&str; 3] = ["alpha", "x", "y"];
+/// The cart's coordinates `q`, as the state message names them.
+pub(crate) const CART_Q: [&str; 3] = ["alpha", "x", "y"];
 
 impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
     fn state_channel(&self) -> (&'static str, &'static str, String) {

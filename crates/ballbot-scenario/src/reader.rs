@@ -1,0 +1,144 @@
+//! The typed reader of a run's log: the states, the commands and the
+//! torques applied, the robot and the scenario, as numbers, exactly as the
+//! run had them (the JSON of the log holds every f64 in a form that reads
+//! back to the same bits). `ballbot plot` and `ballbot.read_log` read logs
+//! through it.
+
+use std::collections::BTreeMap;
+
+use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use serde_json::Value;
+
+use crate::log::{record_limit, Messages};
+use crate::model::{BALLBOT_Q, CART_Q};
+
+/// A run's log, read back.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LogData {
+    /// The scenario's short name.
+    pub name: String,
+    /// The model kind: `ballbot`, `thesis` or `cart`.
+    pub model: String,
+    /// The robot's name (the model kind for the thesis model and the cart).
+    pub robot: String,
+    /// The scenario file's text.
+    pub scenario: String,
+    /// The overrides set on it, one `path = value` a line (empty for none).
+    pub overrides: String,
+    /// The model's parameters as the run used them (SI, rad).
+    pub parameters: BTreeMap<String, f64>,
+    /// The wheel azimuths (deg; none for the cart).
+    pub wheel_azimuths_deg: Vec<f64>,
+    /// The names of the state's entries: `q` then `q_dot` (`x`, ..., `x_dot`, ...).
+    pub state_names: Vec<String>,
+    /// The time of each logged state (s).
+    pub times: Vec<f64>,
+    /// The logged states `(q, q_dot)`, one per time.
+    pub states: Vec<Vec<f64>>,
+    /// The time of each logged control sample (s).
+    pub control_times: Vec<f64>,
+    /// The controller's commands (N m), one row per control sample.
+    pub commands: Vec<Vec<f64>>,
+    /// The torques applied after saturation (N m), one row per control sample.
+    pub applied: Vec<Vec<f64>>,
+}
+
+/// `v[key]` as a number, or what is wrong.
+fn number(v: &Value, key: &str, topic: &str) -> Result<f64, String> {
+    v[key].as_f64().ok_or_else(|| format!("corrupt log: a {topic} message has no number `{key}`"))
+}
+
+/// `v[key]` as a list of numbers.
+fn numbers(v: &Value, key: &str, topic: &str) -> Result<Vec<f64>, String> {
+    v[key]
+        .as_array()
+        .and_then(|a| a.iter().map(Value::as_f64).collect())
+        .ok_or_else(|| format!("corrupt log: a {topic} message has no list of numbers `{key}`"))
+}
+
+/// The metadata record `scenario` of the log `bytes`.
+fn metadata(bytes: &[u8]) -> Result<BTreeMap<String, String>, String> {
+    let options = LinearReaderOptions::default().with_record_length_limit(record_limit(bytes.len()));
+    let mut reader = LinearReader::new_with_options(options);
+    let mut rest = bytes;
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| format!("corrupt or truncated MCAP log: {e}"))? {
+            LinearReadEvent::ReadRequest(want) => {
+                let n = want.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { data, opcode } => {
+                if let Ok(Record::Metadata(m)) = mcap::parse_record(opcode, data) {
+                    if m.name == "scenario" {
+                        return Ok(m.metadata);
+                    }
+                }
+            }
+        }
+    }
+    Err("no scenario metadata: expected a log written by `ballbot run`".to_owned())
+}
+
+/// Reads the log `bytes` (an MCAP file as `ballbot run` writes it); an
+/// error says what is wrong with it.
+pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(
+            "not an MCAP log (it does not begin as one): expected a log written by `ballbot run`".to_owned()
+        );
+    }
+    let meta = metadata(bytes)?;
+    let text = |key: &str| meta.get(key).cloned().unwrap_or_default();
+    let parameters: BTreeMap<String, f64> = serde_json::from_str(&text("parameters"))
+        .map_err(|e| format!("corrupt log: its parameters are not a table of numbers: {e}"))?;
+    let wheel_azimuths_deg: Vec<f64> = serde_json::from_str(&text("wheel_azimuths_deg"))
+        .map_err(|e| format!("corrupt log: its wheel azimuths are not a list of numbers: {e}"))?;
+    let mut log = LogData {
+        name: text("name"),
+        model: text("model"),
+        robot: text("robot"),
+        scenario: text("scenario"),
+        overrides: text("overrides"),
+        parameters,
+        wheel_azimuths_deg,
+        ..LogData::default()
+    };
+    let coordinates: &[&str] = if log.model == "cart" { &CART_Q } else { &BALLBOT_Q };
+    log.state_names = coordinates
+        .iter()
+        .map(|c| c.to_string())
+        .chain(coordinates.iter().map(|c| format!("{c}_dot")))
+        .collect();
+    for message in Messages::new(bytes) {
+        let message = message.map_err(|e| format!("corrupt or truncated MCAP log: {e}"))?;
+        let topic = message.channel.topic.as_str();
+        let is_state = topic == "/ballbot/state" || topic == "/cart/state";
+        if !is_state && topic != "/ballbot/control" {
+            continue;
+        }
+        let v: Value = serde_json::from_slice(&message.data)
+            .map_err(|e| format!("corrupt log: a {topic} message is not JSON: {e}"))?;
+        if is_state {
+            let mut x = Vec::with_capacity(2 * coordinates.len());
+            for half in ["q", "q_dot"] {
+                for c in coordinates {
+                    x.push(
+                        v[half][*c]
+                            .as_f64()
+                            .ok_or_else(|| format!("corrupt log: a {topic} message has no {half}.{c}"))?,
+                    );
+                }
+            }
+            log.times.push(number(&v, "t", topic)?);
+            log.states.push(x);
+        } else {
+            log.control_times.push(number(&v, "t", topic)?);
+            log.commands.push(numbers(&v, "command", topic)?);
+            log.applied.push(numbers(&v, "applied", topic)?);
+        }
+    }
+    Ok(log)
+}

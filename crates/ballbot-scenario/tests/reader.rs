@@ -1,0 +1,75 @@
+//! The typed log reader gives back what the run had, exactly: every logged
+//! state and every applied torque to the bit, checked against the run's
+//! own final state and against the state-feedback law recomputed from the
+//! logged states; and the robot and scenario the log names.
+
+use ballbot_scenario::reader::read_log;
+use ballbot_scenario::spec::ControllerSpec;
+use ballbot_scenario::{run, shipped, RunOptions};
+
+#[test]
+fn a_log_read_back_gives_the_runs_states_and_every_applied_torque_exactly() {
+    // The kugle LQR case, every control sample logged, its torque limit
+    // low enough that the first samples saturate.
+    let mut spec = shipped::find("robot-kugle-lqr".as_ref()).unwrap().spec().unwrap();
+    spec.set("output.state_rate", 1000.0).unwrap().set("controller.torque_limit", 1.0).unwrap();
+    spec.set("simulation.duration", 2.0).unwrap();
+    let plan = spec.resolve().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("kugle.mcap");
+    let summary = run(&plan, RunOptions { log: Some(&path), ..Default::default() }).unwrap();
+    let log = read_log(&std::fs::read(&path).unwrap()).unwrap();
+
+    assert_eq!(
+        (log.name.as_str(), log.model.as_str(), log.robot.as_str()),
+        ("robot-kugle-lqr", "ballbot", "kugle")
+    );
+    assert_eq!(log.scenario, plan.text);
+    assert!(log.overrides.contains("controller.torque_limit = 1.0"), "{}", log.overrides);
+    for (name, value) in plan.model.parameters() {
+        assert_eq!(log.parameters[name].to_bits(), value.to_bits(), "{name}");
+    }
+    assert_eq!(log.wheel_azimuths_deg, [0.0, 120.0, 240.0]);
+    assert_eq!(log.state_names[2], "psi_x");
+    assert_eq!(log.state_names.len(), plan.x0.len());
+
+    // Every sample's state and the final one; the final is the run's own.
+    assert_eq!(log.states.len(), summary.samples + 1);
+    assert_eq!(log.states[0], plan.x0);
+    let last = log.states.last().unwrap();
+    assert_eq!(
+        last.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        summary.final_state.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(*log.times.last().unwrap(), summary.t_end);
+
+    // Every control sample: the command is -K (x - x_ref) of the logged
+    // state, in the order the core sums it, and the applied torque that
+    // command clipped to the limit; bit for bit.
+    let ControllerSpec::Lqr { gain, target } = &plan.controller else { panic!("an LQR") };
+    assert_eq!(log.applied.len(), summary.samples);
+    let mut saturated = 0;
+    for (k, (command, applied)) in log.commands.iter().zip(&log.applied).enumerate() {
+        assert_eq!(log.control_times[k], log.times[k]);
+        for (i, row) in gain.iter().enumerate() {
+            let mut u = 0.0;
+            for ((kij, xj), rj) in row.iter().zip(&log.states[k]).zip(target) {
+                u -= kij * (xj - rj);
+            }
+            assert_eq!(command[i].to_bits(), u.to_bits(), "sample {k}, wheel {i}");
+            let clipped = u.max(-plan.torque_limit).min(plan.torque_limit);
+            assert_eq!(applied[i].to_bits(), clipped.to_bits(), "sample {k}, wheel {i}");
+            saturated += usize::from(u.abs() > plan.torque_limit);
+        }
+    }
+    assert!(saturated > 0, "the case saturates, so applied differs from the command");
+}
+
+#[test]
+fn what_is_no_log_is_named() {
+    assert!(read_log(b"not a log").unwrap_err().contains("not an MCAP log"));
+    let mut truncated = Vec::from(mcap::MAGIC);
+    truncated.extend_from_slice(&[0x01, 0xff]);
+    let e = read_log(&truncated).unwrap_err();
+    assert!(e.contains("MCAP log") || e.contains("metadata"), "{e}");
+}
