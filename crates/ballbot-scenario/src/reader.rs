@@ -12,10 +12,14 @@ use serde_json::Value;
 
 use crate::log::{record_limit, Messages};
 use crate::model::{BALLBOT_Q, CART_Q};
+use crate::record::channels::SCHEMA_VERSION;
 
 /// A run's log, read back.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LogData {
+    /// The version of what the log holds ([`crate::record::channels::SCHEMA_VERSION`];
+    /// 1 for a log from before it was recorded).
+    pub schema_version: u32,
     /// The scenario's short name.
     pub name: String,
     /// The model kind: `ballbot`, `thesis` or `cart`.
@@ -96,7 +100,17 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         .map_err(|e| format!("corrupt log: its parameters are not a table of numbers: {e}"))?;
     let wheel_azimuths_deg: Vec<f64> = serde_json::from_str(&text("wheel_azimuths_deg"))
         .map_err(|e| format!("corrupt log: its wheel azimuths are not a list of numbers: {e}"))?;
+    let schema_version = match meta.get("schema_version") {
+        None => 1,
+        Some(v) => v.parse().map_err(|_| format!("corrupt log: schema_version `{v}` is no whole number"))?,
+    };
+    if schema_version > SCHEMA_VERSION {
+        return Err(format!(
+            "the log's schema_version is {schema_version}, newer than this reader's {SCHEMA_VERSION}: read it with a newer ballbot"
+        ));
+    }
     let mut log = LogData {
+        schema_version,
         name: text("name"),
         model: text("model"),
         robot: text("robot"),

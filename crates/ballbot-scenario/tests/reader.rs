@@ -66,6 +66,40 @@ fn a_log_read_back_gives_the_runs_states_and_every_applied_torque_exactly() {
 }
 
 #[test]
+fn every_applied_torque_is_logged_whatever_the_state_rate() {
+    let spec = shipped::find("lqr".as_ref()).unwrap().spec().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let read = |spec: &ballbot_scenario::Spec, name: &str| {
+        let path = dir.path().join(name);
+        let summary =
+            run(&spec.resolve().unwrap(), RunOptions { log: Some(&path), ..Default::default() }).unwrap();
+        (summary, read_log(&std::fs::read(&path).unwrap()).unwrap())
+    };
+    // The shipped 100 Hz state rate: a tenth of the samples' states, but
+    // every sample's torques.
+    let mut short = spec.clone();
+    short.set("simulation.duration", 1.0).unwrap();
+    let (summary, thinned) = read(&short, "thinned.mcap");
+    assert_eq!(thinned.schema_version, ballbot_scenario::record::channels::SCHEMA_VERSION);
+    assert_eq!(thinned.applied.len(), summary.samples);
+    assert_eq!(thinned.states.len(), summary.samples / 10 + 1);
+    // "every": every sample's state too, as a rate of the control rate gives.
+    let mut every = short.clone();
+    every.set("output.state_rate", "every").unwrap();
+    let mut at_rate = short.clone();
+    at_rate.set("output.state_rate", 1000.0).unwrap();
+    let (_, a) = read(&every, "every.mcap");
+    let (_, b) = read(&at_rate, "rate.mcap");
+    assert_eq!(a.states.len(), summary.samples + 1);
+    assert_eq!((a.states, a.applied), (b.states, b.applied));
+    // Anything else is refused naming both forms.
+    let mut bad = short.clone();
+    bad.set("output.state_rate", "often").unwrap();
+    let e = bad.resolve().unwrap_err().to_string();
+    assert!(e.contains("output.state_rate") && e.contains("\"every\" for every control sample"), "{e}");
+}
+
+#[test]
 fn what_is_no_log_is_named() {
     assert!(read_log(b"not a log").unwrap_err().contains("not an MCAP log"));
     let mut truncated = Vec::from(mcap::MAGIC);

@@ -90,9 +90,9 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Channel<N, M> for Sta
 }
 
 /// `/ballbot/control`: command, applied torques, saturation and the
-/// controller's terms, with the state.
+/// controller's terms, at every control sample (whatever the state rate),
+/// so that a log gives back every torque the run applied.
 struct ControlChannel {
-    every: usize,
     /// The controller's terms at the sample last admitted.
     terms: Option<Value>,
 }
@@ -105,9 +105,6 @@ impl<const N: usize, const M: usize> Channel<N, M> for ControlChannel {
 
     fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
         let Record::Sample(step) = record else { return Ok(()) };
-        if step.k % self.every != 0 {
-            return Ok(());
-        }
         let s = step.sample;
         let terms = self.terms.take().unwrap_or_else(|| step.controller.terms(&s.x));
         let control = json!({ "t": s.t, "command": &s.command[..], "applied": &s.applied[..], "saturated": &s.saturated[..], "terms": terms });
@@ -227,7 +224,7 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
         let state_every = stride(scenario.output.state_period, dt);
         let channels: Vec<Box<dyn Channel<N, M> + 'a>> = vec![
             Box::new(StateChannel { model, every: state_every, admitted: None }),
-            Box::new(ControlChannel { every: state_every, terms: None }),
+            Box::new(ControlChannel { terms: None }),
             Box::new(SceneChannel { scene: model.scene(), every: stride(scenario.output.scene_period, dt) }),
             Box::new(EventChannel {
                 start: format!("{}: {}", scenario.name, scenario.description),
@@ -255,12 +252,18 @@ impl<const N: usize, const M: usize> Recorder<N, M> for LogRecorder<'_, N, M> {
     }
 }
 
+/// The version of what a log holds, in its metadata as `schema_version`:
+/// 2 since the control channel holds every control sample (version 1,
+/// unmarked, thinned it to the state rate).
+pub const SCHEMA_VERSION: u32 = 2;
+
 /// The metadata record of a log: the scenario text, its overrides and the
 /// resolved settings.
 fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
     let params: serde_json::Map<String, Value> =
         sc.model.parameters().into_iter().map(|(n, v)| (n.to_owned(), json!(v))).collect();
     let mut metadata = BTreeMap::from([
+        ("schema_version".to_owned(), SCHEMA_VERSION.to_string()),
         ("scenario".to_owned(), sc.text.clone()),
         ("name".to_owned(), sc.name.clone()),
         ("description".to_owned(), sc.description.clone()),

@@ -181,6 +181,41 @@ pub(super) struct RawDisturbance {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawOutput {
     pub(super) path: Option<Spanned<String>>,
-    pub(super) state_rate: Option<Spanned<f64>>,
+    pub(super) state_rate: Option<Spanned<StateRate>>,
     pub(super) scene_rate: Option<Spanned<f64>>,
+}
+
+/// `output.state_rate`: a rate (Hz), or `"every"` for every control sample.
+#[derive(Clone, Copy)]
+pub(super) enum StateRate {
+    Hz(f64),
+    Every,
+}
+
+impl<'de> Deserialize<'de> for StateRate {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = StateRate;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a state rate: a number of Hz, or \"every\" for every control sample")
+            }
+            fn visit_f64<E: serde::de::Error>(self, hz: f64) -> Result<StateRate, E> {
+                Ok(StateRate::Hz(hz))
+            }
+            fn visit_i64<E: serde::de::Error>(self, hz: i64) -> Result<StateRate, E> {
+                Ok(StateRate::Hz(hz as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, hz: u64) -> Result<StateRate, E> {
+                Ok(StateRate::Hz(hz as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, word: &str) -> Result<StateRate, E> {
+                match word {
+                    "every" => Ok(StateRate::Every),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(word), &self)),
+                }
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }

@@ -186,7 +186,7 @@ pub enum Disturbance {
 pub struct OutputSpec {
     /// The log file named in the scenario, if any.
     pub path: Option<PathBuf>,
-    /// Period of the state and control messages (s).
+    /// Period of the state messages (s); the control messages are at every sample.
     pub state_period: f64,
     /// Period of the transforms and 3D scene (s).
     pub scene_period: f64,

@@ -9,6 +9,7 @@ use ballbot_core::sim::{ClosedLoop, SettingsError};
 use toml::Spanned;
 
 use super::document::Spec;
+use super::raw::StateRate;
 use super::{ControllerSpec, ModelKind, ModelSpec, OutputSpec, Scenario};
 use crate::error::{RunError, ScenarioError, Source};
 use crate::plant::each_ballbot;
@@ -196,7 +197,13 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
             }
             None => None,
         },
-        state_period: period(&raw.output.state_rate, "state_rate (Hz)", 100.0)?,
+        state_period: match &raw.output.state_rate {
+            Some(v) => match *v.get_ref() {
+                StateRate::Every => control_period,
+                StateRate::Hz(hz) => period(&Some(Spanned::new(v.span(), hz)), "state_rate (Hz)", 100.0)?,
+            },
+            None => period(&None, "state_rate (Hz)", 100.0)?,
+        },
         scene_period: period(&raw.output.scene_rate, "scene_rate (Hz)", 30.0)?,
     };
     Ok(Scenario {
