@@ -38,7 +38,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ballbot_core::control::Linearize;
-use ballbot_core::models::ballbot::STATES;
+use ballbot_core::models::ballbot::{STATES, STATE_NAMES};
 use ballbot_core::{BallbotParams, ThesisBallbot, ThesisParams};
 use ballbot_robot::{self as robot, Robot};
 use ballbot_scenario::plant::Plant;
@@ -168,11 +168,12 @@ struct LqrArgs {
     /// Which states the regulator weighs.
     #[arg(long, value_enum, default_value = "tilt_heading")]
     states: StatesArg,
-    /// Diagonal of Q, comma-separated (default: all ones).
-    #[arg(long, value_delimiter = ',')]
+    /// Diagonal of Q, comma-separated, one per state weighed (default: all
+    /// ones); a leading minus is read as a number (`--q -1,...`).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     q: Option<Vec<f64>>,
-    /// Diagonal of R, comma-separated (default: all ones).
-    #[arg(long, value_delimiter = ',')]
+    /// Diagonal of R, comma-separated, one per wheel (default: all ones).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     r: Option<Vec<f64>>,
     /// Design a discrete-time regulator for this control rate (Hz).
     #[arg(long)]
@@ -490,12 +491,21 @@ fn design<const W: usize>(
     model: &dyn Linearize<f64, STATES, W>,
     args: &LqrArgs,
 ) -> Result<Vec<[f64; STATES]>, String> {
-    let (states, n) = match args.states {
-        StatesArg::Full => (LqrStates::Full, STATES),
-        StatesArg::TiltHeading => (LqrStates::TiltHeading, TILT_HEADING.len()),
+    let (states, weighed): (_, Vec<usize>) = match args.states {
+        StatesArg::Full => (LqrStates::Full, (0..STATES).collect()),
+        StatesArg::TiltHeading => (LqrStates::TiltHeading, TILT_HEADING.to_vec()),
     };
-    let q = Weights::Diagonal(args.q.clone().unwrap_or_else(|| vec![1.0; n]));
-    let r = Weights::Diagonal(args.r.clone().unwrap_or_else(|| vec![1.0; W]));
+    let diagonal = |given: &Option<Vec<f64>>, flag: &str, of: String, n: usize| match given {
+        Some(d) if d.len() != n => Err(format!(
+            "{flag} has {} entries: expected {n}, the diagonal of {of} (comma-separated)",
+            d.len()
+        )),
+        Some(d) => Ok(Weights::Diagonal(d.clone())),
+        None => Ok(Weights::Diagonal(vec![1.0; n])),
+    };
+    let names: Vec<&str> = weighed.iter().map(|&i| STATE_NAMES[i]).collect();
+    let q = diagonal(&args.q, "--q", format!("Q, one per state: {}", names.join(", ")), names.len())?;
+    let r = diagonal(&args.r, "--r", format!("R, one per wheel of the robot's {W}"), W)?;
     let period = match args.rate {
         Some(hz) if hz.is_finite() && hz > 0.0 => Some(1.0 / hz),
         Some(hz) => return Err(format!("--rate {hz}: expected a positive rate in Hz")),
@@ -533,8 +543,7 @@ fn lqr_command(args: &LqrArgs) -> ExitCode {
         Ok(k) => k,
         Err(e) => return fail(exit::USAGE, e),
     };
-    let names =
-        ["x", "y", "psi_x", "psi_y", "psi_z", "x_dot", "y_dot", "psi_x_dot", "psi_y_dot", "psi_z_dot"];
+    let names = STATE_NAMES;
     if args.json {
         let inputs: Vec<String> = (1..=gain.len()).map(|i| format!("tau_{i}")).collect();
         let doc = serde_json::json!({

@@ -364,7 +364,28 @@ fn lqr_command_prints_scipys_gain() {
     }
     let out = bin().args(["lqr", "--states", "full", "--q", "1,1"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("q has the wrong size: expected 10"));
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(err.contains("--q has 2 entries: expected 10, the diagonal of Q, one per state: x, y,"), "{err}");
+}
+
+#[test]
+fn lqr_weights_that_reward_a_state_are_refused_with_the_reason() {
+    // A negative weight, written with and without `=`: the leading minus is
+    // a number, not a flag.
+    for args in [&["--q", "-1,1,1,1,1,1"][..], &["--q=-1,1,1,1,1,1"], &["--r", "1,1,-1,1"]] {
+        let (code, doc, err) = lqr_json(args);
+        assert_eq!(code, Some(2), "{args:?}: {doc}");
+        let which = if args[0].starts_with("--q") {
+            "Q must be positive semidefinite"
+        } else {
+            "R must be positive definite"
+        };
+        assert!(err.contains(which), "{args:?}: {err}");
+    }
+    let (code, _, err) = lqr_json(&["--states", "tilt_heading", "--q", "1,1,1"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("psi_x, psi_y, psi_z, psi_x_dot, psi_y_dot, psi_z_dot"), "{err}");
+    assert!(!err.contains("matrix"), "the command takes a diagonal only: {err}");
 }
 
 /// The tilt (rad) of a run's final state.
@@ -455,7 +476,7 @@ fn lqr_designs_for_every_robot_with_overrides() {
     assert!(err.contains("no robot `nosuch`"), "{err}");
     let (code, _, err) = lqr_json(&["--robot", "kugle", "--r", "1,1,1,1"]);
     assert_eq!(code, Some(2));
-    assert!(err.contains("r has the wrong size: expected 3"), "{err}");
+    assert!(err.contains("--r has 4 entries: expected 3"), "{err}");
     let (code, _, err) = lqr_json(&["--model", "thesis", "--robot", "kugle"]);
     assert_eq!(code, Some(2), "{err}");
 }

@@ -47,6 +47,46 @@ pub fn cholesky_solve<T: Real, const N: usize>(a: &[[T; N]; N], b: &[T; N]) -> [
     x
 }
 
+/// Whether the symmetric `A` (lower triangle read) is positive
+/// semidefinite to within `tol` (an absolute size of rounding, in `A`'s
+/// units): an `L D L^T` factorisation with the largest remaining diagonal
+/// as pivot, which fails on a pivot below `-tol` or, once every pivot left
+/// is within `tol` of zero, on an entry left larger than `tol` (a
+/// direction of negative curvature the diagonal does not show).
+// Index loops mirror the textbook recurrence; iterator forms obscure it.
+#[allow(clippy::needless_range_loop)]
+pub fn is_positive_semidefinite<T: Real, const N: usize>(a: &Mat<T, N, N>, tol: T) -> bool {
+    let mut s: Mat<T, N, N> = core::array::from_fn(|i| core::array::from_fn(|j| a[i.max(j)][i.min(j)]));
+    let mut done = [false; N];
+    for _ in 0..N {
+        let Some(p) = (0..N)
+            .filter(|&i| !done[i])
+            .max_by(|&i, &j| s[i][i].partial_cmp(&s[j][j]).unwrap_or(core::cmp::Ordering::Equal))
+        else {
+            break;
+        };
+        let d = s[p][p];
+        if !d.is_finite() || d < -tol {
+            return false;
+        }
+        if d <= tol {
+            // What is left is zero to rounding, or indefinite.
+            return (0..N)
+                .filter(|&i| !done[i])
+                .all(|i| (0..N).filter(|&j| !done[j]).all(|j| s[i][j].abs() <= tol));
+        }
+        done[p] = true;
+        for i in 0..N {
+            for j in 0..N {
+                if !done[i] && !done[j] {
+                    s[i][j] -= s[i][p] * s[p][j] / d;
+                }
+            }
+        }
+    }
+    true
+}
+
 /// `A x` for an `R x C` matrix stored row by row.
 #[inline]
 pub fn mat_vec<T: Real, const R: usize, const C: usize>(a: &[[T; C]; R], x: &[T; C]) -> [T; R] {
@@ -214,6 +254,31 @@ mod tests {
         assert!(max_abs(&lin_comb(1.0, &prod, -1.0, &eye)) < 1e-15);
         assert!(inverse(&[[1.0, 2.0], [2.0, 4.0]]).is_none());
         assert!(inverse(&[[f64::NAN, 0.0], [0.0, 1.0]]).is_none());
+    }
+
+    #[test]
+    fn semidefiniteness_sees_what_the_diagonal_hides() {
+        let tol = 1e-12;
+        assert!(is_positive_semidefinite(&[[2.0, 1.0], [1.0, 2.0]], tol));
+        // Singular: one direction of zero curvature.
+        assert!(is_positive_semidefinite(&[[1.0, 1.0], [1.0, 1.0]], tol));
+        assert!(is_positive_semidefinite(&[[0.0; 3]; 3], tol));
+        assert!(is_positive_semidefinite(&[[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 3.0]], tol));
+        // Negative weight, positive diagonal with a negative direction, and
+        // a zero diagonal with curvature of both signs.
+        assert!(!is_positive_semidefinite(&[[1.0, 0.0], [0.0, -1.0]], tol));
+        assert!(!is_positive_semidefinite(&[[1.0, 2.0], [2.0, 1.0]], tol));
+        assert!(!is_positive_semidefinite(&[[0.0, 1.0], [1.0, 0.0]], tol));
+        assert!(!is_positive_semidefinite(&[[f64::NAN, 0.0], [0.0, 1.0]], tol));
+        // A Gram matrix B B^T (semidefinite by construction, rank 2 of 3).
+        let b = [[1.0, 2.0], [0.5, -1.0], [3.0, 0.25]];
+        let g = mat_mul(&b, &transpose(&b));
+        assert!(is_positive_semidefinite(&g, 1e3 * f64::EPSILON * max_abs(&g)));
+        let mut shifted = g;
+        for (i, row) in shifted.iter_mut().enumerate() {
+            row[i] -= 1e-3;
+        }
+        assert!(!is_positive_semidefinite(&shifted, 1e3 * f64::EPSILON * max_abs(&g)));
     }
 
     #[test]

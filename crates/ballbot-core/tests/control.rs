@@ -329,6 +329,31 @@ fn bad_weights_are_reported() {
     assert!(RiccatiError::NoStabilizingSolution.to_string().contains("stabilisable"));
 }
 
+#[test]
+fn q_that_rewards_a_state_is_refused() {
+    let a = [[0.0, 1.0], [0.0, 0.0]];
+    let b = [[0.0], [1.0]];
+    let ad = [[1.0, 0.01], [0.0, 1.0]];
+    let bd = [[0.0], [0.01]];
+    let r = [[1.0]];
+    // A negative weight, and positive weights with a negative direction
+    // (x = (1, -1): 1 - 4 + 1 < 0), in both equations.
+    for q in [[[-1.0, 0.0], [0.0, 1.0]], [[1.0, 2.0], [2.0, 1.0]]] {
+        assert_eq!(solve_care(&a, &b, &q, &r, None).unwrap_err(), RiccatiError::QNotPositiveSemidefinite);
+        assert_eq!(solve_dare(&ad, &bd, &q, &r, None).unwrap_err(), RiccatiError::QNotPositiveSemidefinite);
+    }
+    // Semidefinite is enough: a weight on the position only.
+    assert!(solve_care(&a, &b, &[[1.0, 0.0], [0.0, 0.0]], &r, None).is_ok());
+    // With a cross weight what counts is Q - N R^-1 N^T: here [[1, 0], [0, -3]].
+    let n = [[0.0], [2.0]];
+    assert_eq!(
+        solve_care(&a, &b, &[[1.0, 0.0], [0.0, 1.0]], &r, Some(&n)).unwrap_err(),
+        RiccatiError::QNotPositiveSemidefinite
+    );
+    let message = RiccatiError::QNotPositiveSemidefinite.to_string();
+    assert!(message.contains("Q must be positive semidefinite"), "{message}");
+}
+
 fn model() -> Ballbot<f64> {
     Ballbot::new(BallbotParams::default()).unwrap()
 }

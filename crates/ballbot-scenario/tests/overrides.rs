@@ -183,3 +183,16 @@ fn text_values_take_toml_and_bare_words() {
     assert_eq!(robot.name, "rezero");
     assert_eq!(s.overrides()[0].value, "\"rezero\"");
 }
+
+#[test]
+fn weights_that_reward_a_state_are_refused_in_the_design() {
+    for (path, expected) in [
+        ("controller.q[0]", "Q must be positive semidefinite"),
+        ("controller.r[1]", "R must be positive definite"),
+    ] {
+        let mut s = spec("lqr");
+        let e = s.set(path, -1.0).and_then(|s| s.resolve()).map(|_| ()).unwrap_err().to_string();
+        assert!(e.contains(expected), "{path}: {e}");
+        assert!(e.contains(path.split('[').next().unwrap()), "{path}: the message names the weights: {e}");
+    }
+}

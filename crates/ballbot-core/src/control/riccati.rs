@@ -18,8 +18,8 @@
 use core::fmt;
 
 use crate::linalg::{
-    cholesky_solve, identity, inverse, lin_comb, lu_solve, mat_mul, max_abs, norm_inf, scale, symmetrize,
-    transpose, Mat,
+    cholesky_solve, identity, inverse, is_positive_semidefinite, lin_comb, lu_solve, mat_mul, max_abs,
+    norm_inf, scale, symmetrize, transpose, Mat,
 };
 use crate::real::Real;
 
@@ -36,6 +36,9 @@ pub enum RiccatiError {
     NotSymmetric(&'static str),
     /// `R` is not positive definite.
     RNotPositiveDefinite,
+    /// `Q` (less `N R^-1 N^T` with a cross weight) is not positive
+    /// semidefinite.
+    QNotPositiveSemidefinite,
     /// No stabilising solution exists: the pair `(A, B)` is not stabilisable
     /// or `(Q, A)` has unobservable modes on the stability boundary (the
     /// iteration broke down or its closed loop does not contract).
@@ -52,7 +55,16 @@ impl fmt::Display for RiccatiError {
         match self {
             Self::NonFinite(what) => write!(f, "Riccati equation: {what} has a non-finite entry"),
             Self::NotSymmetric(what) => write!(f, "Riccati equation: {what} must be symmetric"),
-            Self::RNotPositiveDefinite => write!(f, "Riccati equation: R must be positive definite"),
+            Self::RNotPositiveDefinite => write!(
+                f,
+                "R must be positive definite (u^T R u > 0 for every torque u other than 0): \
+                 every weight on the diagonal positive, and the off-diagonal ones smaller"
+            ),
+            Self::QNotPositiveSemidefinite => write!(
+                f,
+                "Q must be positive semidefinite (x^T Q x >= 0 for every state x, less N R^-1 N^T with a \
+                 cross weight N): no negative weight on the diagonal, and the off-diagonal ones smaller"
+            ),
             Self::NoStabilizingSolution => write!(
                 f,
                 "Riccati equation has no stabilising solution: (A, B) is not stabilisable \
@@ -139,10 +151,16 @@ fn reduce<T: Real, const N: usize, const M: usize>(
     let r_inv_bt = lu_solve(r, &transpose(b)).ok_or(RiccatiError::RNotPositiveDefinite)?;
     let r_inv_nt = lu_solve(r, &transpose(n)).ok_or(RiccatiError::RNotPositiveDefinite)?;
     let one = T::one();
+    let q = symmetrize(&lin_comb(one, q, -one, &mat_mul(n, &r_inv_nt)));
+    // A negative direction of Q is rewarded, not penalised: the "optimal"
+    // gain would drive that state away (and SDA may still converge on it).
+    if !is_positive_semidefinite(&q, T::lit(100.0) * T::lit(N as f64) * T::epsilon() * max_abs(&q)) {
+        return Err(RiccatiError::QNotPositiveSemidefinite);
+    }
     Ok(Reduced {
         a: lin_comb(one, a, -one, &mat_mul(b, &r_inv_nt)),
         g: symmetrize(&mat_mul(b, &r_inv_bt)),
-        q: symmetrize(&lin_comb(one, q, -one, &mat_mul(n, &r_inv_nt))),
+        q,
         r_inv_bt,
         r_inv_nt,
     })

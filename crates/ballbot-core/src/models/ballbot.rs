@@ -149,6 +149,11 @@ pub mod q {
     pub const ANGLES: [usize; 3] = [PSI_X, PSI_Y, PSI_Z];
 }
 
+/// The states' names, in the order of the state `x`: the coordinates of
+/// [`q`], then their rates.
+pub const STATE_NAMES: [&str; STATES] =
+    ["x", "y", "psi_x", "psi_y", "psi_z", "x_dot", "y_dot", "psi_x_dot", "psi_y_dot", "psi_z_dot"];
+
 /// Index in the state `x` of the rate of coordinate `i` (a [`q`] index).
 #[inline(always)]
 pub const fn rate(i: usize) -> usize {

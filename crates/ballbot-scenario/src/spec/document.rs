@@ -128,6 +128,12 @@ fn put<'i>(
     let Some(slot) = table.get_mut(key.as_str()) else {
         return Err(format!("{shown}: `{key}` could not be made"));
     };
+    if let Step::Index(_) = rest[0] {
+        // An array with an entry overridden: what is wrong with the array as
+        // a whole (its size, the design its weights give) names the override.
+        let items = std::mem::replace(slot.get_mut(), DeValue::Boolean(false));
+        *slot = Spanned::new(span.clone(), items);
+    }
     descend(slot.get_mut(), key, rest, value, span, shown)
 }
 

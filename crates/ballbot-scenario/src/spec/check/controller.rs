@@ -1,6 +1,6 @@
 //! The controller: open-loop schedules, PID loops and LQR gains.
 
-use ballbot_core::control::{BallbotPid, Linearize, Pid, PidGains, PositionLoop, WheelMixer};
+use ballbot_core::control::{BallbotPid, Linearize, Pid, PidGains, PositionLoop, RiccatiError, WheelMixer};
 use ballbot_core::display::Num;
 use ballbot_core::models::ballbot::{q as coord, STATES};
 use toml::Spanned;
@@ -252,7 +252,9 @@ pub(super) fn lqr_controller<const W: usize>(
     let discrete = r.discrete.as_ref().is_some_and(|d| *d.get_ref());
     let gain = design_lqr(model, states, q.get_ref(), rw.get_ref(), &target, discrete.then_some(period))
         .map_err(|e| match &e {
-            DesignError::R(_) => c.error(rw.span(), e.to_string()),
+            DesignError::R(_) | DesignError::Riccati(RiccatiError::RNotPositiveDefinite) => {
+                c.error(rw.span(), e.to_string())
+            }
             DesignError::Q(_) | DesignError::Riccati(_) => c.error(q.span(), e.to_string()),
             DesignError::NotEquilibrium(_) => c.error(r.kind.span(), e.to_string()),
         })?;
