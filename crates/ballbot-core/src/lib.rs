@@ -34,6 +34,7 @@
 #[cfg(feature = "std")]
 extern crate std;
 
+pub mod angle;
 mod array;
 pub mod control;
 pub mod display;

@@ -59,6 +59,12 @@ pub trait Real:
     fn is_finite(self) -> bool;
     /// Machine epsilon of the underlying float.
     fn epsilon() -> Self;
+    /// The largest whole number not above `self`. The default goes
+    /// through `f64`; `f32` and `f64` round directly.
+    #[inline(always)]
+    fn floor(self) -> Self {
+        Self::lit(libm::floor(self.to_f64()))
+    }
 
     /// Zero.
     #[inline(always)]
@@ -91,7 +97,7 @@ pub trait Real:
 }
 
 macro_rules! impl_real {
-    ($t:ty, $sin:path, $cos:path, $acos:path, $sqrt:path, $abs:path, $pow:path, sin_cos = $sin_cos:path) => {
+    ($t:ty, $sin:path, $cos:path, $acos:path, $sqrt:path, $abs:path, $pow:path, $floor:path, sin_cos = $sin_cos:path) => {
         impl Real for $t {
             #[inline(always)]
             fn lit(x: f64) -> Self {
@@ -147,12 +153,36 @@ macro_rules! impl_real {
             fn epsilon() -> Self {
                 <$t>::EPSILON
             }
+            #[inline(always)]
+            fn floor(self) -> Self {
+                $floor(self)
+            }
         }
     };
 }
 
-impl_real!(f32, sin_f32, cos_f32, libm::acosf, libm::sqrtf, libm::fabsf, libm::powf, sin_cos = sin_cos_f32);
-impl_real!(f64, trig::sin, trig::cos, libm::acos, libm::sqrt, libm::fabs, libm::pow, sin_cos = trig::sin_cos);
+impl_real!(
+    f32,
+    sin_f32,
+    cos_f32,
+    libm::acosf,
+    libm::sqrtf,
+    libm::fabsf,
+    libm::powf,
+    libm::floorf,
+    sin_cos = sin_cos_f32
+);
+impl_real!(
+    f64,
+    trig::sin,
+    trig::cos,
+    libm::acos,
+    libm::sqrt,
+    libm::fabs,
+    libm::pow,
+    libm::floor,
+    sin_cos = trig::sin_cos
+);
 
 // Sine and cosine of `f32` without double precision.
 //

@@ -180,6 +180,24 @@ def test_state_feedback_tracks_its_reference() -> None:
     assert_bits_equal(controller.gain, k, "gain")
 
 
+def test_state_feedback_takes_a_wrapped_heading_the_short_way_round() -> None:
+    robot = ballbot.Ballbot()
+    a, b = robot.linearize()
+    k, _ = ballbot.lqr(a, b, np.eye(10), np.eye(4))
+    heading = 4  # psi_z
+    x = np.zeros(10)
+    x[heading] = 2 * np.pi - 0.1
+    near = np.zeros(10)
+    near[heading] = -0.1
+    wrapped = ballbot.StateFeedback(k, wrapped=heading)
+    assert wrapped.wrapped == heading and ballbot.StateFeedback(k).wrapped is None
+    assert np.allclose(wrapped.update(0.0, 0.01, x), wrapped.update(0.0, 0.01, near), rtol=0, atol=1e-12)
+    assert not np.allclose(ballbot.StateFeedback(k).update(0.0, 0.01, x), wrapped.update(0.0, 0.01, x))
+    _, states, _, outcome = robot.simulate(x, 8.0, wrapped, control_rate=200.0)
+    assert outcome.completed
+    assert abs(states[-1, heading] - 2 * np.pi) < 1e-2, "it turns 0.1 rad, not a whole turn back"
+
+
 def test_pid_controllers() -> None:
     robot = ballbot.Ballbot()
     # A slow position loop (0.2 rad/s): the core's design settles there.

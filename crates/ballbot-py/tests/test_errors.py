@@ -162,6 +162,11 @@ def test_unknown_parameter_is_a_type_error() -> None:
         ),
         (lambda: ballbot.lqr(np.eye(2), np.ones((2, 1)), np.eye(2), -np.eye(1)), "R must be positive definite"),
         (
+            lambda: ballbot.lqr(np.eye(2), np.ones((2, 1)), np.array([[1.0, 2.0], [2.0, 1.0]]), np.eye(1)),
+            "Q must be positive semidefinite",
+        ),
+        (lambda: ballbot.StateFeedback(np.ones((4, 10)), wrapped=10), "wrapped = 10: the gain has 10 states"),
+        (
             lambda: ballbot.lqr(np.eye(2), np.ones((2, 1)), np.array([[1.0, 2.0], [0.0, 1.0]]), np.eye(1)),
             "Q must be symmetric",
         ),

@@ -1,7 +1,7 @@
 //! The scenario's controllers, with what each logs about itself.
 
 use ballbot_core::control::{BallbotPid, Controller, StateFeedback};
-use ballbot_core::models::ballbot::STATES;
+use ballbot_core::models::ballbot::{q, STATES};
 use serde_json::{json, Value};
 
 use crate::error::RunError;
@@ -39,8 +39,7 @@ impl<const W: usize> Logged<STATES, W> for BallbotPid<f64, W> {
 
 impl<const N: usize, const M: usize> Logged<N, M> for StateFeedback<f64, N, M> {
     fn terms(&self, x: &[f64; N]) -> Value {
-        let e: Vec<f64> = x.iter().zip(&self.x_ref).map(|(a, b)| a - b).collect();
-        json!({ "state_error": e })
+        json!({ "state_error": &self.error(x)[..] })
     }
 }
 
@@ -77,7 +76,7 @@ pub fn ballbot_controller<const W: usize>(
         ControllerSpec::Pid(p) => Ok(Box::new(p.build::<W>().ok_or_else(|| rows(p.mixer.len()))?)),
         ControllerSpec::Lqr { gain, target } => {
             let gain = <[[f64; STATES]; W]>::try_from(gain.as_slice()).map_err(|_| rows(gain.len()))?;
-            Ok(Box::new(StateFeedback::new(gain).with_reference(*target)))
+            Ok(Box::new(StateFeedback::new(gain).with_reference(*target).with_wrapped(q::PSI_Z)))
         }
         ControllerSpec::None | ControllerSpec::TorqueSchedule(_) => open_loop(spec),
     }

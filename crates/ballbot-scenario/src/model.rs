@@ -1,6 +1,7 @@
 //! What the runner needs of each model: its state message, its 3-D scene,
 //! when it counts as settled, and the disturbances it can take.
 
+use ballbot_core::angle;
 use ballbot_core::control::Controller;
 use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES};
 use ballbot_core::models::cart::{self, Cart, CartState};
@@ -67,7 +68,9 @@ pub(crate) const BALLBOT_Q: [&str; DOF] = ["x", "y", "psi_x", "psi_y", "psi_z"];
 /// Settled when both tilts are within [`SETTLED`] of zero and the heading
 /// of its target.
 pub fn balanced(x: &[f64; STATES], heading: f64) -> bool {
-    x[q::PSI_X].abs() < SETTLED && x[q::PSI_Y].abs() < SETTLED && (x[q::PSI_Z] - heading).abs() < SETTLED
+    x[q::PSI_X].abs() < SETTLED
+        && x[q::PSI_Y].abs() < SETTLED
+        && angle::wrap(x[q::PSI_Z] - heading).abs() < SETTLED
 }
 
 /// The `ballbot.State` channel of a robot with `wheels` wheels: its schema

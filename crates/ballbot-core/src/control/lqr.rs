@@ -4,6 +4,7 @@
 //! minimising `int x^T Q x + u^T R u + 2 x^T N u`.
 
 use super::Controller;
+use crate::angle::wrap;
 use crate::linalg::Mat;
 use crate::real::Real;
 
@@ -47,12 +48,22 @@ pub struct StateFeedback<T, const N: usize, const M: usize> {
     pub x_ref: [T; N],
     /// The feed-forward input `u_ref` that holds `x_ref` (zero for the ballbot).
     pub u_ref: [T; M],
+    /// The state that is an angle of a whole turn (the ballbot's heading),
+    /// whose error is taken the short way round, in (-pi, pi].
+    pub wrapped: Option<usize>,
 }
 
 impl<T: Real, const N: usize, const M: usize> StateFeedback<T, N, M> {
     /// Regulation to the origin with gain `gain`.
     pub fn new(gain: Mat<T, M, N>) -> Self {
-        Self { gain, x_ref: [T::zero(); N], u_ref: [T::zero(); M] }
+        Self { gain, x_ref: [T::zero(); N], u_ref: [T::zero(); M], wrapped: None }
+    }
+
+    /// The same gain with the error in state `index` (an angle: the
+    /// heading) wrapped to (-pi, pi].
+    pub fn with_wrapped(mut self, index: usize) -> Self {
+        self.wrapped = Some(index);
+        self
     }
 
     /// The same gain tracking `x_ref`.
@@ -61,13 +72,25 @@ impl<T: Real, const N: usize, const M: usize> StateFeedback<T, N, M> {
         self
     }
 
+    /// The error `x - x_ref` the feedback acts on, the wrapped angle's
+    /// the short way round.
+    #[inline]
+    pub fn error(&self, x: &[T; N]) -> [T; N] {
+        let mut e: [T; N] = core::array::from_fn(|j| x[j] - self.x_ref[j]);
+        if let Some(e) = self.wrapped.and_then(|j| e.get_mut(j)) {
+            *e = wrap(*e);
+        }
+        e
+    }
+
     /// The command at state `x`.
     #[inline]
     pub fn command(&self, x: &[T; N]) -> [T; M] {
+        let e = self.error(x);
         let mut u = self.u_ref;
         for (ui, k_row) in u.iter_mut().zip(&self.gain) {
-            for ((kij, xj), rj) in k_row.iter().zip(x).zip(&self.x_ref) {
-                *ui -= *kij * (*xj - *rj);
+            for (kij, ej) in k_row.iter().zip(&e) {
+                *ui -= *kij * *ej;
             }
         }
         u

@@ -4,6 +4,7 @@
 use super::linearize::{linearize, Linearize};
 use super::mixer::WheelMixer;
 use super::Controller;
+use crate::angle;
 use crate::models::ballbot::{q, rate, DEFAULT_WHEELS, STATES};
 use crate::real::Real;
 
@@ -293,7 +294,7 @@ impl<T: Real, const W: usize> Controller<T, STATES, W> for BallbotPid<T, W> {
         let axes = [
             self.tilt_x.update_with_rate(psi_x_target, tx, wx, dt),
             self.tilt_y.update_with_rate(psi_y_target, ty, wy, dt),
-            self.heading.update_with_rate(self.heading_target, hz, wz, dt),
+            self.heading.update_with_rate(self.heading_target, angle::near(hz, self.heading_target), wz, dt),
         ];
         self.mixer.mix(&axes)
     }

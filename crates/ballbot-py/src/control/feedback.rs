@@ -14,12 +14,16 @@ use crate::convert::{actual_shape, array1, check_shape, real_array};
 /// gain ``K`` of ``lqr``, regulating to (or holding) the state ``x_ref``.
 ///
 /// ``gain`` has shape ``(inputs, states)``; ``x_ref`` (default zero) one
-/// entry per state, ``u_ref`` (default zero) one per input.
+/// entry per state, ``u_ref`` (default zero) one per input. ``wrapped``
+/// names the state that is an angle of a whole turn (for a ballbot the
+/// heading, ``psi_z``: index 4), whose error is then taken the short way
+/// round, in (-pi, pi].
 #[pyclass(module = "ballbot", frozen)]
 pub struct StateFeedback {
     gain: Vec<Vec<f64>>,
     x_ref: Vec<f64>,
     u_ref: Vec<f64>,
+    wrapped: Option<usize>,
 }
 
 /// The core controller of a [`StateFeedback`] with its sizes fixed.
@@ -35,6 +39,7 @@ pub(super) fn sized_feedback<const N: usize, const M: usize>(
     let gain = core::array::from_fn(|i| core::array::from_fn(|j| c.gain[i][j]));
     let mut out = CoreStateFeedback::new(gain).with_reference(core::array::from_fn(|j| c.x_ref[j]));
     out.u_ref = core::array::from_fn(|i| c.u_ref[i]);
+    out.wrapped = c.wrapped;
     Ok(out)
 }
 
@@ -57,11 +62,12 @@ impl SizedOp for Command<'_> {
 #[pymethods]
 impl StateFeedback {
     #[new]
-    #[pyo3(signature = (gain, x_ref = None, u_ref = None))]
+    #[pyo3(signature = (gain, x_ref = None, u_ref = None, *, wrapped = None))]
     fn new(
         gain: &Bound<'_, PyAny>,
         x_ref: Option<&Bound<'_, PyAny>>,
         u_ref: Option<&Bound<'_, PyAny>>,
+        wrapped: Option<usize>,
     ) -> PyResult<Self> {
         let g = real_array(gain, "gain")?;
         if g.ndim() != 2 {
@@ -86,7 +92,14 @@ impl StateFeedback {
             gain: (0..m).map(|i| (0..n).map(|j| view[[i, j]]).collect()).collect(),
             x_ref: reference(x_ref, "x_ref", n)?,
             u_ref: reference(u_ref, "u_ref", m)?,
+            wrapped,
         };
+        if let Some(j) = wrapped.filter(|&j| j >= n) {
+            return Err(PyValueError::new_err(format!(
+                "wrapped = {j}: the gain has {n} states (0 to {})",
+                n - 1
+            )));
+        }
         let all = controller.gain.iter().flatten().chain(&controller.x_ref).chain(&controller.u_ref);
         if !all.into_iter().all(|v| v.is_finite()) {
             return Err(PyValueError::new_err("gain, x_ref and u_ref must be finite"));
@@ -111,6 +124,12 @@ impl StateFeedback {
     #[getter]
     fn u_ref<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         array1(py, &self.u_ref)
+    }
+
+    /// The state whose error wraps to (-pi, pi], if any.
+    #[getter]
+    fn wrapped(&self) -> Option<usize> {
+        self.wrapped
     }
 
     /// The command at state ``x``; ``t`` (s) and ``dt`` (s) are unused.
