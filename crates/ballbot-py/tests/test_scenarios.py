@@ -34,23 +34,23 @@ def test_a_scenario_loads_from_a_name_a_path_text_or_a_dict() -> None:
 
 
 def test_overrides_resolve_to_the_plan_of_the_edited_file(tmp_path: Path) -> None:
-    text = (SCENARIOS / "lqr.toml").read_text()
-    edited = tmp_path / "lqr.toml"
+    text = (SCENARIOS / "lqr-tilt-heading.toml").read_text()
+    edited = tmp_path / "lqr-tilt-heading.toml"
     edited.write_text(text.replace("q = [0.0, 0.0, 0.25, -0.25, 0.25]", "q = [0.0, 0.0, 0.1, -0.25, 0.25]")
                       .replace("q = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]", "q = [1.0, 1.0, 1.0, 10.0, 1.0, 1.0]"))
-    scenario = ballbot.Scenario.load("lqr").with_overrides({"initial.q[2]": 0.1, "controller.q[3]": 10})
+    scenario = ballbot.Scenario.load("lqr-tilt-heading").with_overrides({"initial.q[2]": 0.1, "controller.q[3]": 10})
     assert scenario.overrides == [("initial.q[2]", "0.1"), ("controller.q[3]", "10")]
     plan, by_hand = scenario.plan(), ballbot.Scenario.load(edited).plan()
     assert (plan.gain == by_hand.gain).all() and (plan.x0 == by_hand.x0).all()
     assert plan.gain.shape == (4, 10) and plan.model == "ballbot"
-    heavier = ballbot.Scenario.load("lqr").with_overrides({"model.params.body_mass": 12.0}).plan()
+    heavier = ballbot.Scenario.load("lqr-tilt-heading").with_overrides({"model.params.body_mass": 12.0}).plan()
     assert heavier.parameters["body_mass"] == 12.0 and (heavier.gain != plan.gain).any()
     # Runs as the edited file does, bit for bit.
     a = scenario.with_overrides({"simulation.duration": 1.0}).run()
     b = ballbot.Scenario.load(edited).with_overrides({"simulation.duration": 1.0}).run()
     assert a["t_end"] == 1.0 and (a["final_state"] == b["final_state"]).all()
     # The original is unchanged.
-    assert ballbot.Scenario.load("lqr").overrides == []
+    assert ballbot.Scenario.load("lqr-tilt-heading").overrides == []
 
 
 def test_an_override_error_names_the_path_and_the_rule() -> None:

@@ -213,6 +213,7 @@ pub struct BallbotScene<'a, const W: usize> {
     geometry: BallbotGeometry<W>,
     ball: Quat,
     wheel_angles: [f64; W],
+    floor: Floor,
 }
 
 /// Adds the mean of two rates times `dt` to each angle, modulo a turn.
@@ -225,7 +226,7 @@ fn integrate_angles<const K: usize>(angles: &mut [f64; K], r0: &[f64; K], r1: &[
 impl<'a, const W: usize> BallbotScene<'a, W> {
     /// At rest: ball and wheels unturned.
     pub fn new(model: &'a dyn BallbotKinematics<W>, geometry: BallbotGeometry<W>) -> Self {
-        Self { model, geometry, ball: Quat::identity(), wheel_angles: [0.0; W] }
+        Self { model, geometry, ball: Quat::identity(), wheel_angles: [0.0; W], floor: Floor::new() }
     }
 }
 
@@ -240,6 +241,7 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
             &self.model.wheel_speeds(x1),
             dt,
         );
+        self.floor.cover(x1[q::X], x1[q::Y]);
     }
 
     fn is_finite(&self) -> bool {
@@ -266,7 +268,7 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
         let d_ball = 2.0 * p.ball_radius;
         let d_wheel = 2.0 * p.wheel_radius;
         let mut entities = vec![
-            floor(t),
+            self.floor.entity(t),
             entity(
                 t,
                 "ball",
@@ -314,17 +316,51 @@ impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
     }
 }
 
-fn floor(t: f64) -> Value {
-    entity(
-        t,
-        "world",
-        "floor",
-        vec![],
-        vec![],
-        vec![
-            json!({ "pose": pose([0.0, 0.0, -0.005], Quat::identity()), "size": { "x": 10.0, "y": 10.0, "z": 0.01 }, "color": color(0.55, 0.6, 0.55, 1.0) }),
-        ],
-    )
+/// The floor: a square about the origin, 10 m wide, grown by 5 m a side
+/// whenever the robot comes within [`Floor::MARGIN`] of its edge, so that
+/// it stays under the robot for the whole run.
+#[derive(Clone, Copy, Debug)]
+struct Floor {
+    /// Half the side (m).
+    half: f64,
+}
+
+impl Floor {
+    const START: f64 = 5.0;
+    const STEP: f64 = 5.0;
+    /// The distance (m) the robot keeps from the edge.
+    const MARGIN: f64 = 2.0;
+
+    fn new() -> Self {
+        Self { half: Self::START }
+    }
+
+    /// Grows the floor to keep the point `(x, y)` (m) the margin inside it.
+    fn cover(&mut self, x: f64, y: f64) {
+        let reach = x.abs().max(y.abs()) + Self::MARGIN;
+        if reach > self.half {
+            let half = Self::START + Self::STEP * ((reach - Self::START) / Self::STEP).ceil();
+            // Past any floor a scene can draw (its side would overflow), or
+            // not finite: the floor stays as it is.
+            if (2.0 * half).is_finite() {
+                self.half = half;
+            }
+        }
+    }
+
+    fn entity(&self, t: f64) -> Value {
+        let side = 2.0 * self.half;
+        entity(
+            t,
+            "world",
+            "floor",
+            vec![],
+            vec![],
+            vec![
+                json!({ "pose": pose([0.0, 0.0, -0.005], Quat::identity()), "size": { "x": side, "y": side, "z": 0.01 }, "color": color(0.55, 0.6, 0.55, 1.0) }),
+            ],
+        )
+    }
 }
 
 /// The cart's display state: its wheel angles.
@@ -333,12 +369,13 @@ pub struct CartScene<'a> {
     model: &'a Cart<f64>,
     params: CartParams<f64>,
     wheel_angles: [f64; cart::INPUTS],
+    floor: Floor,
 }
 
 impl<'a> CartScene<'a> {
     /// At rest, wheels unturned.
     pub fn new(model: &'a Cart<f64>) -> Self {
-        Self { model, params: *model.params(), wheel_angles: [0.0; cart::INPUTS] }
+        Self { model, params: *model.params(), wheel_angles: [0.0; cart::INPUTS], floor: Floor::new() }
     }
 }
 
@@ -350,6 +387,7 @@ impl Scene<{ cart::STATES }> for CartScene<'_> {
             &self.model.wheel_speeds(x1),
             dt,
         );
+        self.floor.cover(x1[cart::q::X], x1[cart::q::Y]);
     }
 
     fn is_finite(&self) -> bool {
@@ -358,8 +396,9 @@ impl Scene<{ cart::STATES }> for CartScene<'_> {
 
     fn transforms(&self, t: f64, x: &[f64; cart::STATES]) -> Vec<Value> {
         let p = &self.params;
-        let heading = about([0.0, 0.0, 1.0], x[0]);
-        let mut out = vec![transform(t, "world", "cart", [x[1], x[2], p.wheel_radius], heading)];
+        let heading = about([0.0, 0.0, 1.0], x[cart::q::ALPHA]);
+        let centre = [x[cart::q::X], x[cart::q::Y], p.wheel_radius];
+        let mut out = vec![transform(t, "world", "cart", centre, heading)];
         // Wheel frames: z along the axle (+y of the cart), spinning forward.
         let axle = about([1.0, 0.0, 0.0], -core::f64::consts::FRAC_PI_2);
         for (i, side) in [-1.0, 1.0].into_iter().enumerate() {
@@ -380,7 +419,7 @@ impl Scene<{ cart::STATES }> for CartScene<'_> {
         let p = &self.params;
         let (r, l) = (p.wheel_radius, p.half_track);
         let mut entities = vec![
-            floor(t),
+            self.floor.entity(t),
             entity(
                 t,
                 "cart",
@@ -415,6 +454,29 @@ impl Scene<{ cart::STATES }> for CartScene<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_floor_grows_to_stay_under_the_robot() {
+        let mut floor = Floor::new();
+        let side = |f: &Floor| f.entity(0.0)["cubes"][0]["size"]["x"].as_f64().unwrap();
+        assert_eq!(side(&floor), 10.0);
+        floor.cover(3.0, -2.5);
+        assert_eq!(side(&floor), 10.0, "3 m out keeps the 2 m margin on the 10 m floor");
+        floor.cover(-8.65, -6.23);
+        assert_eq!(side(&floor), 30.0, "8.65 m out needs a half side of 15 m");
+        floor.cover(0.0, 0.0);
+        floor.cover(f64::NAN, f64::INFINITY);
+        floor.cover(1e308, 0.0);
+        assert_eq!(side(&floor), 30.0, "it never shrinks, and ignores what is not finite or too far");
+        for (x, y) in [(13.0, 0.0), (0.0, -13.01), (1e6, 2.0)] {
+            floor.cover(x, y);
+            let half = 0.5 * side(&floor);
+            assert!(
+                half >= x.abs().max(y.abs()) + Floor::MARGIN,
+                "({x}, {y}) on a floor of half side {half}"
+            );
+        }
+    }
 
     fn rotate(q: &Quat, v: [f64; 3]) -> [f64; 3] {
         (q * Vector3::from(v)).into()

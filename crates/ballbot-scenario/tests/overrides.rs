@@ -41,7 +41,7 @@ fn an_override_resolves_to_the_plan_of_the_edited_file() {
             "q = [0.0, 0.0, 0.1, -0.25, 0.25]",
         ),
         (
-            "lqr",
+            "lqr-tilt-heading",
             "controller.q[3]",
             10.into(),
             "q = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]",
@@ -51,7 +51,7 @@ fn an_override_resolves_to_the_plan_of_the_edited_file() {
         ("lqr", "controller.rate", 500.0.into(), "rate = 1000.0", "rate = 500.0"),
         ("lqr", "controller.torque_limit", 4.5.into(), "torque_limit = 10.0", "torque_limit = 4.5"),
         (
-            "lqr",
+            "lqr-tilt-heading",
             "controller.discrete",
             true.into(),
             "states = \"tilt_heading\"",
@@ -78,7 +78,7 @@ fn an_override_resolves_to_the_plan_of_the_edited_file() {
             "lqr",
             "description",
             "another".into(),
-            "description = \"Thesis LQR on the 6 tilt/heading states, Q = I6, R = I4, from pi_0\"",
+            "description = \"Full-state LQR on the thesis robot, Q = I10, R = I4, from the thesis's pi_0: balances and holds its spot\"",
             "description = \"another\"",
         ),
     ];

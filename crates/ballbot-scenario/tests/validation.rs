@@ -28,6 +28,12 @@ fn parse(text: &str) -> Result<Scenario, ScenarioError> {
     Scenario::parse("edited.toml", "edited", text)
 }
 
+/// `edited.toml:LINE:`, the place of the first line of `text` holding `needle`.
+fn at_line_of(text: &str, needle: &str) -> String {
+    let line = text.lines().position(|l| l.contains(needle)).unwrap_or_else(|| panic!("no {needle:?}"));
+    format!("edited.toml:{}:", line + 1)
+}
+
 /// The error of a scenario that must be rejected, as `file:line:column: message`.
 fn rejected(text: &str) -> String {
     match parse(text) {
@@ -72,7 +78,7 @@ fn a_fall_threshold_that_is_zero_in_radians_is_rejected() {
     for tiny in ["5e-324", "1e-322"] {
         let text = edited("pid-thesis-gains.toml", "max_tilt_deg = 60.0", &format!("max_tilt_deg = {tiny}"));
         let e = rejected(&text);
-        assert!(e.contains("edited.toml:14:") && e.contains("max_tilt_deg"), "{e}");
+        assert!(e.contains(&at_line_of(&text, "max_tilt_deg")) && e.contains("max_tilt_deg"), "{e}");
     }
 }
 
@@ -82,7 +88,7 @@ fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degr
     // 1.2 rad (69 deg) is past 60 degrees on both ballbot models; the
     // threshold lowered below the thesis's pi_0 (a tilt of 0.352 rad, 20.2 deg).
     let cases = [
-        ("lqr.toml", pi_0, "q = [0.0, 0.0, 1.2, 0.0, 0.0]"),
+        ("lqr-tilt-heading.toml", pi_0, "q = [0.0, 0.0, 1.2, 0.0, 0.0]"),
         ("thesis-lqr.toml", pi_0, "q = [0.0, 0.0, 0.0, 1.2, 0.0]"),
         ("pid-thesis-gains.toml", "max_tilt_deg = 60.0", "max_tilt_deg = 20.0"),
     ];
@@ -96,7 +102,7 @@ fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degr
     }
     // Tilts of a quarter turn or more: degrees, or a turn too many (6.2 rad
     // is -4.8 deg, but a controller would see a 6.2 rad error).
-    for (name, at) in [("lqr.toml", 2), ("thesis-lqr.toml", 3)] {
+    for (name, at) in [("lqr-tilt-heading.toml", 2), ("thesis-lqr.toml", 3)] {
         for tilt in [5.0, 5.7, 6.0, 6.2, 12.0, -1.6, std::f64::consts::FRAC_PI_2] {
             let mut q = [0.0; 5];
             q[at] = tilt;
@@ -118,7 +124,7 @@ fn an_initial_tilt_beyond_the_fall_threshold_is_rejected_naming_radians_and_degr
 #[test]
 fn a_scenario_file_too_large_or_not_text_is_refused_before_it_is_parsed() {
     let limit = ballbot_robot::MAX_FILE_BYTES as usize;
-    let valid = shipped("lqr.toml");
+    let valid = shipped("lqr-tilt-heading.toml");
     let big = tmp("big.toml");
     // Valid TOML all the same: a comment pads it past the limit.
     std::fs::write(&big, format!("{valid}#{}\n", "x".repeat(limit))).unwrap();
@@ -139,7 +145,7 @@ fn a_scenario_file_too_large_or_not_text_is_refused_before_it_is_parsed() {
 
 #[test]
 fn a_scenario_changed_after_its_check_is_an_error_of_the_run_not_a_panic() {
-    let mut scenario = parse(&shipped("lqr.toml")).unwrap();
+    let mut scenario = parse(&shipped("lqr-tilt-heading.toml")).unwrap();
     scenario.max_tilt = 0.0;
     let log = tmp("changed.mcap");
     let e = run(&scenario, RunOptions { log: Some(&log), ..Default::default() }).unwrap_err();
@@ -156,7 +162,7 @@ fn huge_durations_and_tiny_steps_are_rejected_with_short_numbers() {
         ("dt = 0.0005", "dt = 1e-300", "dt"),
         ("dt = 0.0005", "dt = 1e-10", "dt"),
     ] {
-        let e = rejected(&edited("lqr.toml", from, to));
+        let e = rejected(&edited("lqr-tilt-heading.toml", from, to));
         assert!(e.contains(what), "{to}: {e}");
         assert!(!e.contains("0000000000"), "{to}: a number printed in full: {e}");
     }
@@ -165,21 +171,27 @@ fn huge_durations_and_tiny_steps_are_rejected_with_short_numbers() {
 #[test]
 fn tolerances_the_precision_cannot_meet_are_rejected() {
     let dopri = |tol: &str| {
-        edited("lqr.toml", "{ kind = \"rk4\", dt = 0.0005 }", &format!("{{ kind = \"dopri5\", {tol} }}"))
+        edited(
+            "lqr-tilt-heading.toml",
+            "{ kind = \"rk4\", dt = 0.0005 }",
+            &format!("{{ kind = \"dopri5\", {tol} }}"),
+        )
     };
-    let e = rejected(&dopri("rtol = 1e-300, atol = 1e-300"));
-    assert!(e.contains("edited.toml:13:") && e.contains("rtol") && e.contains("epsilon"), "{e}");
+    let text = dopri("rtol = 1e-300, atol = 1e-300");
+    let e = rejected(&text);
+    assert!(e.contains(&at_line_of(&text, "dopri5")) && e.contains("rtol") && e.contains("epsilon"), "{e}");
     assert!(parse(&dopri("rtol = 1e-10, atol = 1e-12")).is_ok());
 }
 
 #[test]
 fn a_duration_must_be_a_whole_number_of_control_periods() {
-    let text = edited("lqr.toml", "duration = 10.0", "duration = 1.5").replace("rate = 1000.0", "rate = 1.0");
+    let text = edited("lqr-tilt-heading.toml", "duration = 10.0", "duration = 1.5")
+        .replace("rate = 1000.0", "rate = 1.0");
     let e = rejected(&text);
-    assert!(e.contains("edited.toml:12:") && e.contains("1 s or 2 s"), "{e}");
+    assert!(e.contains(&at_line_of(&text, "duration = 1.5")) && e.contains("1 s or 2 s"), "{e}");
     // Shipped durations at their rates are fine, also with periods that are
     // not binary fractions.
-    let text = edited("lqr.toml", "rate = 1000.0", "rate = 3.0").replace(", dt = 0.0005", "");
+    let text = edited("lqr-tilt-heading.toml", "rate = 1000.0", "rate = 3.0").replace(", dt = 0.0005", "");
     assert!(parse(&text.replace("duration = 10.0", "duration = 12.0")).is_ok());
     assert!(parse(&text.replace("duration = 10.0", "duration = 0.9")).is_err());
 }
@@ -219,16 +231,23 @@ fn run_logged(text: &str, name: &str) -> (RunOutcome, Vec<(String, u64, Value)>)
 fn a_run_whose_numbers_overflow_stops_as_diverged_and_logs_only_finite_samples() {
     // A heading rate of 1e155 rad/s: a finite state whose kinetic energy
     // overflows. It used to be logged as `"kinetic": null` at t = 0.
-    let spinning =
-        edited("lqr.toml", "q_dot = [0.0, 0.0, 0.0, 0.0, 0.0]", "q_dot = [0.0, 0.0, 0.0, 0.0, 1e155]");
+    let spinning = edited(
+        "lqr-tilt-heading.toml",
+        "q_dot = [0.0, 0.0, 0.0, 0.0, 0.0]",
+        "q_dot = [0.0, 0.0, 0.0, 0.0, 1e155]",
+    );
     // An explicit gain of 1e150 with a torque limit far above it (a file
     // without one gets the robot's): a finite command that makes the state
     // non-finite within one period (its /tf used to be logged with that
     // state, as nulls, at t = 0).
     let row = format!("[{}]", ["1e150"; TILT_HEADING.len()].join(", "));
     let gain = format!("gain = [{}]", vec![row; INPUTS].join(", "));
-    let strong = edited("lqr.toml", "q = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\nr = [1.0, 1.0, 1.0, 1.0]", &gain)
-        .replace("torque_limit = 10.0\n", "torque_limit = 1e300\n");
+    let strong = edited(
+        "lqr-tilt-heading.toml",
+        "q = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\nr = [1.0, 1.0, 1.0, 1.0]",
+        &gain,
+    )
+    .replace("torque_limit = 10.0\n", "torque_limit = 1e300\n");
     for (text, name, diverged_at) in [(spinning, "spinning.mcap", 0.0), (strong, "strong.mcap", 1e-3)] {
         let (outcome, msgs) = run_logged(&text, name);
         assert_eq!(outcome, RunOutcome::Diverged { t: diverged_at }, "{name}");
@@ -264,7 +283,7 @@ const COORDINATES: [&str; STATES / 2] = ["x", "y", "psi_x", "psi_y", "psi_z"];
 
 #[test]
 fn transforms_are_logged_at_the_time_of_their_state() {
-    let text = shipped("lqr.toml").replace("duration = 10.0", "duration = 0.5");
+    let text = shipped("lqr-tilt-heading.toml").replace("duration = 10.0", "duration = 0.5");
     let (outcome, msgs) = run_logged(&text, "tf.mcap");
     assert_eq!(outcome, RunOutcome::Completed);
     let dt = parse(&text).unwrap().control_period;
@@ -302,7 +321,8 @@ fn transforms_are_logged_at_the_time_of_their_state() {
 fn a_stop_request_is_seen_inside_a_long_control_period() {
     // One control period of a second in a million RK4 steps: minutes in a
     // debug build. The request must stop the run inside the first period.
-    let text = edited("lqr.toml", "rate = 1000.0", "rate = 1.0").replace("dt = 0.0005", "dt = 1e-6");
+    let text =
+        edited("lqr-tilt-heading.toml", "rate = 1000.0", "rate = 1.0").replace("dt = 0.0005", "dt = 1e-6");
     let scenario = parse(&text).unwrap();
     let cancel = AtomicBool::new(false);
     let summary = std::thread::scope(|s| {
@@ -319,7 +339,7 @@ fn a_stop_request_is_seen_inside_a_long_control_period() {
 #[test]
 fn a_wrongly_typed_huge_number_is_named_in_exponent_form() {
     // Found by the fuzzer: serde spelled f64::MAX out in 309 digits.
-    let text = edited("lqr.toml", "[output]\n", "[output]\npath = 1.7976931348623157e308\n");
+    let text = edited("lqr-tilt-heading.toml", "[output]\n", "[output]\npath = 1.7976931348623157e308\n");
     let message = rejected(&text);
     assert!(message.contains("1.7976931348623157e308"), "{message}");
     assert!(!message.contains("179769313486231570000"), "{message}");
@@ -342,29 +362,33 @@ fn the_tilt_heading_states_have_the_command_lines_spelling_too() {
 #[test]
 fn messages_say_what_to_write() {
     // The integrator's kind alone is its short form.
-    let short =
-        parse(&edited("lqr.toml", "integrator = { kind = \"rk4\", dt = 0.0005 }", "integrator = \"rk4\""))
-            .unwrap();
+    let short = parse(&edited(
+        "lqr-tilt-heading.toml",
+        "integrator = { kind = \"rk4\", dt = 0.0005 }",
+        "integrator = \"rk4\"",
+    ))
+    .unwrap();
     let table = parse(&edited(
-        "lqr.toml",
+        "lqr-tilt-heading.toml",
         "integrator = { kind = \"rk4\", dt = 0.0005 }",
         "integrator = { kind = \"rk4\" }",
     ))
     .unwrap();
     assert_eq!(short.integrator, table.integrator);
     for bad in ["integrator = 3", "integrator = [\"rk4\"]"] {
-        let e = rejected(&edited("lqr.toml", "integrator = { kind = \"rk4\", dt = 0.0005 }", bad));
+        let e =
+            rejected(&edited("lqr-tilt-heading.toml", "integrator = { kind = \"rk4\", dt = 0.0005 }", bad));
         assert!(e.contains("expected an integrator: \"rk4\", \"dopri5\" or a table"), "{bad}: {e}");
         assert!(!e.contains("Raw"), "no internal names: {e}");
     }
     let e = rejected(&edited(
-        "lqr.toml",
+        "lqr-tilt-heading.toml",
         "integrator = { kind = \"rk4\", dt = 0.0005 }",
         "integrator = \"euler\"",
     ));
     assert!(e.contains("unknown variant `euler`, expected `rk4` or `dopri5`"), "{e}");
     // A table written twice names itself.
-    let e = rejected(&format!("{}\n[simulation]\nduration = 1.0\n", shipped("lqr.toml")));
+    let e = rejected(&format!("{}\n[simulation]\nduration = 1.0\n", shipped("lqr-tilt-heading.toml")));
     assert!(e.contains("duplicate key `simulation`"), "{e}");
     // A pid without its gains, with both kinds, with half of them.
     let tuning = "tuning = { tilt_bandwidth = 8.0, heading_bandwidth = 4.0 }";

@@ -32,6 +32,16 @@ pub const STATES: usize = 6;
 /// Number of inputs: wheel torques.
 pub const INPUTS: usize = 2;
 
+/// Indices of the coordinates in `q` (and in the state `x`).
+pub mod q {
+    /// Heading (rad).
+    pub const ALPHA: usize = 0;
+    /// Axle centre x on the floor (m).
+    pub const X: usize = 1;
+    /// Axle centre y on the floor (m).
+    pub const Y: usize = 2;
+}
+
 pub use crate::generated::cart_params::CartParams;
 
 impl<T: Real> CartParams<T> {
