@@ -90,3 +90,16 @@ fn a_log_path_in_the_scenario_gets_its_folders_as_the_default_path_does() {
     assert_eq!(out.status.code(), Some(4), "{err}");
     assert!(err.contains("cannot create the folder blocker"), "{err}");
 }
+
+/// /proc exists but takes no new files, failing with "not found": the
+/// message says the folder refuses them, not that it is missing.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_folder_that_takes_no_files_is_not_called_missing() {
+    let cwd = tempfile::tempdir().unwrap();
+    let out = ballbot(cwd.path(), &["run", "cart-arc", "-o", "/proc/x.mcap"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(err.contains("the folder /proc takes no new files"), "{err}");
+    assert!(!err.contains("does not exist"), "{err}");
+}

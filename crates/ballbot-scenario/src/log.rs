@@ -155,6 +155,16 @@ impl Log {
             builder.permissions(std::fs::Permissions::from_mode(0o666));
         }
         let file = builder.tempfile_in(dir).map_err(|e| match e.kind() {
+            // A folder that exists may still refuse new files with "not
+            // found" (/proc, /sys): say which of the two it is.
+            io::ErrorKind::NotFound if dir.is_dir() => RunError::Log {
+                path: path.to_owned(),
+                message: format!(
+                    "the folder {} takes no new files (a virtual file system such as /proc?): {}",
+                    dir.display(),
+                    io_message(&e)
+                ),
+            },
             io::ErrorKind::NotFound => RunError::Log {
                 path: path.to_owned(),
                 message: format!("its folder {} does not exist", dir.display()),
