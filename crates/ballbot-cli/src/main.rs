@@ -2,6 +2,7 @@
 
 mod numbers;
 mod plot;
+mod progress;
 mod table;
 
 /// `println!` that ignores a closed or failing stdout (`ballbot run | head`):
@@ -50,7 +51,6 @@ use ballbot_scenario::{
     ScenarioError, Weights,
 };
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 const EXIT_CODES: &str = "\
 Exit codes:
@@ -306,20 +306,12 @@ fn run_command(args: RunArgs) -> ExitCode {
         }
     }
     let started = Instant::now();
-    let bar = ProgressBar::with_draw_target(
-        Some((scenario.duration * 1000.0) as u64),
-        ProgressDrawTarget::hidden(),
-    );
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} ms simulated ({elapsed}, eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    let bar = progress::bar(scenario.duration);
     let terminal = std::io::stderr().is_terminal();
     let mut progress = |t: f64| {
         // Only runs that last over a second get a bar, and only on a terminal.
         if terminal && bar.is_hidden() && started.elapsed() > Duration::from_secs(1) {
-            bar.set_draw_target(ProgressDrawTarget::stderr());
+            progress::show(&bar);
         }
         bar.set_position((t * 1000.0) as u64);
     };
