@@ -12,7 +12,7 @@ use pyo3::types::{IntoPyDict, PyBool, PyDict, PyFloat, PyList, PyString, PyTuple
 
 use crate::convert::{array1, fs_path};
 use crate::errors::{scenario_error, unreadable};
-use crate::signals::{Signals, POLL};
+use crate::signals::{Signals, SigtermStops, POLL};
 use ballbot_scenario::Spec;
 
 /// Runs the scenario file ``path`` (or the shipped scenario of that name,
@@ -29,15 +29,18 @@ use ballbot_scenario::Spec;
 /// ``samples``, ``log``, ``log_bytes``. A missing scenario raises
 /// ``FileNotFoundError`` (a folder ``IsADirectoryError``); a malformed one
 /// ``ScenarioError`` (a ``ValueError``) with its ``path``, ``line``,
-/// ``column`` and ``message``; a ``log`` path that cannot take a log (a folder, a symbolic link, a FIFO
-/// or device, the scenario itself), refused before anything runs; a log
-/// that cannot be written (a full disk) raises ``OSError``, leaving no
-/// partial file and any file already at ``log`` untouched. Runs without the
-/// GIL.
+/// ``column`` and ``message``; a ``log`` path that cannot take a log (a
+/// folder, a symbolic link, a FIFO or device, the scenario itself) raises
+/// ``ValueError`` naming why, refused before anything runs; a
+/// log folder that cannot be created, or a log that cannot be written (a
+/// full disk), raises ``OSError``, leaving no partial file and any file
+/// already at ``log`` untouched. Runs without the GIL.
 ///
 /// Ctrl-C stops the run as the CLI's does: the log is completed, its last
 /// event saying ``interrupted at t = ...``; then ``KeyboardInterrupt`` is
-/// raised.
+/// raised. So does SIGTERM where it has its default action (on the main
+/// thread): the log is completed, then the process ends by SIGTERM as it
+/// would have at once.
 #[pyfunction]
 #[pyo3(signature = (path, *, log = None))]
 pub fn run_scenario<'py>(
@@ -82,7 +85,8 @@ fn run_plan<'py>(
     let cancel = AtomicBool::new(false);
     // The run goes on a thread of its own while this one, which Python
     // delivers signals to, checks for them.
-    let (run, raised) = py.detach(|| {
+    let sigterm = SigtermStops::install(py)?;
+    let result = py.detach(|| {
         thread::scope(|scope| {
             let (done, finished) = mpsc::channel();
             let (scenario, log, cancel) = (&scenario, log.as_deref(), &cancel);
@@ -110,7 +114,9 @@ fn run_plan<'py>(
             }
             PyResult::Ok((run, signals.into_raised()))
         })
-    })?;
+    });
+    sigterm.finish(py, result.as_ref().ok().and_then(|(_, raised)| raised.as_ref()))?;
+    let (run, raised) = result?;
     let summary = run
         .ok_or_else(|| PyRuntimeError::new_err("the run's thread ended without a result"))?
         .map_err(run_error)?;

@@ -9,7 +9,9 @@
 
 use std::time::{Duration, Instant};
 
+use pyo3::exceptions::PySystemExit;
 use pyo3::prelude::*;
+use pyo3::types::PyCFunction;
 
 /// Longest time between two checks for signals.
 pub const POLL: Duration = Duration::from_millis(5);
@@ -85,4 +87,53 @@ impl crate::batch::Stop for Signals {
 /// exception went missing (it cannot: [`Signals`] stops only on one).
 pub(crate) fn interrupted() -> PyErr {
     pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")
+}
+
+/// The exit status of a process ended by SIGTERM (128 + 15), as the CLI's.
+const TERMINATED: i32 = 143;
+
+/// SIGTERM for the length of a run, handled as `ballbot run` handles it.
+/// Its default action ends a Python process at once, leaving a log half
+/// written; while the guard is installed SIGTERM raises `SystemExit(143)`
+/// from the signal check instead, which stops the run with its log
+/// completed, and [`Self::finish`] then sends SIGTERM again to the process
+/// with the default action back, which ends it as it would have ended.
+/// Installed only where SIGTERM has its default action (a program's own
+/// handler is left alone) and on the main thread (only there can Python
+/// set a handler).
+pub(crate) struct SigtermStops<'py> {
+    previous: Option<Bound<'py, PyAny>>,
+}
+
+impl<'py> SigtermStops<'py> {
+    /// Installs the handler where it can be.
+    pub(crate) fn install(py: Python<'py>) -> PyResult<Self> {
+        let signal = py.import("signal")?;
+        let threading = py.import("threading")?;
+        let on_main = threading.call_method0("current_thread")?.is(&threading.call_method0("main_thread")?);
+        let term = signal.getattr("SIGTERM")?;
+        let previous = signal.call_method1("getsignal", (&term,))?;
+        if !on_main || !previous.eq(signal.getattr("SIG_DFL")?)? {
+            return Ok(Self { previous: None });
+        }
+        let handler = PyCFunction::new_closure(py, None, None, |_args, _kwargs| -> PyResult<()> {
+            Err(PySystemExit::new_err(TERMINATED))
+        })?;
+        signal.call_method1("signal", (&term, handler))?;
+        Ok(Self { previous: Some(previous) })
+    }
+
+    /// Puts the default action back; if the run was stopped by SIGTERM
+    /// (`raised` is its `SystemExit`), ends the process with it.
+    pub(crate) fn finish(self, py: Python<'py>, raised: Option<&PyErr>) -> PyResult<()> {
+        let Some(previous) = self.previous else { return Ok(()) };
+        let signal = py.import("signal")?;
+        let term = signal.getattr("SIGTERM")?;
+        signal.call_method1("signal", (&term, previous))?;
+        if raised.is_some_and(|e| e.is_instance_of::<PySystemExit>(py)) {
+            let os = py.import("os")?;
+            os.call_method1("kill", (os.call_method0("getpid")?, term))?;
+        }
+        Ok(())
+    }
 }

@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -138,3 +140,31 @@ def test_run_scenario_completes_its_log_then_raises(tmp_path: Path) -> None:
     last = events(log)[-1]
     assert last["kind"] == "end" and last["detail"].startswith("interrupted at t = "), last
     assert {p.name for p in tmp_path.iterdir()} == {"long.toml", "long.mcap"}  # no partial file left
+
+
+def test_sigterm_completes_the_log_then_ends_the_process(tmp_path: Path) -> None:
+    """SIGTERM (a service manager stopping the job, `kill`) ends a Python
+    process at once by default; during run_scenario it stops the run as the
+    CLI's SIGTERM does, with the log completed and no partial file, and then
+    ends the process by SIGTERM."""
+    scenario, log = long_scenario(tmp_path), tmp_path / "long.mcap"
+    script = (
+        "import sys, ballbot\n"
+        "print('started', flush=True)\n"
+        f"ballbot.run_scenario({str(scenario)!r}, log={str(log)!r})\n"
+        "print('not reached', flush=True)\n"
+    )
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert child.stdout is not None and child.stdout.readline() == "started\n"
+    time.sleep(DELAY)
+    child.send_signal(signal.SIGTERM)
+    out, _ = child.communicate(timeout=HANG)
+    assert child.returncode == -signal.SIGTERM, (child.returncode, out)
+    assert "not reached" not in out
+    last = events(log)[-1]
+    assert last["kind"] == "end" and last["detail"].startswith("interrupted at t = "), last
+    assert {p.name for p in tmp_path.iterdir()} == {"long.toml", "long.mcap"}  # no partial file left
+    # In this process SIGTERM keeps its default action around a run.
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    ballbot.run_scenario("cart-arc")
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL

@@ -17,10 +17,14 @@ builds one, whose ``INPUT_SIZE`` and array shapes follow its wheel count.
 cart; ``run_scenario(path, log=...)`` runs a scenario file exactly as the
 ``ballbot run`` command does, and ``Scenario.load("lqr").with_overrides(
 {"model.params.body_mass": 12.0}).run()`` runs it with numbers changed by
-path (``.plan()`` resolves it without running). ``ballbot.envs`` registers the Gymnasium
-environment ``ballbot/Balance-v0``. ``step_batch`` runs in the widest
-vector instructions the CPU has (``simd()`` says which; the environment
-variable ``BALLBOT_SIMD``, read at import, forces a narrower one).
+path (``.plan()`` resolves it without running). ``import ballbot.envs``
+registers the Gymnasium environment ``ballbot/Balance-v0`` (``import
+ballbot`` does not): import it before ``gymnasium.make("ballbot/Balance-v0")``,
+or use the id ``"ballbot.envs:ballbot/Balance-v0"``, which makes Gymnasium
+import it. ``step_batch`` runs in the widest vector instructions the CPU
+has (``simd()`` says which, so its result depends on the machine; the
+environment variable ``BALLBOT_SIMD``, read at import, forces a narrower
+one).
 
 Errors: bad arguments raise ``ValueError`` (wrong shape or value, naming
 the argument; also an array another thread's call is writing) or

@@ -1,10 +1,26 @@
 """Gymnasium environments: keep the ballbot upright and near where it started.
 
-Importing this module registers ``ballbot/Balance-v0`` with Gymnasium:
+Importing this module registers ``ballbot/Balance-v0`` with Gymnasium;
+``import ballbot`` alone does not (Gymnasium is an optional dependency), so
+``gymnasium.make("ballbot/Balance-v0")`` without it fails with Gymnasium's
+``UnregisteredEnv`` error (namespace ``ballbot`` not found). Either import
+this module first::
+
+    import gymnasium as gym
+    import ballbot.envs  # registers ballbot/Balance-v0
+
+    env = gym.make("ballbot/Balance-v0")
+
+or name it in the id, in Gymnasium's ``"module:env_id"`` form, which imports
+the module before looking the id up:
+``gym.make("ballbot.envs:ballbot/Balance-v0")``.
+
 ``gymnasium.make("ballbot/Balance-v0")`` gives a :class:`BalanceEnv`,
 ``gymnasium.make_vec("ballbot/Balance-v0", num_envs=n,
-vectorization_mode="vector_entry_point")`` a :class:`BalanceVectorEnv` that
-steps all ``n`` robots in one call to :meth:`ballbot.Ballbot.step_batch`.
+vectorization_mode="vector_entry_point")`` (after the same import, or with
+the same ``"ballbot.envs:ballbot/Balance-v0"`` id) a
+:class:`BalanceVectorEnv` that steps all ``n`` robots in one call to
+:meth:`ballbot.Ballbot.step_batch`.
 
 The task (both environments):
 
