@@ -101,7 +101,7 @@ def test_the_scene_follows_the_robot(log):
 def test_cart_logs_validate_and_animate_the_cart(cart_log):
     summary, messages, metadata = read(cart_log)
     assert {c.topic for c in summary.channels.values()} == {
-        "/cart/state", "/ballbot/control", "/ballbot/events", "/tf", "/scene"}
+        "/cart/state", "/cart/control", "/cart/events", "/tf", "/scene"}
     counts = validate_all(messages)
     assert counts["/cart/state"] >= 400 and counts["/tf"] == 3 * counts["/scene"]
     states = [json.loads(m.data) for topic, _, m in messages if topic == "/cart/state"]

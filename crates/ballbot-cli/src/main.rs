@@ -39,7 +39,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ballbot_core::control::Linearize;
-use ballbot_core::models::ballbot::{STATES, STATE_NAMES};
+use ballbot_core::models::ballbot::{q, STATES, STATE_NAMES};
 use ballbot_core::{BallbotParams, ThesisBallbot, ThesisParams};
 use ballbot_robot::{self as robot, Robot};
 use ballbot_scenario::plant::Plant;
@@ -149,6 +149,15 @@ enum StatesArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum AtArg {
+    /// Upright at rest (the equilibrium of a balanced wheel set).
+    Upright,
+    /// The robot's trim: its rest state, tilted where the upright is no
+    /// equilibrium (the default for such a robot).
+    Trim,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum ModelArg {
     /// The physical ballbot.
     Ballbot,
@@ -178,6 +187,10 @@ struct LqrArgs {
     /// Design a discrete-time regulator for this control rate (Hz).
     #[arg(long)]
     rate: Option<f64>,
+    /// Where to linearise (default: upright, or the trim for a robot with
+    /// no upright equilibrium).
+    #[arg(long, value_enum)]
+    at: Option<AtArg>,
     /// Parameter override NAME=VALUE (SI units; the model's own names), repeatable.
     #[arg(long = "param", value_parser = parse_param)]
     params: Vec<(String, f64)>,
@@ -202,7 +215,11 @@ fn resolve(
     for (path, value) in set {
         spec.set_toml(path, value)?;
     }
-    Ok((spec.resolve()?, source))
+    let scenario = spec.resolve()?;
+    for note in &scenario.notes {
+        errln!("note: {}: {note}", spec.file);
+    }
+    Ok((scenario, source))
 }
 
 fn parse_param(s: &str) -> Result<(String, f64), String> {
@@ -478,11 +495,30 @@ fn robots_command(json: bool) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-/// The LQR gain (one row per wheel) of `model` for the command's weights.
+/// An LQR gain (one row per wheel) and the state `x0` it regulates to.
+type Design = (Vec<[f64; STATES]>, [f64; STATES]);
+
+/// The LQR gain of `model` for the command's weights, at its upright or at
+/// `rest` (the trim of a robot whose upright is no equilibrium) as `--at`
+/// says, by default at `rest` if there is one.
 fn design<const W: usize>(
     model: &dyn Linearize<f64, STATES, W>,
+    rest: Option<[f64; STATES]>,
     args: &LqrArgs,
-) -> Result<Vec<[f64; STATES]>, String> {
+) -> Result<Design, String> {
+    let at = match (args.at, rest) {
+        (Some(AtArg::Upright), _) | (_, None) => [0.0; STATES],
+        (Some(AtArg::Trim), Some(rest)) => rest,
+        (None, Some(rest)) => {
+            errln!(
+                "note: the robot has no upright equilibrium (its wheels' centroid is off the body axis): \
+                 designed at its trim, psi_x = {} rad, psi_y = {} rad (--at trim says so; --at upright refuses)",
+                ballbot_core::display::Num(rest[q::PSI_X]),
+                ballbot_core::display::Num(rest[q::PSI_Y])
+            );
+            rest
+        }
+    };
     let (states, weighed): (_, Vec<usize>) = match args.states {
         StatesArg::Full => (LqrStates::Full, (0..STATES).collect()),
         StatesArg::TiltHeading => (LqrStates::TiltHeading, TILT_HEADING.to_vec()),
@@ -503,18 +539,19 @@ fn design<const W: usize>(
         Some(hz) => return Err(format!("--rate {hz}: expected a positive rate in Hz")),
         None => None,
     };
-    design_lqr(model, states, &q, &r, &[0.0; STATES], period).map(|k| k.to_vec()).map_err(|e| e.to_string())
+    design_lqr(model, states, &q, &r, &at, period).map(|k| (k.to_vec(), at)).map_err(|e| e.to_string())
 }
 
 /// The gain for the command's model: the robot (with overrides) or the thesis's model.
-fn lqr_gain(args: &LqrArgs) -> Result<Vec<[f64; STATES]>, String> {
+fn lqr_gain(args: &LqrArgs) -> Result<Design, String> {
     match args.model {
         ModelArg::Ballbot => {
             let mut robot = robot::load(args.robot.as_deref().unwrap_or(robot::DEFAULT), Path::new(""))
                 .map_err(|e| format!("--robot: {e}"))?;
             overrides(&BallbotParams::<f64>::NAMES, &mut robot.scalars, &args.params)?;
             let plant = Plant::build(&ModelSpec::Ballbot(robot.clone())).map_err(|e| robot.explain(&e))?;
-            ballbot_scenario::each_ballbot!(&plant, m => design(m, args), _ => Err("not a ballbot".to_owned()))
+            let rest = plant.rest(0.0);
+            ballbot_scenario::each_ballbot!(&plant, m => design(m, rest, args), _ => Err("not a ballbot".to_owned()))
         }
         ModelArg::Thesis => {
             if args.robot.is_some() {
@@ -525,24 +562,26 @@ fn lqr_gain(args: &LqrArgs) -> Result<Vec<[f64; STATES]>, String> {
             let mut v = ThesisParams::<f64>::default().to_array();
             overrides(&ThesisParams::<f64>::NAMES, &mut v, &args.params)?;
             let model = ThesisBallbot::new(ThesisParams::from_array(&v)).map_err(|e| e.to_string())?;
-            design(&model, args)
+            design(&model, None, args)
         }
     }
 }
 
 fn lqr_command(args: &LqrArgs) -> ExitCode {
-    let gain = match lqr_gain(args) {
-        Ok(k) => k,
+    let (gain, x0) = match lqr_gain(args) {
+        Ok(design) => design,
         Err(e) => return fail(exit::USAGE, e),
     };
     let names = STATE_NAMES;
+    let law = if x0 == [0.0; STATES] { "u = -K x" } else { "u = -K (x - x0)" };
     if args.json {
         let inputs: Vec<String> = (1..=gain.len()).map(|i| format!("tau_{i}")).collect();
         let doc = serde_json::json!({
             "states": names,
             "inputs": inputs,
             "gain": gain,
-            "law": "u = -K x",
+            "law": law,
+            "x0": x0,
             "discrete_rate_hz": args.rate,
         });
         outln!("{doc}");
@@ -551,7 +590,7 @@ fn lqr_command(args: &LqrArgs) -> ExitCode {
             Some(hz) => format!("discrete-time at {hz} Hz"),
             None => "continuous-time".to_owned(),
         };
-        outln!("LQR gain K ({kind}), u = -K x, torques in N m:");
+        outln!("LQR gain K ({kind}), {law}, torques in N m:");
         out!("{:>7}", "");
         for n in names {
             out!(" {n:>10}");
@@ -560,6 +599,13 @@ fn lqr_command(args: &LqrArgs) -> ExitCode {
         for (i, row) in gain.iter().enumerate() {
             out!("tau_{:<3}", i + 1);
             for v in row {
+                out!(" {:>10}", numbers::unsigned_zero(format!("{v:.4}")));
+            }
+            outln!();
+        }
+        if x0 != [0.0; STATES] {
+            out!("x0     ");
+            for v in x0 {
                 out!(" {:>10}", numbers::unsigned_zero(format!("{v:.4}")));
             }
             outln!();

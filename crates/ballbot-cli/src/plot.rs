@@ -59,6 +59,32 @@ impl Panel {
         Self { title, unit, series, axes: ((0.0, 1.0), (0.0, 1.0)) }
     }
 
+    /// The corner of the plot where the legend hides the fewest points:
+    /// each corner's box is as wide as a fifth of the time axis and as tall
+    /// as the legend's rows; ties go to the upper right, upper left, lower
+    /// right, lower left, in that order.
+    fn quiet_corner(&self) -> SeriesLabelPosition {
+        let ((t0, t1), (y0, y1)) = self.axes;
+        let (w, h) = (0.2, (0.08 + 0.1 * self.series.len() as f64).min(0.9));
+        let corners = [
+            (SeriesLabelPosition::UpperRight, 1.0 - w, 1.0, 1.0 - h, 1.0),
+            (SeriesLabelPosition::UpperLeft, 0.0, w, 1.0 - h, 1.0),
+            (SeriesLabelPosition::LowerRight, 1.0 - w, 1.0, 0.0, h),
+            (SeriesLabelPosition::LowerLeft, 0.0, w, 0.0, h),
+        ];
+        let hidden = |&(_, ta, tb, ya, yb): &(SeriesLabelPosition, f64, f64, f64, f64)| {
+            let points = self.series.iter().flat_map(|s| s.points.iter());
+            points
+                .filter(|(t, y)| {
+                    let (u, v) = ((t - t0) / (t1 - t0), (y - y0) / (y1 - y0));
+                    (ta..=tb).contains(&u) && (ya..=yb).contains(&v)
+                })
+                .count()
+        };
+        let quietest = corners.iter().min_by_key(|c| hidden(c)).unwrap_or(&corners[0]);
+        quietest.0.clone()
+    }
+
     /// Sets the axes to hold every point; `None` when no axis can.
     fn fit_axes(&mut self) -> Option<()> {
         let all = || self.series.iter().flat_map(|s| s.points.iter());
@@ -86,8 +112,9 @@ const STATE_CHANNELS: [StateChannel; 2] = [
     },
 ];
 
-/// The control channel, the same for every model.
-const CONTROL: &str = "/ballbot/control";
+/// The control channels: the ballbot's, the cart's (under `/ballbot` too in logs of
+/// schema version 2 and older).
+const CONTROL: [&str; 2] = ["/ballbot/control", "/cart/control"];
 
 /// Reads the state and control channels of an MCAP log: the panels of the
 /// model's coordinates, then one of wheel torques.
@@ -113,7 +140,7 @@ fn read(log: &Path) -> Result<Vec<Panel>, PlotError> {
         let message = message.map_err(|e| bad(format!("corrupt or truncated MCAP log: {e}")))?;
         let topic = message.channel.topic.as_str();
         let channel = STATE_CHANNELS.iter().find(|c| c.topic == topic);
-        if channel.is_none() && topic != CONTROL {
+        if channel.is_none() && !CONTROL.contains(&topic) {
             continue;
         }
         let v: Value = serde_json::from_slice(&message.data)
@@ -232,7 +259,7 @@ where
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            .position(panel.quiet_corner())
             .draw()
             .map_err(err)?;
     }
@@ -310,4 +337,37 @@ pub fn plot(log: &Path, output: &Path) -> Result<(), PlotError> {
         let _ = std::fs::remove_file(output);
         PlotError::Io(format!("cannot write {}: {}", output.display(), io_message(&e)))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn panel(series: &[&[(f64, f64)]]) -> Panel {
+        let mut p = Panel::new("wheel torques", "N m", &[]);
+        p.series = series
+            .iter()
+            .enumerate()
+            .map(|(i, pts)| Series { label: format!("tau_{}", i + 1), points: pts.to_vec() })
+            .collect();
+        p.fit_axes().unwrap();
+        p
+    }
+
+    #[test]
+    fn the_legend_goes_where_it_hides_no_line() {
+        let t = |f: fn(f64) -> f64| {
+            (0..=100).map(|k| (0.1 * f64::from(k), f(0.1 * f64::from(k)))).collect::<Vec<_>>()
+        };
+        // Nothing in the way: the upper right.
+        let falling = t(|t| 1.0 - 0.1 * t);
+        assert_eq!(panel(&[&falling]).quiet_corner(), SeriesLabelPosition::UpperRight);
+        // The cart-arc's torques: two steady lines near the top of the
+        // panel (the upper corners), one rising at the start.
+        let (high, higher) = (t(|_| 0.9), t(|t| if t < 0.5 { 2.0 * t } else { 1.0 }));
+        assert_eq!(panel(&[&high, &higher]).quiet_corner(), SeriesLabelPosition::LowerRight);
+        // A rising line and one along the top: only the lower right is free.
+        let (a, b) = (t(|t| t), t(|_| 10.0));
+        assert_eq!(panel(&[&a, &b]).quiet_corner(), SeriesLabelPosition::LowerRight);
+    }
 }

@@ -481,6 +481,36 @@ fn lqr_designs_for_every_robot_with_overrides() {
     assert_eq!(code, Some(2), "{err}");
 }
 
+#[test]
+fn lqr_designs_an_irregular_wheel_set_at_its_trim() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("irregular.toml");
+    let text =
+        ballbot_robot::shipped_text("kugle").unwrap().replace("[0.0, 120.0, 240.0]", "[0.0, 90.0, 200.0]");
+    std::fs::write(&file, text).unwrap();
+    let robot = file.to_str().unwrap();
+    // By default at the trim, saying so; the law and x0 say what it regulates to.
+    let (code, doc, err) = lqr_json(&["--robot", robot, "--states", "full"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("note: the robot has no upright equilibrium") && err.contains("--at trim"), "{err}");
+    assert_eq!(doc["law"], "u = -K (x - x0)");
+    let x0: Vec<f64> = doc["x0"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    use ballbot_core::models::ballbot::q::{PSI_X, PSI_Y};
+    assert!(x0[PSI_X] != 0.0 && x0[PSI_Y] != 0.0, "{x0:?}");
+    let (_, trim, err) = lqr_json(&["--robot", robot, "--states", "full", "--at", "trim"]);
+    assert!(!err.contains("note:"), "said, so not noted: {err}");
+    assert_eq!(trim, doc);
+    // At the upright: refused with the state named and the way out.
+    let (code, _, err) = lqr_json(&["--robot", robot, "--states", "full", "--at", "upright"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("not an equilibrium: psi_") && err.contains("--at trim"), "{err}");
+    assert!(!err.contains("component"), "{err}");
+    // A balanced robot's trim is its upright.
+    let (_, upright, _) = lqr_json(&["--robot", "kugle", "--states", "full"]);
+    let (_, trimmed, _) = lqr_json(&["--robot", "kugle", "--states", "full", "--at", "trim"]);
+    assert_eq!((upright["law"].clone(), &upright), ("u = -K x".into(), &trimmed));
+}
+
 /// The thesis robot's file on five wheels, named `pentagon`.
 fn pentagon() -> String {
     ballbot_robot::shipped_text("thesis")

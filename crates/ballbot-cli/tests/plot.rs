@@ -50,12 +50,12 @@ fn every_shipped_scenario_logs_a_plot_of_its_models_coordinates_and_torques() {
         let svg = std::fs::read_to_string(&image).unwrap();
         let texts = svg_texts(&svg);
         // Every coordinate of the model's state, and one torque per wheel.
-        let topic = if stem.starts_with("cart") { "/cart/state" } else { "/ballbot/state" };
-        let state = first_message(&log, topic);
+        let ns = if stem.starts_with("cart") { "/cart" } else { "/ballbot" };
+        let state = first_message(&log, &format!("{ns}/state"));
         for name in state["q"].as_object().unwrap().keys() {
             assert!(texts.contains(&name.as_str()), "{stem}: no {name} in the plot");
         }
-        let wheels = first_message(&log, "/ballbot/control")["applied"].as_array().unwrap().len();
+        let wheels = first_message(&log, &format!("{ns}/control"))["applied"].as_array().unwrap().len();
         for i in 1..=wheels {
             assert!(texts.contains(&format!("tau_{i}").as_str()), "{stem}: no tau_{i}");
         }

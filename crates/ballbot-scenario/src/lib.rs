@@ -32,6 +32,6 @@ pub mod stability;
 pub use error::{Location, RunError, ScenarioError};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};
 pub use spec::{
-    design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, Override, Scenario, Spec,
-    Weights,
+    design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, OperatingPoint, Override,
+    Scenario, Spec, Weights,
 };

@@ -30,9 +30,9 @@ pub enum Topic {
     /// The model's state: `/ballbot/state` (`ballbot.State`) or
     /// `/cart/state` (`cart.State`).
     State,
-    /// `/ballbot/control` (`ballbot.Control`).
+    /// `/ballbot/control` (`ballbot.Control`), `/cart/control` for the cart.
     Control,
-    /// `/ballbot/events` (`ballbot.Event`).
+    /// `/ballbot/events` (`ballbot.Event`), `/cart/events` for the cart.
     Events,
     /// `/tf` (`foxglove.FrameTransform`).
     Transforms,
@@ -46,23 +46,24 @@ impl Topic {
         [Topic::State, Topic::Control, Topic::Events, Topic::Transforms, Topic::Scene];
 
     /// Topic name, schema name and JSON Schema text of the channels that
-    /// are the same for every model; `None` for the model's own state.
-    fn common(self) -> Option<(&'static str, &'static str, &'static str)> {
+    /// are the same for every model, the model's own under its namespace
+    /// `ns` (`/ballbot`, `/cart`); `None` for the model's own state.
+    fn common(self, ns: &str) -> Option<(String, &'static str, &'static str)> {
         Some(match self {
             Topic::State => return None,
             Topic::Control => {
-                ("/ballbot/control", "ballbot.Control", include_str!("../schemas/ballbot.Control.json"))
+                (format!("{ns}/control"), "ballbot.Control", include_str!("../schemas/ballbot.Control.json"))
             }
             Topic::Events => {
-                ("/ballbot/events", "ballbot.Event", include_str!("../schemas/ballbot.Event.json"))
+                (format!("{ns}/events"), "ballbot.Event", include_str!("../schemas/ballbot.Event.json"))
             }
             Topic::Transforms => (
-                "/tf",
+                "/tf".to_owned(),
                 "foxglove.FrameTransform",
                 include_str!("../schemas/foxglove/foxglove.FrameTransform.json"),
             ),
             Topic::Scene => (
-                "/scene",
+                "/scene".to_owned(),
                 "foxglove.SceneUpdate",
                 include_str!("../schemas/foxglove/foxglove.SceneUpdate.json"),
             ),
@@ -128,7 +129,8 @@ fn io_error(path: &Path, e: &io::Error) -> RunError {
 
 impl Log {
     /// Starts a log at `path`, with the model's state channel `(topic,
-    /// schema name, JSON Schema)` and a metadata record `scenario` holding
+    /// schema name, JSON Schema)` (its control and events channels under
+    /// the same namespace: `/ballbot/state` and `/ballbot/control`) and a metadata record `scenario` holding
     /// `metadata`. Checks `path` first ([`check_output`]). `fail_after`
     /// makes writes fail as on a full disk once the file would pass that
     /// many bytes (for fault tests; `None` in normal use).
@@ -180,13 +182,16 @@ impl Log {
             .library(concat!("ballbot-scenario ", env!("CARGO_PKG_VERSION")));
         // On an error the sink is dropped, and with it the temporary file.
         let mut writer = options.create(BufWriter::new(sink)).map_err(|e| log_error(path, e))?;
+        // The model's channels go under its state's namespace.
+        let namespace = state.0.rsplit_once('/').map_or("", |(ns, _)| ns);
         let mut channels = [0u16; Topic::ALL.len()];
         for (id, topic) in channels.iter_mut().zip(Topic::ALL) {
-            let (topic, name, schema) = topic.common().unwrap_or(state);
+            let (topic, name, schema) =
+                topic.common(namespace).unwrap_or_else(|| (state.0.to_owned(), state.1, state.2));
             let schema_id =
                 writer.add_schema(name, "jsonschema", schema.as_bytes()).map_err(|e| log_error(path, e))?;
             *id = writer
-                .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                .add_channel(schema_id, &topic, "json", &BTreeMap::new())
                 .map_err(|e| log_error(path, e))?;
         }
         writer

@@ -27,9 +27,10 @@ pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + Bod
     /// True for a balancing robot: a model with body angles, whose tilt
     /// and settling a summary reports.
     fn has_body_angles(&self) -> bool;
-    /// Whether the robot is settled at `x`, holding `heading_target` (rad);
+    /// Whether the robot is settled at `x`, holding the body angles
+    /// `angles` (rad: `psi_x`, `psi_y`, `psi_z`);
     /// false for a model without body angles.
-    fn settled(&self, x: &[f64; N], heading_target: f64) -> bool;
+    fn settled(&self, x: &[f64; N], angles: &[f64; 3]) -> bool;
     /// The position on the floor `(x, y)` (m).
     fn position(&self, x: &[f64; N]) -> [f64; 2];
     /// Applies an impulse (N s) at the body's centre of mass; `false` if
@@ -65,12 +66,11 @@ pub fn named(names: &[&str], v: &[f64]) -> Value {
 /// The ballbot's coordinates `q`, as the state message names them.
 pub(crate) const BALLBOT_Q: [&str; DOF] = ["x", "y", "psi_x", "psi_y", "psi_z"];
 
-/// Settled when both tilts are within [`SETTLED`] of zero and the heading
-/// of its target.
-pub fn balanced(x: &[f64; STATES], heading: f64) -> bool {
-    x[q::PSI_X].abs() < SETTLED
-        && x[q::PSI_Y].abs() < SETTLED
-        && angle::wrap(x[q::PSI_Z] - heading).abs() < SETTLED
+/// Settled when the body angles are within [`SETTLED`] of `angles` (the
+/// tilts the controller holds: zero, or a trim's; and its heading, a whole
+/// turn either way the same).
+pub fn balanced(x: &[f64; STATES], angles: &[f64; 3]) -> bool {
+    q::ANGLES.iter().zip(angles).all(|(&i, target)| angle::wrap(x[i] - target).abs() < SETTLED)
 }
 
 /// The `ballbot.State` channel of a robot with `wheels` wheels: its schema
@@ -116,8 +116,8 @@ impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
         true
     }
 
-    fn settled(&self, x: &[f64; STATES], heading: f64) -> bool {
-        balanced(x, heading)
+    fn settled(&self, x: &[f64; STATES], angles: &[f64; 3]) -> bool {
+        balanced(x, angles)
     }
 
     fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
@@ -161,8 +161,8 @@ impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
         true
     }
 
-    fn settled(&self, x: &[f64; STATES], heading: f64) -> bool {
-        balanced(x, heading)
+    fn settled(&self, x: &[f64; STATES], angles: &[f64; 3]) -> bool {
+        balanced(x, angles)
     }
 
     fn position(&self, x: &[f64; STATES]) -> [f64; 2] {
@@ -199,7 +199,7 @@ impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
         false
     }
 
-    fn settled(&self, _x: &[f64; cart::STATES], _heading: f64) -> bool {
+    fn settled(&self, _x: &[f64; cart::STATES], _angles: &[f64; 3]) -> bool {
         false
     }
 

@@ -1,7 +1,7 @@
 //! The model of a resolved scenario, built once when it is resolved: the
 //! robot's run-time wheel count becomes a type here, and only here.
 
-use ballbot_core::models::ballbot::{ParamError, MAX_WHEELS, MIN_WHEELS};
+use ballbot_core::models::ballbot::{ParamError, MAX_WHEELS, MIN_WHEELS, STATES};
 use ballbot_core::models::cart::Cart;
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ThesisBallbot};
 
@@ -66,6 +66,13 @@ macro_rules! from_ballbot {
 from_ballbot!(Ballbot3 = 3, Ballbot4 = 4, Ballbot5 = 5, Ballbot6 = 6);
 
 impl Plant {
+    /// The rest state at `heading` (rad) of a ballbot whose upright is no
+    /// equilibrium ([`Ballbot::trim`]: tilted so that body and wheels
+    /// balance over the ball); `None` where the upright is the rest.
+    pub fn rest(&self, heading: f64) -> Option<[f64; STATES]> {
+        each_ballbot!(self, m => (!m.is_balanced()).then(|| m.trim(heading).to_array()), _ => None)
+    }
+
     /// The model of `spec`, built: an error names the parameter (and the
     /// wheel) that describes no physical robot.
     pub fn build(spec: &ModelSpec) -> Result<Self, ParamError> {

@@ -130,7 +130,8 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         let message = message.map_err(|e| format!("corrupt or truncated MCAP log: {e}"))?;
         let topic = message.channel.topic.as_str();
         let is_state = topic == "/ballbot/state" || topic == "/cart/state";
-        if !is_state && topic != "/ballbot/control" {
+        // A cart's control channel was under /ballbot before schema version 3.
+        if !is_state && topic != "/ballbot/control" && topic != "/cart/control" {
             continue;
         }
         let v: Value = serde_json::from_slice(&message.data)

@@ -109,7 +109,7 @@ fn run_model<P: LoggedModel<N, M>, const N: usize, const M: usize>(
         Simulation::new(scenario.closed_loop::<M>(), x0).map_err(|e| RunError::Invalid(e.to_string()))?;
     let dt = scenario.control_period;
     let mut log = LogRecorder::new(model, scenario, options.log, options.fail_log_after)?;
-    let mut summary = SummaryRecorder::new(model, &scenario.name, scenario.controller.heading_target());
+    let mut summary = SummaryRecorder::new(model, &scenario.name, scenario.controller.angle_targets());
     let mut progress = options.progress.map(|report| Progress { every: stride(0.05, dt), report });
     let mut recorders: Vec<&mut dyn Recorder<N, M>> = vec![&mut log, &mut summary];
     recorders.extend(progress.as_mut().map(|p| p as &mut dyn Recorder<N, M>));

@@ -107,3 +107,25 @@ fn what_is_no_log_is_named() {
     let e = read_log(&truncated).unwrap_err();
     assert!(e.contains("MCAP log") || e.contains("metadata"), "{e}");
 }
+
+#[test]
+fn a_cart_log_has_its_own_channels_and_reads_back() {
+    let mut spec = shipped::find("cart-arc".as_ref()).unwrap().spec().unwrap();
+    spec.set("simulation.duration", 1.0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cart.mcap");
+    let summary =
+        run(&spec.resolve().unwrap(), RunOptions { log: Some(&path), ..Default::default() }).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let topics: std::collections::BTreeSet<String> =
+        ballbot_scenario::log::Messages::new(&bytes).map(|m| m.unwrap().channel.topic.clone()).collect();
+    assert_eq!(
+        topics.into_iter().collect::<Vec<_>>(),
+        ["/cart/control", "/cart/events", "/cart/state", "/scene", "/tf"],
+        "no /ballbot channel in a cart's log"
+    );
+    let log = read_log(&bytes).unwrap();
+    assert_eq!(log.model, "cart");
+    assert_eq!(log.applied.len(), summary.samples);
+    assert_eq!(log.states.last().unwrap(), &summary.final_state);
+}

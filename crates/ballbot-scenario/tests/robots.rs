@@ -229,16 +229,65 @@ fn scenario_robot_errors_name_the_scenario_key_and_the_robot_file() {
 }
 
 #[test]
-fn an_lqr_on_an_irregular_wheel_set_is_refused_with_the_reason() {
+fn an_lqr_on_an_irregular_wheel_set_is_designed_at_its_trim_and_holds_it() {
     // Three wheels bunched on one side: their weight tilts the upright body,
-    // which at zero torque is no equilibrium to design a regulator about.
+    // which at zero torque is no equilibrium to design a regulator about;
+    // the rest state that is one is the trim, tilted.
     let dir = tempfile::tempdir().unwrap();
     let irregular = five_wheels()
         .replace("name = \"pentagon\"", "name = \"lopsided\"")
         .replace("[10.0, 82.0, 154.0, 226.0, 298.0]", "[80.0, 200.0, 325.0]");
     std::fs::write(dir.path().join("lopsided.toml"), irregular).unwrap();
     let file = dir.path().join("s.toml");
-    std::fs::write(&file, from_tilt("lopsided.toml", &lqr(3))).unwrap();
+    let text = from_tilt("lopsided.toml", &lqr(3));
+    std::fs::write(&file, &text).unwrap();
+    // By default: at the trim, saying so.
+    let s = Scenario::from_path(&file).unwrap();
+    assert_eq!(s.notes.len(), 1, "{:?}", s.notes);
+    assert!(
+        s.notes[0].contains("no upright equilibrium") && s.notes[0].contains("at = \"trim\""),
+        "{:?}",
+        s.notes
+    );
+    let trim = s.plant.rest(0.0).expect("an irregular wheel set has a tilted rest");
+    let ballbot_scenario::spec::ControllerSpec::Lqr { target, .. } = &s.controller else { panic!("an lqr") };
+    assert!(trim[q::PSI_X].abs().max(trim[q::PSI_Y].abs()) > 5e-5, "the trim is tilted: {trim:?}");
+    assert_eq!([target[q::PSI_X], target[q::PSI_Y]], [trim[q::PSI_X], trim[q::PSI_Y]]);
+    // It holds the trim: settled there, at rest, within its torque limit.
+    let summary = run(&s, RunOptions::default()).unwrap();
+    assert_eq!(summary.outcome, RunOutcome::Completed, "{}", summary.detail);
+    assert!(summary.settling_time.is_some(), "settled at the trim");
+    let x = &summary.final_state;
+    for i in [q::PSI_X, q::PSI_Y] {
+        // Nearer the trim than a tenth of its tilt.
+        assert!((x[i] - trim[i]).abs() < 1e-5 && x[rate(i)].abs() < 1e-4, "{i}: {x:?} vs trim {trim:?}");
+    }
+    assert!(summary.peak_torque <= s.torque_limit);
+    // Said in the file: the same plan, with nothing to note.
+    let said_file = dir.path().join("said.toml");
+    std::fs::write(&said_file, text.replace("rate = 1000.0", "rate = 1000.0\nat = \"trim\"")).unwrap();
+    let said = Scenario::from_path(&said_file).unwrap();
+    assert!(said.notes.is_empty());
+    assert_eq!(said.controller, s.controller);
+    // At the upright: refused, the moving state named, the way out given.
+    let upright = text.replace("rate = 1000.0", "rate = 1000.0\nat = \"upright\"");
+    std::fs::write(&file, upright).unwrap();
     let e = Scenario::from_path(&file).unwrap_err().to_string();
-    assert!(e.contains("not an equilibrium") && e.contains("trim"), "{e}");
+    assert!(e.contains("not an equilibrium: psi_") && e.contains("at = \"trim\""), "{e}");
+    assert!(!e.contains("component"), "states are named, not numbered: {e}");
+    // `at` is the lqr's; a balanced robot's trim is its upright.
+    let e = Scenario::parse(
+        "s.toml",
+        "s",
+        &from_tilt("kugle", &pid(&robot::load("kugle", std::path::Path::new("")).unwrap()))
+            .replace("heading_bandwidth = 4.0 }", "heading_bandwidth = 4.0 }\nat = \"trim\""),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("`at`"), "{e}");
+    let plain = Scenario::parse("s.toml", "s", &from_tilt("kugle", &lqr(3))).unwrap();
+    let trimmed =
+        Scenario::parse("s.toml", "s", &from_tilt("kugle", &format!("{}\nat = \"trim\"", lqr(3)))).unwrap();
+    assert_eq!(plain.controller, trimmed.controller);
+    assert!(plain.notes.is_empty() && trimmed.notes.is_empty());
 }

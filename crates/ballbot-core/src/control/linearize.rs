@@ -46,17 +46,43 @@ pub struct NotEquilibrium {
     pub tolerance: f64,
 }
 
+impl NotEquilibrium {
+    /// What moves, with the state that does named `name` (the model's name
+    /// for state [`Self::component`]).
+    pub fn named<'a>(&'a self, name: &'a str) -> impl core::fmt::Display + 'a {
+        Named { error: self, name: Some(name) }
+    }
+}
+
+/// [`NotEquilibrium`] with its state named, or numbered.
+struct Named<'a> {
+    error: &'a NotEquilibrium,
+    name: Option<&'a str>,
+}
+
+impl core::fmt::Display for Named<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("the operating point is not an equilibrium: ")?;
+        match self.name {
+            Some(name) => f.write_str(name)?,
+            None => write!(f, "state component {}", self.error.component)?,
+        }
+        write!(
+            f,
+            " changes at {} (at most {} accepted), so a linearisation there describes no motion that stays",
+            crate::display::Num(self.error.rate),
+            crate::display::Num(self.error.tolerance)
+        )
+    }
+}
+
 impl core::fmt::Display for NotEquilibrium {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(
             f,
-            "the operating point is not an equilibrium: state component {} changes at {} (at most {} \
-             accepted), so a linearisation there describes no motion that stays; for a ballbot whose \
-             wheels' centroid is off the body axis the upright at zero torque is no equilibrium \
-             (the wheels' weight tilts it): linearise at `Ballbot::trim`",
-            self.component,
-            crate::display::Num(self.rate),
-            crate::display::Num(self.tolerance)
+            "{}; for a ballbot whose wheels' centroid is off the body axis the upright at zero torque \
+             is no equilibrium (the wheels' weight tilts it): linearise at `Ballbot::trim`",
+            Named { error: self, name: None }
         )
     }
 }

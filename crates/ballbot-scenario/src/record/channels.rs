@@ -253,9 +253,11 @@ impl<const N: usize, const M: usize> Recorder<N, M> for LogRecorder<'_, N, M> {
 }
 
 /// The version of what a log holds, in its metadata as `schema_version`:
-/// 2 since the control channel holds every control sample (version 1,
-/// unmarked, thinned it to the state rate).
-pub const SCHEMA_VERSION: u32 = 2;
+/// 3 since a cart's control and events channels are `/cart/control` and
+/// `/cart/events` (in 2 they were under `/ballbot`); 2 since the control
+/// channel holds every control sample (version 1, unmarked, thinned it to
+/// the state rate).
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// The metadata record of a log: the scenario text, its overrides and the
 /// resolved settings.

@@ -78,8 +78,8 @@ struct Ending {
 pub struct SummaryRecorder<'a, P> {
     model: &'a P,
     scenario: String,
-    /// The controller's heading target (rad).
-    heading: f64,
+    /// The body angles the controller holds (rad).
+    angles: [f64; 3],
     /// Whether the model has body angles (tilt, settling).
     body_angles: bool,
     /// Largest tilt (rad) so far.
@@ -94,15 +94,15 @@ pub struct SummaryRecorder<'a, P> {
 
 impl<'a, P> SummaryRecorder<'a, P> {
     /// The summary of the run of the scenario `name` on `model`, whose
-    /// controller holds the heading `heading` (rad).
-    pub fn new<const N: usize, const M: usize>(model: &'a P, name: &str, heading: f64) -> Self
+    /// controller holds the body angles `angles` (rad).
+    pub fn new<const N: usize, const M: usize>(model: &'a P, name: &str, angles: [f64; 3]) -> Self
     where
         P: LoggedModel<N, M>,
     {
         Self {
             model,
             scenario: name.to_owned(),
-            heading,
+            angles,
             body_angles: model.has_body_angles(),
             peak_tilt: 0.0,
             peak_torque: 0.0,
@@ -141,7 +141,7 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Recorder<N, M> for Su
                 let s = step.sample;
                 self.peak_tilt = self.peak_tilt.max(model.tilt(&s.x));
                 self.peak_torque = s.applied.iter().fold(self.peak_torque, |m, u| m.max(u.abs()));
-                if self.body_angles && !model.settled(&s.x, self.heading) {
+                if self.body_angles && !model.settled(&s.x, &self.angles) {
                     self.last_unsettled = s.t;
                 }
                 self.samples = step.k + 1;
@@ -158,7 +158,7 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Recorder<N, M> for Su
                     // An interrupted run reports the settling it saw.
                     settled: self.body_angles
                         && matches!(e.outcome, RunOutcome::Completed | RunOutcome::Interrupted { .. })
-                        && model.settled(e.x, self.heading),
+                        && model.settled(e.x, &self.angles),
                 });
             }
             Record::Impulse { .. } | Record::PushStart { .. } | Record::PushEnd { .. } => {}

@@ -7,7 +7,7 @@ use ballbot_core::control::{
 };
 use ballbot_core::display::Num;
 use ballbot_core::linalg::Mat;
-use ballbot_core::models::ballbot::{q as coord, rate, STATES};
+use ballbot_core::models::ballbot::{q as coord, rate, STATES, STATE_NAMES};
 use serde::Deserialize;
 
 /// The thesis's tilt/heading states `(psi, psi_dot)` of the 10-state model.
@@ -24,6 +24,20 @@ pub enum LqrStates {
     /// `tilt_heading`, as on the command line; `tilt-heading` is taken too.
     #[serde(alias = "tilt-heading")]
     TiltHeading,
+}
+
+/// Where an LQR is designed: the model linearised there, the controller
+/// regulating to it.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum OperatingPoint {
+    /// Upright at rest: the equilibrium of a balanced wheel set.
+    Upright,
+    /// The robot's rest state ([`ballbot_core::Ballbot::trim`]): upright for
+    /// a balanced wheel set, tilted so that body and wheels balance over the
+    /// ball for one whose wheels' centroid is off the body axis. The default
+    /// where the upright is no equilibrium.
+    Trim,
 }
 
 /// A weight matrix: its diagonal, or all of it row by row.
@@ -54,7 +68,13 @@ impl std::fmt::Display for DesignError {
         match self {
             Self::Q(m) | Self::R(m) => f.write_str(m),
             Self::Riccati(e) => write!(f, "LQR design failed: {e}"),
-            Self::NotEquilibrium(e) => write!(f, "LQR design refused: {e}"),
+            Self::NotEquilibrium(e) => write!(
+                f,
+                "LQR design refused: {}; a robot whose wheels' centroid is off the body axis has no \
+                 upright equilibrium (the wheels' weight tilts it): design at its trim instead (`at = \"trim\"`, \
+                 `ballbot lqr --at trim`)",
+                e.named(STATE_NAMES.get(e.component).copied().unwrap_or("a state"))
+            ),
         }
     }
 }
@@ -87,7 +107,8 @@ fn weights<const N: usize>(w: &Weights, what: &str) -> Result<Mat<f64, N, N>, St
 }
 
 /// The LQR gain `K` (on all 10 states) of `model` with `W` wheels
-/// linearised at `target`, for weights on `states` (`r`: `W` x `W`);
+/// linearised at `target` (an equilibrium: the upright, or a trim), for
+/// weights on `states` (`r`: `W` x `W`);
 /// discrete-time for the sample period `discrete_period` (s) if given, else
 /// continuous-time.
 pub fn design_lqr<const W: usize>(

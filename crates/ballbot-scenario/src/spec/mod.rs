@@ -15,7 +15,7 @@ mod scenario;
 
 pub use check::{traction_torque, MAX_FRICTION_COEFFICIENT};
 pub use document::{Override, Spec};
-pub use lqr::{design_lqr, DesignError, LqrStates, Weights, TILT_HEADING};
+pub use lqr::{design_lqr, DesignError, LqrStates, OperatingPoint, Weights, TILT_HEADING};
 pub use scenario::{
     ControllerKind, ControllerSpec, Disturbance, ModelKind, ModelSpec, OutputSpec, PidSpec, Scenario,
 };

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use serde::Deserialize;
 use toml::Spanned;
 
-use super::{ControllerKind, LqrStates, ModelKind, Weights};
+use super::{ControllerKind, LqrStates, ModelKind, OperatingPoint, Weights};
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -114,6 +114,7 @@ pub(super) struct RawController {
     pub(super) position: Option<Spanned<RawGains>>,
     pub(super) target: Option<Spanned<RawTarget>>,
     pub(super) states: Option<Spanned<LqrStates>>,
+    pub(super) at: Option<Spanned<OperatingPoint>>,
     pub(super) q: Option<Spanned<Weights>>,
     pub(super) r: Option<Spanned<Weights>>,
     pub(super) gain: Option<Spanned<Vec<Vec<f64>>>>,

@@ -98,18 +98,21 @@ pub enum ControllerSpec {
     Lqr {
         /// The gain `K` on all 10 states: one row per wheel.
         gain: Vec<[f64; STATES]>,
-        /// The reference state (position and heading).
+        /// The reference state: the target's position and heading, upright
+        /// or, designed at the robot's trim, at the trim's tilts.
         target: [f64; STATES],
     },
 }
 
 impl ControllerSpec {
-    /// The heading the controller holds (rad); 0 for open-loop control.
-    pub fn heading_target(&self) -> f64 {
+    /// The body angles the controller holds (rad: `psi_x`, `psi_y`,
+    /// `psi_z`): upright at its heading, or an LQR's operating point; zero
+    /// for open-loop control.
+    pub fn angle_targets(&self) -> [f64; 3] {
         match self {
-            Self::Pid(p) => p.heading_target,
-            Self::Lqr { target, .. } => target[coord::PSI_Z],
-            Self::None | Self::TorqueSchedule(_) => 0.0,
+            Self::Pid(p) => [0.0, 0.0, p.heading_target],
+            Self::Lqr { target, .. } => coord::ANGLES.map(|i| target[i]),
+            Self::None | Self::TorqueSchedule(_) => [0.0; 3],
         }
     }
 }
@@ -228,6 +231,10 @@ pub struct Scenario {
     pub disturbances: Vec<Disturbance>,
     /// Logging.
     pub output: OutputSpec,
+    /// What resolving chose that the file did not say (an LQR designed at
+    /// the trim of a robot with no upright equilibrium), for front ends to
+    /// tell the user.
+    pub notes: Vec<String>,
 }
 
 impl Scenario {

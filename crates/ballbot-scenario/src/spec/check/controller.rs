@@ -11,7 +11,8 @@ use crate::error::ScenarioError;
 use crate::plant::{each_ballbot, Plant};
 use crate::spec::raw::{RawController, RawGains, RawTarget};
 use crate::spec::{
-    design_lqr, ControllerKind, ControllerSpec, DesignError, LqrStates, ModelSpec, PidSpec, TILT_HEADING,
+    design_lqr, ControllerKind, ControllerSpec, DesignError, LqrStates, ModelSpec, OperatingPoint, PidSpec,
+    TILT_HEADING,
 };
 
 pub(super) fn gains(
@@ -72,6 +73,7 @@ pub(super) fn controller(
         c.unused(&r.r, "r", name)?;
         c.unused(&r.gain, "gain", name)?;
         c.unused(&r.discrete, "discrete", name)?;
+        c.unused(&r.at, "at", name)?;
     }
     if matches!(kind, ControllerKind::None | ControllerKind::TorqueSchedule) {
         c.unused(&r.target, "target", name)?;
@@ -113,8 +115,8 @@ pub(super) fn controller(
             Ok(ControllerSpec::TorqueSchedule(steps))
         }
         ControllerKind::Pid | ControllerKind::Lqr => each_ballbot!(plant,
-            m => balancing(c, raw, m, period),
-            Plant::Thesis(m) => balancing(c, raw, m, period),
+            m => balancing(c, raw, m, plant, period),
+            Plant::Thesis(m) => balancing(c, raw, m, plant, period),
             Plant::Cart(_) => Err(c.error(
                 r.kind.span(),
                 format!("controller kind `{name}` balances a ballbot; the cart takes `none` or `torque_schedule`"),
@@ -123,17 +125,19 @@ pub(super) fn controller(
     }
 }
 
-/// The `pid` or `lqr` controller of `raw` for `model`, with `W` wheels.
+/// The `pid` or `lqr` controller of `raw` for `model` (the `plant`), with
+/// `W` wheels.
 pub(super) fn balancing<const W: usize>(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
     model: &dyn Linearize<f64, STATES, W>,
+    plant: &Plant,
     period: f64,
 ) -> Result<ControllerSpec, ScenarioError> {
     if *raw.get_ref().kind.get_ref() == ControllerKind::Pid {
         pid(c, raw, model)
     } else {
-        lqr_controller(c, raw, model, period)
+        lqr_controller(c, raw, model, plant, period)
     }
 }
 
@@ -214,14 +218,47 @@ pub(super) fn pid<const W: usize>(
     Ok(ControllerSpec::Pid(Box::new(PidSpec::of(&pid))))
 }
 
+/// The state an LQR for `plant` regulates to at `target`: the target, at
+/// the tilts of the robot's trim where `at` says so, or by default (with a
+/// note) where the upright is no equilibrium.
+fn operating_point(
+    c: &Checker<'_>,
+    at: Option<OperatingPoint>,
+    plant: &Plant,
+    target: [f64; STATES],
+) -> [f64; STATES] {
+    let rest = plant.rest(target[coord::PSI_Z]);
+    let mut point = target;
+    match (at, rest) {
+        (Some(OperatingPoint::Upright), _) | (_, None) => {}
+        (trim, Some(rest)) => {
+            for i in [coord::PSI_X, coord::PSI_Y] {
+                point[i] = rest[i];
+            }
+            if trim.is_none() {
+                c.notes.borrow_mut().push(format!(
+                    "the robot has no upright equilibrium (its wheels' centroid is off the body axis): the lqr \
+                     is designed at its trim and holds it, psi_x = {} rad, psi_y = {} rad (write `at = \"trim\"` \
+                     to say so)",
+                    Num(rest[coord::PSI_X]),
+                    Num(rest[coord::PSI_Y])
+                ));
+            }
+        }
+    }
+    point
+}
+
 pub(super) fn lqr_controller<const W: usize>(
     c: &Checker<'_>,
     raw: &Spanned<RawController>,
     model: &dyn Linearize<f64, STATES, W>,
+    plant: &Plant,
     period: f64,
 ) -> Result<ControllerSpec, ScenarioError> {
     let r = raw.get_ref();
-    let target = target_state(r.target.as_ref());
+    let target =
+        operating_point(c, r.at.as_ref().map(|a| *a.get_ref()), plant, target_state(r.target.as_ref()));
     let states = r.states.as_ref().map_or(LqrStates::Full, |s| *s.get_ref());
     if let Some(k) = &r.gain {
         for (what, f) in [("q", r.q.is_some()), ("r", r.r.is_some()), ("discrete", r.discrete.is_some())] {

@@ -26,6 +26,8 @@ use limits::TorqueBound;
 
 pub(super) struct Checker<'a> {
     pub(super) src: Source<'a>,
+    /// What resolving chose that the file did not say.
+    pub(super) notes: std::cell::RefCell<Vec<String>>,
 }
 
 impl Checker<'_> {
@@ -87,7 +89,7 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
     let paths = spec.override_paths();
     let raw = spec.raw(&paths)?;
     let (name, text, origin) = (spec.name.as_str(), spec.text.as_str(), spec.origin.as_deref());
-    let c = Checker { src: Source { name: &spec.file, text, overrides: &paths } };
+    let c = Checker { src: Source { name: &spec.file, text, overrides: &paths }, notes: Default::default() };
     // A robot file is found relative to the scenario's folder.
     let base = origin.and_then(Path::parent).unwrap_or(Path::new(""));
     let (model, plant) = model::model(&c, &raw.model, base)?;
@@ -222,5 +224,6 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
         controller,
         disturbances,
         output,
+        notes: c.notes.take(),
     })
 }
