@@ -25,7 +25,7 @@ use ballbot_core::control::{
 use ballbot_core::integrate::rk4_step;
 use ballbot_core::linalg::{identity, scale, Mat};
 use ballbot_core::models::ballbot::{BallbotState, INPUTS, STATES};
-use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Outcome, PlantIntegrator, Sample};
+use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Divergence, Outcome, PlantIntegrator, Sample};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics, ThesisBallbot, ThesisParams};
 use serde_json::{json, Value};
 
@@ -156,7 +156,7 @@ where
     let (status, fell_at) = match outcome {
         Outcome::Completed => ("completed", None),
         Outcome::Fell { t, .. } => ("fell", Some(t)),
-        Outcome::NonFinite { t } => ("non-finite", Some(t)),
+        Outcome::Diverged { t, cause: Divergence::NonFinite } => ("non-finite", Some(t)),
         _ => ("failed", None),
     };
     let settled = outcome.is_completed() && last_out < CLOSED_LOOP_DURATION - 1.0;

@@ -209,7 +209,8 @@ impl fmt::Display for SettingsError {
 
 impl core::error::Error for SettingsError {}
 
-/// How a run ended.
+/// How a run ended: the one vocabulary of the core, the scenario runner,
+/// the command line's JSON and Python (by [`Outcome::name`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Outcome<T> {
     /// The full duration was simulated.
@@ -221,24 +222,53 @@ pub enum Outcome<T> {
         /// Tilt at that sample (rad).
         tilt: T,
     },
-    /// The state or the command stopped being finite at time `t` (s).
-    NonFinite {
+    /// The run could not go on at time `t` (s), for `cause`.
+    Diverged {
+        /// Time (s): of the sample, or the start of the period that failed.
+        t: T,
+        /// What gave out.
+        cause: Divergence,
+    },
+    /// Stopped on request before the end, at time `t` (s). The core's loop
+    /// stops when asked ([`Simulation::step_or_stop`]); the runner that
+    /// asked reports it so.
+    Interrupted {
         /// Time (s).
         t: T,
     },
-    /// The plant integrator failed in the period starting at `t` (s).
-    IntegrationFailed {
-        /// Time (s).
-        t: T,
-        /// What the integrator reported.
-        error: IntegrationError,
-    },
+}
+
+/// Why a run [`Outcome::Diverged`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Divergence {
+    /// The state or the command stopped being finite.
+    NonFinite,
+    /// The plant integrator failed in the period.
+    Integration(IntegrationError),
 }
 
 impl<T: Real> Outcome<T> {
     /// True for a run that simulated its whole duration.
     pub fn is_completed(&self) -> bool {
         matches!(self, Self::Completed)
+    }
+
+    /// The outcome's name: `completed`, `fell`, `diverged`, `interrupted`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Completed => "completed",
+            Self::Fell { .. } => "fell",
+            Self::Diverged { .. } => "diverged",
+            Self::Interrupted { .. } => "interrupted",
+        }
+    }
+
+    /// When the run ended, for every outcome but a completed one (s).
+    pub fn time(&self) -> Option<T> {
+        match *self {
+            Self::Completed => None,
+            Self::Fell { t, .. } | Self::Diverged { t, .. } | Self::Interrupted { t } => Some(t),
+        }
     }
 }
 
@@ -254,10 +284,13 @@ impl<T: Real> fmt::Display for Outcome<T> {
                     Num(tilt.to_f64().to_degrees())
                 )
             }
-            Self::NonFinite { t } => write!(f, "state became non-finite at t = {:.3} s", Num(t.to_f64())),
-            Self::IntegrationFailed { t, error } => {
-                write!(f, "integration failed after t = {:.3} s: {error}", Num(t.to_f64()))
+            Self::Diverged { t, cause: Divergence::NonFinite } => {
+                write!(f, "diverged at t = {:.3} s: the state became non-finite", Num(t.to_f64()))
             }
+            Self::Diverged { t, cause: Divergence::Integration(error) } => {
+                write!(f, "diverged after t = {:.3} s: integration failed: {error}", Num(t.to_f64()))
+            }
+            Self::Interrupted { t } => write!(f, "interrupted at t = {:.3} s", Num(t.to_f64())),
         }
     }
 }
@@ -351,7 +384,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
     {
         let t = self.t();
         if !self.x.iter().all(|v| v.is_finite()) {
-            return Err(Outcome::NonFinite { t });
+            return Err(Outcome::Diverged { t, cause: Divergence::NonFinite });
         }
         if let Some(tilt) = plant.tilt_beyond(&self.x, self.settings.max_tilt) {
             return Err(Outcome::Fell { t, tilt });
@@ -361,7 +394,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         }
         let command = controller.update(t, self.settings.control_period, &self.x);
         if !command.iter().all(|v| v.is_finite()) {
-            return Err(Outcome::NonFinite { t });
+            return Err(Outcome::Diverged { t, cause: Divergence::NonFinite });
         }
         let mut applied = command;
         let mut saturated = [false; M];
@@ -386,7 +419,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
     {
         let (t, dt) = (sample.t, self.settings.control_period);
         let t_next = T::from_count(self.samples + 1) * dt;
-        let failed = |error| Outcome::IntegrationFailed { t, error };
+        let failed = |error| Outcome::Diverged { t, cause: Divergence::Integration(error) };
         self.x = match self.settings.integrator {
             PlantIntegrator::Rk4 { substeps } => {
                 let h = dt / T::from_count(substeps);

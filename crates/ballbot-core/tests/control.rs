@@ -10,7 +10,9 @@ use ballbot_core::control::{
 use ballbot_core::control::{Pid, RiccatiSolution};
 use ballbot_core::linalg::Mat;
 use ballbot_core::models::ballbot::{BallbotState, INPUTS, STATES};
-use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Outcome, PlantIntegrator, Sample, SettingsError};
+use ballbot_core::sim::{
+    simulate, BodyTilt, ClosedLoop, Divergence, Outcome, PlantIntegrator, Sample, SettingsError,
+};
 use ballbot_core::{Ballbot, BallbotParams};
 use common::{config, rel_err};
 use nalgebra::DMatrix;
@@ -586,7 +588,8 @@ fn invalid_settings_are_errors_and_divergence_an_outcome() {
         }
     }
     let (outcome, _) = simulate(&model(), &mut Broken, settings(1.0), pi_0(), |_| {}).unwrap();
-    assert_eq!(outcome, Outcome::NonFinite { t: 0.0 });
+    assert_eq!(outcome, Outcome::Diverged { t: 0.0, cause: Divergence::NonFinite });
+    assert_eq!((outcome.name(), outcome.time()), ("diverged", Some(0.0)));
     // No controller: the robot falls, reported with the time.
     struct Off;
     impl Controller<f64, STATES, INPUTS> for Off {

@@ -11,7 +11,7 @@ use ballbot_core::control::{
 use ballbot_core::integrate::{rk4_step, Dopri5, Dopri5Options};
 use ballbot_core::linalg::{identity, Mat};
 use ballbot_core::models::ballbot::{split_state, BallbotState, INPUTS, STATES};
-use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Outcome, PlantIntegrator};
+use ballbot_core::sim::{simulate, BodyTilt, ClosedLoop, Divergence, Outcome, PlantIntegrator};
 use ballbot_core::{Ballbot, BallbotParams, Dynamics, ThesisBallbot, ThesisParams};
 use common::dual::Dual;
 use common::{ballbot_state, ballbot_torques, config, rel_err, ParamSet};
@@ -446,5 +446,5 @@ fn a_non_finite_state_is_reported_not_a_panic() {
     let settings = ClosedLoop::new(1.0);
     let mut blow_up = StateFeedback::new([[1e200; STATES]; INPUTS]);
     let (outcome, _) = simulate(&model, &mut blow_up, settings, pi_0(), |_| {}).unwrap();
-    assert!(matches!(outcome, Outcome::NonFinite { .. }), "{outcome}");
+    assert!(matches!(outcome, Outcome::Diverged { cause: Divergence::NonFinite, .. }), "{outcome}");
 }

@@ -29,6 +29,7 @@ pub mod shipped;
 pub mod spec;
 pub mod stability;
 
+pub use ballbot_core::sim::Divergence;
 pub use error::{Location, RunError, ScenarioError};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};
 pub use spec::{

@@ -4,9 +4,8 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use ballbot_core::display::Num;
 use ballbot_core::models::cart;
-use ballbot_core::sim::{Outcome, Simulation};
+use ballbot_core::sim::{Divergence, Outcome, Simulation};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
 use crate::error::RunError;
@@ -20,51 +19,9 @@ use crate::spec::{Disturbance, Scenario};
 pub use crate::model::SETTLED;
 pub use crate::record::summary::RunSummary;
 
-/// How a run ended.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum RunOutcome {
-    /// The whole duration was simulated.
-    Completed,
-    /// The tilt passed the scenario's limit.
-    Fell {
-        /// Time (s).
-        t: f64,
-    },
-    /// The state or the command became non-finite, or the integrator failed.
-    Diverged {
-        /// Time (s).
-        t: f64,
-    },
-    /// Stopped on request (Ctrl-C) before the end.
-    Interrupted {
-        /// Time (s).
-        t: f64,
-    },
-}
-
-impl RunOutcome {
-    /// A short name: `completed`, `fell`, `diverged`, `interrupted`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Completed => "completed",
-            Self::Fell { .. } => "fell",
-            Self::Diverged { .. } => "diverged",
-            Self::Interrupted { .. } => "interrupted",
-        }
-    }
-
-    /// A sentence on how a run ended with the tilt `tilt` (rad).
-    fn detail(&self, tilt: f64) -> String {
-        match *self {
-            Self::Completed => "completed".to_owned(),
-            Self::Fell { t } => {
-                format!("fell at t = {:.3} s (tilt {:.1} deg)", Num(t), Num(tilt.to_degrees()))
-            }
-            Self::Diverged { t } => format!("the simulation diverged at t = {:.3} s", Num(t)),
-            Self::Interrupted { t } => format!("interrupted at t = {:.3} s", Num(t)),
-        }
-    }
-}
+/// How a run ended: the core's [`Outcome`], named by [`Outcome::name`]
+/// in the summary (`completed`, `fell`, `diverged`, `interrupted`).
+pub type RunOutcome = Outcome<f64>;
 
 /// Options of one run.
 #[derive(Default)]
@@ -219,7 +176,7 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'_, '_, P, N, M> 
                 Ok(Some(sample)) => {
                     if !self.admitted(sample.t, &sample.x, Some(&*ctrl)) {
                         diverged_at = Some((sample.t, sample.x));
-                        break RunOutcome::Diverged { t: sample.t };
+                        break RunOutcome::Diverged { t: sample.t, cause: Divergence::NonFinite };
                     }
                     let (next, t_next, dt) = (*self.sim.state(), self.sim.t(), self.dt);
                     self.emit(Record::Sample(Step {
@@ -233,15 +190,11 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'_, '_, P, N, M> 
                     k += 1;
                 }
                 Ok(None) => break RunOutcome::Interrupted { t },
-                Err(Outcome::Completed) => break RunOutcome::Completed,
-                Err(Outcome::Fell { t, .. }) => break RunOutcome::Fell { t },
-                Err(Outcome::NonFinite { t } | Outcome::IntegrationFailed { t, .. }) => {
-                    break RunOutcome::Diverged { t }
-                }
+                Err(outcome) => break outcome,
             }
         };
         let (t, x) = diverged_at.unwrap_or((self.sim.t(), *self.sim.state()));
-        let detail = outcome.detail(self.model.tilt(&x));
+        let detail = outcome.to_string();
         let recorded = diverged_at.is_none() && x.iter().all(|v| v.is_finite()) && self.admitted(t, &x, None);
         self.emit(Record::End(End { outcome, detail: &detail, t, x: &x, recorded }))
     }

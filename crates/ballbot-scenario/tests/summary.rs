@@ -25,7 +25,11 @@ fn peak_tilt_includes_the_initial_state() {
     s.x0 = vec![0.0; s.x0.len()];
     s.x0[q::PSI_X] = 1.2;
     let summary = unlogged(&s);
-    assert_eq!(summary.outcome, RunOutcome::Fell { t: 0.0 });
+    assert!(
+        matches!(summary.outcome, RunOutcome::Fell { t: 0.0, tilt } if tilt == 1.2),
+        "{:?}",
+        summary.outcome
+    );
     assert_eq!(summary.samples, 0);
     let peak = summary.peak_tilt_deg.expect("a ballbot has a tilt");
     assert!((peak - 1.2f64.to_degrees()).abs() < 1e-9, "{peak}");

@@ -10,7 +10,7 @@ use ballbot_core::models::ballbot::{INPUTS, STATES};
 use ballbot_core::{Ballbot, BallbotParams, BallbotState};
 use ballbot_scenario::scene::{turn, Quat};
 use ballbot_scenario::spec::TILT_HEADING;
-use ballbot_scenario::{run, RunOptions, RunOutcome, Scenario, ScenarioError};
+use ballbot_scenario::{run, Divergence, RunOptions, RunOutcome, Scenario, ScenarioError};
 use serde_json::Value;
 
 fn shipped(name: &str) -> String {
@@ -250,7 +250,7 @@ fn a_run_whose_numbers_overflow_stops_as_diverged_and_logs_only_finite_samples()
     .replace("torque_limit = 10.0\n", "torque_limit = 1e300\n");
     for (text, name, diverged_at) in [(spinning, "spinning.mcap", 0.0), (strong, "strong.mcap", 1e-3)] {
         let (outcome, msgs) = run_logged(&text, name);
-        assert_eq!(outcome, RunOutcome::Diverged { t: diverged_at }, "{name}");
+        assert_eq!(outcome, RunOutcome::Diverged { t: diverged_at, cause: Divergence::NonFinite }, "{name}");
         let kinds: Vec<&Value> =
             msgs.iter().filter(|(t, _, _)| t == "/ballbot/events").map(|(_, _, v)| &v["kind"]).collect();
         assert_eq!(kinds, ["start", "end"], "{name}");

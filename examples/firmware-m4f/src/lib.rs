@@ -23,7 +23,7 @@ use ballbot_core::control::RiccatiError;
 use ballbot_core::control::StateFeedback;
 use ballbot_core::linalg::Mat;
 use ballbot_core::models::ballbot::{q, BallbotState, STATES};
-use ballbot_core::sim::{ClosedLoop, Outcome, PlantIntegrator, SettingsError, Simulation};
+use ballbot_core::sim::{ClosedLoop, Divergence, Outcome, PlantIntegrator, SettingsError, Simulation};
 use ballbot_core::{Ballbot, BallbotParams, ParamError, Real};
 
 mod design;
@@ -233,8 +233,13 @@ fn write_outcome<W: fmt::Write>(out: &mut W, outcome: &Outcome<F32>, style: Styl
     match outcome {
         Outcome::Completed => write!(out, "completed"),
         Outcome::Fell { t, tilt } => write!(out, "fell at t = {} s (tilt {} rad)", n(t), n(tilt)),
-        Outcome::NonFinite { t } => write!(out, "state became non-finite at t = {} s", n(t)),
-        Outcome::IntegrationFailed { t, .. } => write!(out, "plant integration failed at t = {} s", n(t)),
+        Outcome::Diverged { t, cause: Divergence::NonFinite } => {
+            write!(out, "diverged at t = {} s: the state became non-finite", n(t))
+        }
+        Outcome::Diverged { t, cause: Divergence::Integration(_) } => {
+            write!(out, "diverged after t = {} s: plant integration failed", n(t))
+        }
+        Outcome::Interrupted { t } => write!(out, "interrupted at t = {} s", n(t)),
     }
 }
 
