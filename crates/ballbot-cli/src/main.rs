@@ -336,7 +336,7 @@ fn run_command(args: RunArgs) -> ExitCode {
         log: log.as_deref(),
         cancel: Some(&cancel),
         progress: Some(&mut progress),
-        fail_log_after: None,
+        ..Default::default()
     };
     let result = run(&scenario, options);
     bar.finish_and_clear();

@@ -7,8 +7,8 @@ use std::fmt;
 use std::path::Path;
 
 use ballbot_robot::input::describe;
-use ballbot_scenario::log::Messages;
 use ballbot_scenario::output::io_message;
+use ballbot_scenario::reader::read_log;
 use ballbot_scenario::RunError;
 use image::codecs::png::PngEncoder;
 use image::{ColorType, ImageEncoder};
@@ -16,7 +16,6 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use serde_json::Value;
 
 use crate::numbers::unsigned_zero;
 use ballbot_scenario::output::prepare;
@@ -93,31 +92,20 @@ impl Panel {
     }
 }
 
-/// A model's state channel and the panels of its coordinates `q`: title,
-/// unit and the coordinates' names in the message.
-struct StateChannel {
-    topic: &'static str,
-    panels: [(&'static str, &'static str, &'static [&'static str]); 2],
-}
+/// The panels of a model's coordinates `q`: title, unit and the
+/// coordinates' names (as the log names its states).
+type CoordinatePanels = [(&'static str, &'static str, &'static [&'static str]); 2];
 
-/// The state channels of every model a log can hold.
-const STATE_CHANNELS: [StateChannel; 2] = [
-    StateChannel {
-        topic: "/ballbot/state",
-        panels: [("ball position", "m", &["x", "y"]), ("body angles", "rad", &["psi_x", "psi_y", "psi_z"])],
-    },
-    StateChannel {
-        topic: "/cart/state",
-        panels: [("axle centre position", "m", &["x", "y"]), ("heading", "rad", &["alpha"])],
-    },
-];
+/// The ballbot's (and the thesis model's) panels.
+const BALLBOT_PANELS: CoordinatePanels =
+    [("ball position", "m", &["x", "y"]), ("body angles", "rad", &["psi_x", "psi_y", "psi_z"])];
 
-/// The control channels: the ballbot's, the cart's (under `/ballbot` too in logs of
-/// schema version 2 and older).
-const CONTROL: [&str; 2] = ["/ballbot/control", "/cart/control"];
+/// The cart's panels.
+const CART_PANELS: CoordinatePanels =
+    [("axle centre position", "m", &["x", "y"]), ("heading", "rad", &["alpha"])];
 
-/// Reads the state and control channels of an MCAP log: the panels of the
-/// model's coordinates, then one of wheel torques.
+/// Reads a log with the typed reader: the panels of the model's
+/// coordinates, then one of wheel torques.
 fn read(log: &Path) -> Result<Vec<Panel>, PlotError> {
     let unreadable =
         |e: std::io::Error| PlotError::Io(format!("cannot read {}: {}", log.display(), io_message(&e)));
@@ -127,65 +115,31 @@ fn read(log: &Path) -> Result<Vec<Panel>, PlotError> {
         return Err(bad(format!("it is {}; expected an MCAP log file", describe(meta.file_type()))));
     }
     let bytes = std::fs::read(log).map_err(unreadable)?;
-    if !bytes.starts_with(mcap::MAGIC) {
-        return Err(bad(
-            "not an MCAP log (it does not begin as one): expected a log written by `ballbot run`".to_owned(),
-        ));
+    let data = read_log(&bytes).map_err(bad)?;
+    if data.states.is_empty() {
+        return Err(bad("no state messages to plot: expected a log written by `ballbot run`".to_owned()));
     }
-    // The model's channel and panels, from its first state message.
-    let mut state: Option<(&'static str, Vec<Panel>)> = None;
+    let coordinates = if data.model == "cart" { &CART_PANELS } else { &BALLBOT_PANELS };
+    let mut panels = Vec::with_capacity(coordinates.len() + 1);
+    for (title, unit, names) in coordinates {
+        let mut panel = Panel::new(title, unit, names);
+        for s in &mut panel.series {
+            let i = data.state_names.iter().position(|n| *n == s.label).ok_or_else(|| {
+                bad(format!("corrupt log: its {} states have no `{}`", data.model, s.label))
+            })?;
+            s.points = data.times.iter().zip(&data.states).map(|(t, x)| (*t, x[i])).collect();
+        }
+        panels.push(panel);
+    }
     // One series per wheel, as many as the log's robot has.
+    let wheels = data.applied.first().map_or(0, Vec::len);
     let mut torques = Panel::new("wheel torques", "N m", &[]);
-    for message in Messages::new(&bytes) {
-        let message = message.map_err(|e| bad(format!("corrupt or truncated MCAP log: {e}")))?;
-        let topic = message.channel.topic.as_str();
-        let channel = STATE_CHANNELS.iter().find(|c| c.topic == topic);
-        if channel.is_none() && !CONTROL.contains(&topic) {
-            continue;
-        }
-        let v: Value = serde_json::from_slice(&message.data)
-            .map_err(|e| bad(format!("corrupt log: a {topic} message is not JSON: {e}")))?;
-        let t = message.log_time as f64 * 1e-9;
-        let num =
-            |v: &Value| v.as_f64().ok_or_else(|| bad(format!("corrupt log: non-numeric field in {topic}")));
-        if let Some(channel) = channel {
-            let (first, panels) = state.get_or_insert_with(|| {
-                (
-                    channel.topic,
-                    channel
-                        .panels
-                        .iter()
-                        .map(|(title, unit, names)| Panel::new(title, unit, names))
-                        .collect(),
-                )
-            });
-            if *first != channel.topic {
-                return Err(bad(format!("corrupt log: it holds both {first} and {topic} states")));
-            }
-            for s in panels.iter_mut().flat_map(|p| p.series.iter_mut()) {
-                s.points.push((t, num(&v["q"][&s.label])?));
-            }
-        } else {
-            let wheels = v["applied"].as_array().map_or(0, Vec::len);
-            if torques.series.is_empty() {
-                torques.series =
-                    (1..=wheels).map(|i| Series { label: format!("tau_{i}"), points: vec![] }).collect();
-            }
-            if wheels == 0 || wheels != torques.series.len() {
-                return Err(bad(format!(
-                    "corrupt log: a {topic} message has {wheels} applied torques, the first had {}",
-                    torques.series.len()
-                )));
-            }
-            for (i, s) in torques.series.iter_mut().enumerate() {
-                s.points.push((t, num(&v["applied"][i])?));
-            }
-        }
-    }
-    let Some((_, mut panels)) = state else {
-        let topics: Vec<&str> = STATE_CHANNELS.iter().map(|c| c.topic).collect();
-        return Err(bad(format!("no state messages to plot: expected {}", topics.join(" or "))));
-    };
+    torques.series = (0..wheels)
+        .map(|i| Series {
+            label: format!("tau_{}", i + 1),
+            points: data.control_times.iter().zip(&data.applied).map(|(t, u)| (*t, u[i])).collect(),
+        })
+        .collect();
     panels.push(torques);
     for panel in &mut panels {
         panel.fit_axes().ok_or_else(|| {

@@ -377,22 +377,26 @@ const Q: usize = ballbot_core::models::ballbot::STATES / 2;
 /// `(t (s), q)` samples of a crafted state channel.
 type States = Vec<(f64, [f64; Q])>;
 
-/// A valid log of `/ballbot/state` messages `(t (s), q)`, written by the
-/// library's own log writer, so only the values are unusual.
+/// A valid log of `/ballbot/state` messages `(t (s), q)` at rest, written
+/// by the library's own log writer with the metadata a run writes, so only
+/// the values are unusual.
 fn crafted_log(path: &Path, states: &States) {
     let schema = include_str!("../../ballbot-scenario/schemas/ballbot.State.json");
-    let mut log = ballbot_scenario::log::Log::create(
-        path,
-        ("/ballbot/state", "ballbot.State", schema),
-        Default::default(),
-        None,
-    )
-    .unwrap();
+    let metadata = std::collections::BTreeMap::from([
+        ("name".to_owned(), "extreme".to_owned()),
+        ("model".to_owned(), "ballbot".to_owned()),
+        ("parameters".to_owned(), "{}".to_owned()),
+        ("wheel_azimuths_deg".to_owned(), "[90.0, 0.0, 270.0, 180.0]".to_owned()),
+    ]);
+    let mut log =
+        ballbot_scenario::log::Log::create(path, ("/ballbot/state", "ballbot.State", schema), metadata, None)
+            .unwrap();
     for (t, q) in states {
         let names = ["x", "y", "psi_x", "psi_y", "psi_z"];
-        let q: serde_json::Map<String, serde_json::Value> =
-            names.iter().zip(q).map(|(n, v)| ((*n).to_owned(), serde_json::json!(v))).collect();
-        let msg = serde_json::json!({ "t": t, "q": q });
+        let named = |v: &[f64; Q]| -> serde_json::Map<String, serde_json::Value> {
+            names.iter().zip(v).map(|(n, v)| ((*n).to_owned(), serde_json::json!(v))).collect()
+        };
+        let msg = serde_json::json!({ "t": t, "q": named(q), "q_dot": named(&[0.0; Q]) });
         log.write(ballbot_scenario::log::Topic::State, *t, &msg).unwrap();
     }
     log.finish().unwrap();

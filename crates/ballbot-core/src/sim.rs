@@ -285,7 +285,11 @@ impl<T: Real> fmt::Display for Outcome<T> {
                 )
             }
             Self::Diverged { t, cause: Divergence::NonFinite } => {
-                write!(f, "diverged at t = {:.3} s: the state became non-finite", Num(t.to_f64()))
+                write!(
+                    f,
+                    "diverged at t = {:.3} s: the state or the command became non-finite",
+                    Num(t.to_f64())
+                )
             }
             Self::Diverged { t, cause: Divergence::Integration(error) } => {
                 write!(f, "diverged after t = {:.3} s: integration failed: {error}", Num(t.to_f64()))

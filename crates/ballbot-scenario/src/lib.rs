@@ -31,6 +31,7 @@ pub mod stability;
 
 pub use ballbot_core::sim::Divergence;
 pub use error::{Location, RunError, ScenarioError};
+pub use record::trace::{Observer, Trace};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};
 pub use spec::{
     design_lqr, ControllerKind, DesignError, LqrStates, ModelKind, ModelSpec, OperatingPoint, Override,

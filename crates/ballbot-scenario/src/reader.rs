@@ -150,9 +150,19 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
             log.times.push(number(&v, "t", topic)?);
             log.states.push(x);
         } else {
+            let (command, applied) = (numbers(&v, "command", topic)?, numbers(&v, "applied", topic)?);
+            // Every control message has the robot's torques, one per wheel.
+            let wheels = log.applied.first().map_or(applied.len(), Vec::len);
+            if wheels == 0 || command.len() != wheels || applied.len() != wheels {
+                return Err(format!(
+                    "corrupt log: a {topic} message has {} commands and {} applied torques, expected {wheels} of each",
+                    command.len(),
+                    applied.len()
+                ));
+            }
             log.control_times.push(number(&v, "t", topic)?);
-            log.commands.push(numbers(&v, "command", topic)?);
-            log.applied.push(numbers(&v, "applied", topic)?);
+            log.commands.push(command);
+            log.applied.push(applied);
         }
     }
     Ok(log)

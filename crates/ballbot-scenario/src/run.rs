@@ -13,6 +13,7 @@ use crate::model::LoggedModel;
 use crate::plant::{each_ballbot, Plant};
 use crate::record::channels::LogRecorder;
 use crate::record::summary::SummaryRecorder;
+use crate::record::trace::{Observed, Observer};
 use crate::record::{stride, End, Progress, Record, Recorder, Step};
 use crate::spec::{Disturbance, Scenario};
 
@@ -26,6 +27,9 @@ pub type RunOutcome = Outcome<f64>;
 /// Options of one run.
 #[derive(Default)]
 pub struct RunOptions<'a> {
+    /// Recorders of the caller's (an in-memory [`crate::Trace`], ...), handed
+    /// every sample after the log and the summary.
+    pub recorders: Vec<&'a mut dyn Observer>,
     /// Where to write the MCAP log (none: no log).
     pub log: Option<&'a Path>,
     /// Set to stop the run early; the log is still completed.
@@ -68,8 +72,10 @@ fn run_model<P: LoggedModel<N, M>, const N: usize, const M: usize>(
     let mut log = LogRecorder::new(model, scenario, options.log, options.fail_log_after)?;
     let mut summary = SummaryRecorder::new(model, &scenario.name, scenario.controller.angle_targets());
     let mut progress = options.progress.map(|report| Progress { every: stride(0.05, dt), report });
+    let mut observed: Vec<Observed<'_, '_>> = options.recorders.into_iter().map(Observed).collect();
     let mut recorders: Vec<&mut dyn Recorder<N, M>> = vec![&mut log, &mut summary];
     recorders.extend(progress.as_mut().map(|p| p as &mut dyn Recorder<N, M>));
+    recorders.extend(observed.iter_mut().map(|o| o as &mut dyn Recorder<N, M>));
     Run {
         model,
         sim,

@@ -129,3 +129,48 @@ fn a_cart_log_has_its_own_channels_and_reads_back() {
     assert_eq!(log.applied.len(), summary.samples);
     assert_eq!(log.states.last().unwrap(), &summary.final_state);
 }
+
+/// A log of `control` messages on `/ballbot/control` with the metadata
+/// `ballbot run` writes, made by hand.
+fn crafted(control: &[serde_json::Value]) -> Vec<u8> {
+    use std::collections::BTreeMap;
+    let mut out = std::io::Cursor::new(Vec::new());
+    {
+        let mut w = mcap::Writer::new(&mut out).unwrap();
+        let meta = BTreeMap::from([
+            ("name".to_owned(), "crafted".to_owned()),
+            ("model".to_owned(), "ballbot".to_owned()),
+            ("parameters".to_owned(), "{}".to_owned()),
+            ("wheel_azimuths_deg".to_owned(), "[0.0, 120.0, 240.0]".to_owned()),
+        ]);
+        w.write_metadata(&mcap::records::Metadata { name: "scenario".to_owned(), metadata: meta }).unwrap();
+        let schema = w.add_schema("ballbot.Control", "jsonschema", b"{}").unwrap();
+        let channel = w.add_channel(schema, "/ballbot/control", "json", &BTreeMap::new()).unwrap();
+        for (k, v) in control.iter().enumerate() {
+            let header = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: k as u32,
+                log_time: k as u64,
+                publish_time: k as u64,
+            };
+            w.write_to_known_channel(&header, v.to_string().as_bytes()).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    out.into_inner()
+}
+
+#[test]
+fn control_messages_with_a_changing_torque_count_are_a_corrupt_log() {
+    let row = |n: usize| serde_json::json!({ "t": 0.0, "command": vec![1.0; n], "applied": vec![1.0; n] });
+    let log = read_log(&crafted(&[row(3), row(3)])).unwrap();
+    assert_eq!(log.applied, vec![vec![1.0; 3]; 2]);
+    for bad in [
+        vec![row(3), row(2)],
+        vec![row(0)],
+        vec![row(3), serde_json::json!({ "t": 0.0, "command": [1.0, 1.0, 1.0], "applied": [1.0] })],
+    ] {
+        let e = read_log(&crafted(&bad)).unwrap_err();
+        assert!(e.contains("corrupt log: a /ballbot/control message has") && e.contains("expected"), "{e}");
+    }
+}

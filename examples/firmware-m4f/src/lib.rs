@@ -234,7 +234,7 @@ fn write_outcome<W: fmt::Write>(out: &mut W, outcome: &Outcome<F32>, style: Styl
         Outcome::Completed => write!(out, "completed"),
         Outcome::Fell { t, tilt } => write!(out, "fell at t = {} s (tilt {} rad)", n(t), n(tilt)),
         Outcome::Diverged { t, cause: Divergence::NonFinite } => {
-            write!(out, "diverged at t = {} s: the state became non-finite", n(t))
+            write!(out, "diverged at t = {} s: the state or the command became non-finite", n(t))
         }
         Outcome::Diverged { t, cause: Divergence::Integration(_) } => {
             write!(out, "diverged after t = {} s: plant integration failed", n(t))

@@ -4,12 +4,14 @@
 //! disturbances; it hands each thing that happens, in order, as a
 //! [`Record`] to every [`Recorder`]: the MCAP log and its channels
 //! ([`channels`]), the summary ([`summary`]), the progress report
-//! ([`Progress`]). A new output is one more recorder, a new log channel one
+//! ([`Progress`]), and the recorders a caller passes in ([`trace`]: any
+//! [`trace::Observer`], such as the in-memory [`trace::Trace`]). A new output is one more recorder, a new log channel one
 //! more [`channels::Channel`], a new model's 3-D view one more
 //! [`crate::scene::Scene`]; the run itself does not change.
 
 pub mod channels;
 pub mod summary;
+pub mod trace;
 
 use ballbot_core::sim::Sample;
 
