@@ -8,7 +8,7 @@
 
 use ballbot_core::display::Num;
 use ballbot_core::generated::ballbot::PARAM_LEN;
-use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES};
+use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES, STATE_NAMES};
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ParamError, Real};
 use numpy::prelude::*;
 use numpy::PyArray1;
@@ -429,5 +429,13 @@ impl<const W: usize> Model<STATES, W> for Ballbot<f64, W> {
 
     fn lanes<const L: usize>(&self) -> Option<Ballbot<Lanes<L>, W>> {
         Ballbot::new(self.params().map(Lanes::lit)).ok()
+    }
+
+    fn trim_state(&self) -> Option<[f64; STATES]> {
+        Some(Ballbot::trim(self, 0.0).to_array())
+    }
+
+    fn state_names(&self) -> &'static [&'static str] {
+        &STATE_NAMES
     }
 }

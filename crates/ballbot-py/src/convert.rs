@@ -158,9 +158,7 @@ pub(crate) fn fs_path(value: &Bound<'_, PyAny>, what: &str) -> PyResult<std::pat
     let os = value.py().import("os")?;
     let path = os.call_method1("fspath", (value,)).map_err(|_| {
         let kind = value.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
-        PyTypeError::new_err(format!(
-            "{what}: expected a path (str, bytes or os.PathLike) or a scenario, got {kind}"
-        ))
+        PyTypeError::new_err(format!("{what}: expected a path (str, bytes or os.PathLike), got {kind}"))
     })?;
     let text: String = os.call_method1("fsdecode", (path,))?.extract()?;
     Ok(text.into())

@@ -5,7 +5,7 @@ use std::io::ErrorKind;
 use std::path::Path;
 
 use ballbot_core::integrate::IntegrationError as CoreIntegrationError;
-use ballbot_core::sim::Outcome as CoreOutcome;
+use ballbot_core::sim::{Divergence, Outcome as CoreOutcome};
 use pyo3::exceptions::{
     PyFileNotFoundError, PyIsADirectoryError, PyOSError, PyPermissionError, PyRuntimeError, PyValueError,
 };
@@ -63,19 +63,29 @@ pub fn unreadable(path: &Path, message: &str) -> Option<PyErr> {
     })
 }
 
+/// A diverged run's cause: the state or the command stopped being finite.
+const NON_FINITE: &str = "non_finite";
+/// A diverged run's cause: the adaptive integrator gave up.
+const INTEGRATION: &str = "integration";
+
 /// How a simulation or an integration ended.
 ///
-/// ``kind`` is ``"completed"``, ``"fell"`` (the tilt passed the limit),
+/// ``kind`` is the core's outcome, as the scenario summary and the command
+/// line name it: ``"completed"``, ``"fell"`` (the tilt passed the limit),
+/// ``"diverged"`` or ``"interrupted"``; a diverged run's ``cause`` is
 /// ``"non_finite"`` (the state or the command stopped being finite) or
-/// ``"integration_failed"`` (the adaptive integrator gave up); ``t`` is the
-/// time of that event (s), the end time for a completed run; ``tilt`` the
-/// tilt at a fall (rad), else None.
+/// ``"integration"`` (the adaptive integrator gave up), else None; ``t`` is
+/// the time of that event (s), the end time for a completed run; ``tilt``
+/// the tilt at a fall (rad), else None.
 #[pyclass(module = "ballbot", frozen, eq, from_py_object)]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
     /// One of the four kinds above.
     #[pyo3(get)]
     pub kind: &'static str,
+    /// Why a run diverged: `non_finite` or `integration`.
+    #[pyo3(get)]
+    pub cause: Option<&'static str>,
     /// Time of the event (s).
     #[pyo3(get)]
     pub t: f64,
@@ -97,7 +107,8 @@ impl Outcome {
 
     fn __repr__(&self) -> String {
         let tilt = self.tilt.map_or_else(|| "None".to_string(), |v| format!("{v:?}"));
-        format!("Outcome(kind={:?}, t={:?}, tilt={tilt})", self.kind, self.t)
+        let cause = self.cause.map_or_else(|| "None".to_string(), |c| format!("{c:?}"));
+        format!("Outcome(kind={:?}, cause={cause}, t={:?}, tilt={tilt})", self.kind, self.t)
     }
 
     fn __str__(&self) -> String {
@@ -109,23 +120,29 @@ impl Outcome {
     /// The outcome of a closed-loop run that ended at `end` (s).
     pub fn from_core(outcome: &CoreOutcome<f64>, end: f64) -> Self {
         let message = outcome.to_string();
-        let (kind, t, tilt) = match *outcome {
-            CoreOutcome::Completed => ("completed", end, None),
-            CoreOutcome::Fell { t, tilt } => ("fell", t, Some(tilt)),
-            CoreOutcome::NonFinite { t } => ("non_finite", t, None),
-            CoreOutcome::IntegrationFailed { t, .. } => ("integration_failed", t, None),
+        let (t, tilt, cause) = match *outcome {
+            CoreOutcome::Completed => (end, None, None),
+            CoreOutcome::Fell { t, tilt } => (t, Some(tilt), None),
+            CoreOutcome::Diverged { t, cause: Divergence::NonFinite } => (t, None, Some(NON_FINITE)),
+            CoreOutcome::Diverged { t, cause: Divergence::Integration(_) } => (t, None, Some(INTEGRATION)),
+            CoreOutcome::Interrupted { t } => (t, None, None),
         };
-        Self { kind, t, tilt, message }
+        Self { kind: outcome.name(), cause, t, tilt, message }
     }
 
     /// A state that stopped being finite at `t` (s).
     pub fn non_finite(t: f64, message: String) -> Self {
-        Self { kind: "non_finite", t, tilt: None, message }
+        Self::diverged(t, NON_FINITE, message)
+    }
+
+    /// A run that diverged at `t` (s) for `cause`.
+    fn diverged(t: f64, cause: &'static str, message: String) -> Self {
+        Self { kind: "diverged", cause: Some(cause), t, tilt: None, message }
     }
 
     /// True for outcomes that are raised rather than returned.
     pub fn is_failure(&self) -> bool {
-        matches!(self.kind, "non_finite" | "integration_failed")
+        self.kind == "diverged"
     }
 
     /// The `IntegrationError` carrying this outcome.
@@ -147,9 +164,9 @@ pub fn integration_error(py: Python<'_>, error: CoreIntegrationError) -> PyErr {
     let message = error.to_string();
     match error {
         CoreIntegrationError::InvalidOptions(_) => PyValueError::new_err(message),
-        CoreIntegrationError::NonFinite { t } => Outcome::non_finite(t, message).into_err(py),
+        CoreIntegrationError::NonFinite { t } => Outcome::diverged(t, NON_FINITE, message).into_err(py),
         CoreIntegrationError::MaxSteps { t, .. } | CoreIntegrationError::StepTooSmall { t, .. } => {
-            Outcome { kind: "integration_failed", t, tilt: None, message }.into_err(py)
+            Outcome::diverged(t, INTEGRATION, message).into_err(py)
         }
     }
 }

@@ -6,6 +6,7 @@
 
 use std::borrow::Cow;
 
+use ballbot_core::control::linearize_at_equilibrium;
 use ballbot_core::integrate::rk4_step;
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2};
@@ -70,15 +71,50 @@ pub fn step<'py, S: Model<N, M>, const N: usize, const M: usize>(
     Ok(array1(py, &next))
 }
 
-/// `(A, B) = (df/dx, df/dtau)` at `(x, tau)`, zero by default.
+/// `(A, B) = (df/dx, df/dtau)` at `(x, tau)`; at the model's trim for
+/// `at = "trim"`; by default at the origin if it is an equilibrium, else an
+/// error naming the state that moves.
 pub fn linearize<'py, S: Model<N, M>, const N: usize, const M: usize>(
     py: Python<'py>,
     model: &S,
     x: Option<&Bound<'py, PyAny>>,
     tau: Option<&Bound<'py, PyAny>>,
+    at: Option<&str>,
 ) -> PyResult<Bound<'py, PyTuple>> {
-    let x = x.map_or(Ok([0.0; N]), |x| vector::<N>(x, "x"))?;
-    let tau = tau.map_or(Ok([0.0; M]), |t| vector::<M>(t, "tau"))?;
+    let (x, tau) = match (at, x, tau) {
+        (Some("trim"), None, None) => match model.trim_state() {
+            Some(trim) => (trim, [0.0; M]),
+            None => {
+                return Err(PyValueError::new_err("at=\"trim\": this model has no trim; only a Ballbot has"))
+            }
+        },
+        (Some("trim"), ..) => {
+            return Err(PyValueError::new_err(
+                "at=\"trim\" chooses the point: give it, or x and tau, not both",
+            ))
+        }
+        (Some(other), ..) => {
+            return Err(PyValueError::new_err(format!("at must be \"trim\" or None, got {other:?}")))
+        }
+        (None, None, None) => {
+            // The default point must be one the model stays at.
+            let (x, tau) = ([0.0; N], [0.0; M]);
+            if let Err(e) = linearize_at_equilibrium(model, &x, &tau) {
+                let name = model.state_names().get(e.component).copied().unwrap_or("a state");
+                return Err(PyValueError::new_err(format!(
+                    "{}: the origin (upright, at rest, zero torque) is no equilibrium of this robot, whose \
+                     wheels' centroid is off the body axis; linearize(at=\"trim\") linearises at its rest \
+                     state, tilted so that it balances (or give x and tau)",
+                    e.named(name)
+                )));
+            }
+            (x, tau)
+        }
+        (None, x, tau) => (
+            x.map_or(Ok([0.0; N]), |x| vector::<N>(x, "x"))?,
+            tau.map_or(Ok([0.0; M]), |t| vector::<M>(t, "tau"))?,
+        ),
+    };
     let (a, b) = model.jacobians(&x, &tau);
     pair(py, array2(py, &a)?.into_any(), array2(py, &b)?.into_any())
 }
@@ -247,6 +283,7 @@ pub trait Methods: Send + Sync {
         py: Python<'py>,
         x: Option<&Bound<'py, PyAny>>,
         tau: Option<&Bound<'py, PyAny>>,
+        at: Option<&str>,
     ) -> PyResult<Bound<'py, PyTuple>>;
     /// [`tilt`].
     fn tilt<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>>;
@@ -308,8 +345,9 @@ macro_rules! impl_methods {
                 py: Python<'py>,
                 x: Option<&Bound<'py, PyAny>>,
                 tau: Option<&Bound<'py, PyAny>>,
+                at: Option<&str>,
             ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-                $crate::model::linearize::<_, { $n }, { $m }>(py, self, x, tau)
+                $crate::model::linearize::<_, { $n }, { $m }>(py, self, x, tau, at)
             }
             fn tilt<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
                 $crate::model::tilt::<_, { $n }, { $m }>(py, self, x)
@@ -428,17 +466,21 @@ macro_rules! model_class {
             }
 
             /// The exact Jacobians ``(A, B) = (df/dx, df/dtau)`` of the state
-            /// derivative at ``(x, tau)`` (default: the origin, upright at
-            /// rest, zero torque), ``(STATE_SIZE, STATE_SIZE)`` and
-            /// ``(STATE_SIZE, INPUT_SIZE)``.
-            #[pyo3(signature = (x = None, tau = None))]
+            /// derivative at ``(x, tau)``, ``(STATE_SIZE, STATE_SIZE)`` and
+            /// ``(STATE_SIZE, INPUT_SIZE)``. By default at the origin (upright
+            /// at rest, zero torque), which must then be an equilibrium: a
+            /// ``ValueError`` names the state that moves for a robot whose
+            /// wheels' centroid is off the body axis. ``at="trim"`` (a
+            /// ``Ballbot``) linearises at its rest state, ``trim()``.
+            #[pyo3(signature = (x = None, tau = None, *, at = None))]
             fn linearize<'py>(
                 &self,
                 py: Python<'py>,
                 x: Option<&Bound<'py, PyAny>>,
                 tau: Option<&Bound<'py, PyAny>>,
+                at: Option<&str>,
             ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
-                $crate::model::ModelClass::methods(self).linearize(py, x, tau)
+                $crate::model::ModelClass::methods(self).linearize(py, x, tau, at)
             }
 
             /// The angle between the body's axis and the vertical (rad): a

@@ -45,12 +45,12 @@ use ballbot_scenario::Spec;
 #[pyo3(signature = (path, *, log = None))]
 pub fn run_scenario<'py>(
     py: Python<'py>,
-    path: PathBuf,
-    log: Option<PathBuf>,
+    path: &Bound<'py, PyAny>,
+    log: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let spec = spec_of(py, &path)?;
+    let spec = spec_of(py, &fs_path(path, "path")?)?;
     let plan = spec.resolve().map_err(|e| scenario_error(py, e))?;
-    run_plan(py, &plan, spec.origin.as_deref(), log)
+    run_plan(py, &plan, spec.origin.as_deref(), log, false)
 }
 
 /// The spec of the scenario file ``path``, or of the shipped scenario of
@@ -69,13 +69,16 @@ fn spec_of(py: Python<'_>, path: &Path) -> PyResult<Spec> {
 }
 
 /// Runs `plan` as `ballbot run` does, writing its log to `log` (not over
-/// the scenario file `origin`), with Ctrl-C stopping it; the summary dict.
+/// the scenario file `origin`), with Ctrl-C stopping it; the summary dict,
+/// with the run's every control sample under ``trace`` if `trace`.
 fn run_plan<'py>(
     py: Python<'py>,
     plan: &ballbot_scenario::Scenario,
     origin: Option<&Path>,
-    log: Option<PathBuf>,
+    log: Option<&Bound<'py, PyAny>>,
+    trace: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let log = log.map(|l| fs_path(l, "log")).transpose()?;
     if let Some(log) = &log {
         // As `ballbot run` does: the path checked, its missing folders made.
         let inputs: Vec<&Path> = origin.into_iter().collect();
@@ -83,17 +86,24 @@ fn run_plan<'py>(
     }
     let scenario = plan;
     let cancel = AtomicBool::new(false);
+    let mut kept = ballbot_scenario::Trace::default();
     // The run goes on a thread of its own while this one, which Python
     // delivers signals to, checks for them.
     let sigterm = SigtermStops::install(py)?;
     let result = py.detach(|| {
         thread::scope(|scope| {
             let (done, finished) = mpsc::channel();
-            let (scenario, log, cancel) = (&scenario, log.as_deref(), &cancel);
+            let (scenario, log, cancel, kept) = (&scenario, log.as_deref(), &cancel, &mut kept);
             let worker = thread::Builder::new()
                 .spawn_scoped(scope, move || {
-                    let options =
-                        ballbot_scenario::RunOptions { log, cancel: Some(cancel), ..Default::default() };
+                    let recorders: Vec<&mut dyn ballbot_scenario::Observer> =
+                        if trace { vec![kept] } else { vec![] };
+                    let options = ballbot_scenario::RunOptions {
+                        log,
+                        cancel: Some(cancel),
+                        recorders,
+                        ..Default::default()
+                    };
                     let _ = done.send(ballbot_scenario::run(scenario, options));
                 })
                 .map_err(|e| PyRuntimeError::new_err(format!("could not start the run's thread: {e}")))?;
@@ -123,7 +133,32 @@ fn run_plan<'py>(
     if let Some(e) = raised {
         return Err(e);
     }
-    summary_dict(py, &summary)
+    let d = summary_dict(py, &summary)?;
+    if trace {
+        let table = |r: &[Vec<f64>], width: usize| rows(py, r, width, "the run's trace");
+        let (states, inputs) = (plan.x0.len(), kept.applied.first().map_or(0, Vec::len));
+        let t = PyDict::new(py);
+        t.set_item("t", array1(py, &kept.times))?;
+        t.set_item("x", table(&kept.states, states)?)?;
+        t.set_item("command", table(&kept.commands, inputs)?)?;
+        t.set_item("applied", table(&kept.applied, inputs)?)?;
+        d.set_item("trace", t)?;
+    }
+    Ok(d)
+}
+
+/// `rows` as an array `(rows, width)` (`(0, width)` for none); rows of
+/// another width are a `ValueError` about `what`.
+fn rows<'py>(
+    py: Python<'py>,
+    rows: &[Vec<f64>],
+    width: usize,
+    what: &str,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    if rows.is_empty() {
+        return Ok(PyArray2::zeros(py, [0, width], false));
+    }
+    PyArray2::from_vec2(py, rows).map_err(|e| PyValueError::new_err(format!("{what}: {e}")))
 }
 
 /// The summary as the dict of `ballbot run --json`, with ``final_state`` as
@@ -228,7 +263,12 @@ impl PyScenario {
             let spec = Spec::from_table("scenario", &table).map_err(|e| scenario_error(py, e))?;
             return Ok(Self { spec });
         }
-        let path: PathBuf = fs_path(source, "source")?;
+        let path: PathBuf = fs_path(source, "source").map_err(|_| {
+            let kind = source.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+            PyTypeError::new_err(format!(
+                "source: expected a path (str, bytes or os.PathLike), a scenario's TOML text or a dict, got {kind}"
+            ))
+        })?;
         let text = path.to_string_lossy();
         if (text.contains('\n') || text.contains('=')) && std::fs::symlink_metadata(&path).is_err() {
             let spec = Spec::parse("scenario text", "scenario", &text).map_err(|e| scenario_error(py, e))?;
@@ -259,11 +299,20 @@ impl PyScenario {
         Ok(PyPlan { plan, origin: self.spec.origin.clone() })
     }
 
-    /// Resolves and runs the scenario as ``run_scenario`` does; its summary.
-    #[pyo3(signature = (*, log = None))]
-    fn run<'py>(&self, py: Python<'py>, log: Option<PathBuf>) -> PyResult<Bound<'py, PyDict>> {
+    /// Resolves and runs the scenario as ``run_scenario`` does; its summary,
+    /// with ``trace=True`` also every control sample in memory: the summary's
+    /// ``trace`` holds ``t`` ``(n + 1,)`` (s: each sample's, then the end's),
+    /// ``x`` ``(n + 1, STATE_SIZE)``, ``command`` and ``applied`` ``(n,
+    /// INPUT_SIZE)`` (N m) for its ``n`` samples.
+    #[pyo3(signature = (*, log = None, trace = false))]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        log: Option<&Bound<'py, PyAny>>,
+        trace: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let plan = self.spec.resolve().map_err(|e| scenario_error(py, e))?;
-        run_plan(py, &plan, self.spec.origin.as_deref(), log)
+        run_plan(py, &plan, self.spec.origin.as_deref(), log, trace)
     }
 
     /// Short name (the file stem).
@@ -298,10 +347,16 @@ pub struct PyPlan {
 
 #[pymethods]
 impl PyPlan {
-    /// Runs the plan as ``ballbot run`` does; its summary.
-    #[pyo3(signature = (*, log = None))]
-    fn run<'py>(&self, py: Python<'py>, log: Option<PathBuf>) -> PyResult<Bound<'py, PyDict>> {
-        run_plan(py, &self.plan, self.origin.as_deref(), log)
+    /// Runs the plan as ``ballbot run`` does; its summary, with ``trace``
+    /// as ``Scenario.run`` gives it.
+    #[pyo3(signature = (*, log = None, trace = false))]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        log: Option<&Bound<'py, PyAny>>,
+        trace: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        run_plan(py, &self.plan, self.origin.as_deref(), log, trace)
     }
 
     /// Short name.
@@ -387,12 +442,7 @@ pub fn read_log<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Boun
     let log = py
         .detach(|| ballbot_scenario::reader::read_log(&bytes))
         .map_err(|why| PyValueError::new_err(format!("{}: {why}", path.display())))?;
-    let table = |rows: &[Vec<f64>], width: usize| -> PyResult<Bound<'py, PyArray2<f64>>> {
-        if rows.is_empty() {
-            return Ok(PyArray2::zeros(py, [0, width], false));
-        }
-        PyArray2::from_vec2(py, rows).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))
-    };
+    let table = |r: &[Vec<f64>], width: usize| rows(py, r, width, &path.display().to_string());
     let wheels = log.applied.first().map_or(0, Vec::len);
     let d = PyDict::new(py);
     d.set_item("times", array1(py, &log.times))?;

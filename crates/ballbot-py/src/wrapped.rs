@@ -20,4 +20,15 @@ pub trait Model<const N: usize, const M: usize>:
     /// The model with every parameter copied to all `L` lanes; `None` makes
     /// batch stepping use the `f64` model alone.
     fn lanes<const L: usize>(&self) -> Option<Self::Lanes<L>>;
+
+    /// The state zero torques hold where the origin may not be one (a
+    /// ballbot's trim at heading 0); `None` for a model without one.
+    fn trim_state(&self) -> Option<[f64; N]> {
+        None
+    }
+
+    /// The states' names, for messages (empty: unnamed).
+    fn state_names(&self) -> &'static [&'static str] {
+        &[]
+    }
 }

@@ -142,7 +142,7 @@ def test_simulate_result_layout() -> None:
     assert_bits_equal(times, np.arange(201) * 0.01, "sample times are k / rate")
     assert_bits_equal(states[0], tilted(0.05), "first state")
     assert np.max(np.abs(states[-1, 2:4])) < 5e-3  # balancing: the tilt fell tenfold
-    assert repr(outcome) == "Outcome(kind=\"completed\", t=2.0, tilt=None)"
+    assert repr(outcome) == "Outcome(kind=\"completed\", cause=None, t=2.0, tilt=None)"
     assert str(outcome) == outcome.message == "completed"
 
 

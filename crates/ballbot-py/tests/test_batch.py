@@ -96,7 +96,7 @@ def test_non_finite_rows_are_reported_after_writing_all(rng: np.random.Generator
     expected = np.array([robot.step(x[i], tau[i], DT) for i in finite_rows])
     with pytest.raises(ballbot.IntegrationError, match=r"2 of 5000 states became non-finite .*first: row 5\)") as info:
         robot.step_batch(x, tau, DT, out=x)
-    assert info.value.outcome.kind == "non_finite"
+    assert (info.value.outcome.kind, info.value.outcome.cause) == ("diverged", "non_finite")
     assert info.value.outcome.t == DT
     assert_bits_equal(x[finite_rows], expected, "finite rows written")
 

@@ -199,7 +199,7 @@ def test_position_target_needs_a_position_loop() -> None:
 def test_failed_rk4_step_carries_its_outcome() -> None:
     with pytest.raises(ballbot.IntegrationError, match="non-finite") as info:
         robot.step(np.full(10, np.inf), TAU, 0.01)
-    assert info.value.outcome.kind == "non_finite"
+    assert (info.value.outcome.kind, info.value.outcome.cause) == ("diverged", "non_finite")
     assert not info.value.outcome.completed
 
 
@@ -208,7 +208,7 @@ def test_failed_adaptive_step_carries_its_outcome() -> None:
     x[7] = 1e200  # finite, but the derivative overflows
     with pytest.raises(ballbot.IntegrationError) as info:
         robot.step(x, TAU, 0.01, "rk45")
-    assert info.value.outcome.kind in ("non_finite", "integration_failed")
+    assert info.value.outcome.kind == "diverged" and info.value.outcome.cause in ("non_finite", "integration")
     assert str(info.value) == info.value.outcome.message
 
 
@@ -216,9 +216,9 @@ def test_non_finite_command_stops_the_run_with_an_exception() -> None:
     def controller(t: float, x: np.ndarray) -> list[float]:
         return [np.nan if t >= 0.05 else 0.0] * 4
 
-    with pytest.raises(ballbot.IntegrationError, match=r"non-finite at t = 0\.050 s") as info:
+    with pytest.raises(ballbot.IntegrationError, match=r"diverged at t = 0\.050 s: the state or the command became non-finite") as info:
         robot.simulate(X, 1.0, controller, control_rate=100.0)
-    assert info.value.outcome.kind == "non_finite"
+    assert (info.value.outcome.kind, info.value.outcome.cause) == ("diverged", "non_finite")
     assert info.value.outcome.t == 0.05
 
 

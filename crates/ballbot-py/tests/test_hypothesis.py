@@ -158,7 +158,9 @@ controllers = st.sampled_from(["none", "lqr", "pid", "callable", "junk", "feedba
 
 def controller(kind: str, model: Any, data: st.DataObject) -> Any:
     if kind == "lqr":
-        K, _ = ballbot.lqr(*model.linearize(), np.eye(model.STATE_SIZE), np.eye(model.INPUT_SIZE))
+        # A Ballbot at its trim: the origin is no equilibrium of an irregular one.
+        at = {"at": "trim"} if isinstance(model, ballbot.Ballbot) else {}
+        K, _ = ballbot.lqr(*model.linearize(**at), np.eye(model.STATE_SIZE), np.eye(model.INPUT_SIZE))
         return ballbot.StateFeedback(K)
     if kind == "pid":
         return ballbot.BallbotPid.pole_placement(MODELS["Ballbot"], 20.0, 5.0)

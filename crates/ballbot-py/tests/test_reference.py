@@ -154,8 +154,15 @@ def test_pointwise_quantities(robot: ballbot.Ballbot, cases: dict[str, Any]) -> 
     assert_bits_equal(robot.tilt(cases["states"]), rust["tilt"], "batch tilt")
 
 
+def at_origin(robot: ballbot.Ballbot) -> tuple[np.ndarray, np.ndarray]:
+    """The Jacobians at the origin, where the reference takes them: an
+    arithmetic check (for the irregular wheel set the origin is no
+    equilibrium, so it is given explicitly)."""
+    return robot.linearize(np.zeros(robot.STATE_SIZE), np.zeros(robot.INPUT_SIZE))
+
+
 def test_lqr_gain(robot: ballbot.Ballbot, cases: dict[str, Any]) -> None:
-    a, b = robot.linearize()
+    a, b = at_origin(robot)
     k, s = ballbot.lqr(a, b, Q, weights(robot.INPUT_SIZE))
     assert_bits_equal(k, cases["rust"]["K"], "K")
     assert_bits_equal(s, cases["rust"]["S"], "S")
@@ -163,7 +170,7 @@ def test_lqr_gain(robot: ballbot.Ballbot, cases: dict[str, Any]) -> None:
 
 def _controller(robot: ballbot.Ballbot, run: dict[str, Any]) -> ballbot.StateFeedback | ballbot.BallbotPid:
     if run["controller"] == "lqr":
-        a, b = robot.linearize()
+        a, b = at_origin(robot)
         return ballbot.StateFeedback(ballbot.lqr(a, b, Q, weights(robot.INPUT_SIZE))[0])
     if run["controller"] == "pole_placement":
         return ballbot.BallbotPid.pole_placement(robot, *run["bandwidths"])
@@ -201,7 +208,7 @@ def test_python_controller_equals_native_state_feedback(robot: ballbot.Ballbot) 
     """A Python callable doing the core's arithmetic in the core's order gives
     the same trajectory as the native controller: the callback path loses
     and adds nothing."""
-    a, b = robot.linearize()
+    a, b = at_origin(robot)
     wheels = robot.INPUT_SIZE
     gain = ballbot.lqr(a, b, Q, weights(wheels))[0].tolist()
 

@@ -263,6 +263,16 @@ def test_lqr_at_the_trim_balances_an_irregular_robot(wheels: int) -> None:
     assert np.max(np.abs(model.derivative(trim, np.zeros(wheels)))) < 1e-12
     assert np.max(np.abs(model.derivative(np.zeros(10), np.zeros(wheels)))) > 1e-6
     a, b = model.linearize(trim)
+    # The default point is refused for it, the moving state named; at="trim" is the trim.
+    with pytest.raises(ValueError, match=r"not an equilibrium: psi_\w+ changes .* linearize\(at=\"trim\"\)"):
+        model.linearize()
+    a_trim, b_trim = model.linearize(at="trim")
+    assert np.array_equal(a_trim, a) and np.array_equal(b_trim, b)
+    for bad, why in [({"at": "upright"}, 'at must be "trim" or None'), ({"x": trim, "at": "trim"}, "not both")]:
+        with pytest.raises(ValueError, match=why):
+            model.linearize(**bad)
+    with pytest.raises(ValueError, match="only a Ballbot has"):
+        ballbot.Cart().linearize(at="trim")
     k, _ = ballbot.lqr(a, b, np.eye(10), np.eye(wheels))
     _, states, _, outcome = model.simulate(
         tilted(model, 0.1), 5.0, ballbot.StateFeedback(k, x_ref=trim), control_rate=200.0

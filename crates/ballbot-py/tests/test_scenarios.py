@@ -2,6 +2,7 @@
 path, TOML text or a dict; overrides by path that resolve to the plan of
 the edited file; errors that name the path and the rule."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -101,3 +102,41 @@ def test_a_log_reads_back_as_arrays_exactly(tmp_path: Path) -> None:
         ballbot.read_log(tmp_path / "text.mcap")
     with pytest.raises(IsADirectoryError):
         ballbot.read_log(tmp_path)
+
+
+def test_paths_are_taken_as_os_fspath_takes_them(tmp_path: Path) -> None:
+    """str, bytes and os.PathLike, for the scenario and the log, everywhere a
+    path goes; anything else is a TypeError naming the argument."""
+    for path, log in [
+        (b"cart-arc", os.fsencode(tmp_path / "a.mcap")),
+        (SCENARIOS / "cart-arc.toml", tmp_path / "b.mcap"),
+        (os.fsencode(SCENARIOS / "cart-arc.toml"), str(tmp_path / "c.mcap")),
+    ]:
+        summary = ballbot.run_scenario(path, log=log)
+        assert summary["outcome"] == "completed" and summary["log"] == Path(os.fsdecode(log))
+    assert ballbot.Scenario.load("cart-arc").run(log=os.fsencode(tmp_path / "d.mcap"))["log_bytes"] > 0
+    assert ballbot.Scenario.load("cart-arc").plan().run(log=os.fsencode(tmp_path / "e.mcap"))["log_bytes"] > 0
+    for bad, what in [(lambda: ballbot.run_scenario(12), "path"), (lambda: ballbot.run_scenario("cart-arc", log=1.5), "log")]:
+        with pytest.raises(TypeError, match=f"{what}: expected a path \\(str, bytes or os.PathLike\\), got"):
+            bad()
+
+
+def test_a_trace_holds_every_sample_as_the_log_does(tmp_path: Path) -> None:
+    """trace=True keeps the run's every control sample in memory: the same
+    numbers, to the bit, as the log read back when it records every sample."""
+    for name in ["robot-kugle-lqr", "cart-arc"]:
+        scenario = ballbot.Scenario.load(name).with_overrides(
+            {"simulation.duration": 1.0, "output.state_rate": "every"}
+        )
+        log = tmp_path / f"{name}.mcap"
+        summary = scenario.run(log=log, trace=True)
+        trace, data = summary["trace"], ballbot.read_log(log)
+        samples = summary["samples"]
+        assert trace["x"].shape == (samples + 1, len(summary["final_state"]))
+        assert trace["applied"].shape == trace["command"].shape == (samples, data["applied"].shape[1])
+        for ours, theirs in [("t", "times"), ("x", "states"), ("command", "commands"), ("applied", "applied")]:
+            assert trace[ours].tobytes() == data[theirs].tobytes(), (name, ours)
+        assert trace["x"][-1].tobytes() == summary["final_state"].tobytes()
+        assert "trace" not in scenario.run()
+        plan_trace = scenario.plan().run(trace=True)["trace"]
+        assert plan_trace["applied"].tobytes() == trace["applied"].tobytes()
