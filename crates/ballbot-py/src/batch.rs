@@ -15,7 +15,7 @@ use ballbot_core::integrate::rk4_step;
 use ballbot_core::{Dynamics, Real};
 
 use crate::lanes::Lanes;
-use crate::signals::POLL;
+use crate::signals::{Signals, POLL};
 use crate::simd::{Isa, Kind};
 use crate::wrapped::Model;
 
@@ -41,6 +41,17 @@ pub trait Stop {
     fn poll(&mut self, work: usize) -> bool;
     /// Called every [`POLL`] while waiting for other threads; true to stop.
     fn check_now(&mut self) -> bool;
+}
+
+/// Python's signals stop a batch (Ctrl-C).
+impl Stop for Signals {
+    fn poll(&mut self, work: usize) -> bool {
+        Signals::poll(self, work)
+    }
+
+    fn check_now(&mut self) -> bool {
+        Signals::check_now(self)
+    }
 }
 
 /// A batch that is never asked to stop.

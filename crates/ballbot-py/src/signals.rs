@@ -73,16 +73,6 @@ impl Signals {
     }
 }
 
-impl crate::batch::Stop for Signals {
-    fn poll(&mut self, work: usize) -> bool {
-        Signals::poll(self, work)
-    }
-
-    fn check_now(&mut self) -> bool {
-        Signals::check_now(self)
-    }
-}
-
 /// The `KeyboardInterrupt` of work stopped by a signal whose handler's
 /// exception went missing (it cannot: [`Signals`] stops only on one).
 pub(crate) fn interrupted() -> PyErr {

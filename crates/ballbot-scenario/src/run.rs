@@ -5,7 +5,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ballbot_core::models::cart;
-use ballbot_core::sim::{Divergence, Outcome, Simulation};
+use ballbot_core::sim::{Divergence, Simulation};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
 use crate::error::RunError;
@@ -20,9 +20,7 @@ use crate::spec::{Disturbance, Scenario};
 pub use crate::model::SETTLED;
 pub use crate::record::summary::RunSummary;
 
-/// How a run ended: the core's [`Outcome`], named by [`Outcome::name`]
-/// in the summary (`completed`, `fell`, `diverged`, `interrupted`).
-pub type RunOutcome = Outcome<f64>;
+pub use crate::record::RunOutcome;
 
 /// Options of one run.
 #[derive(Default)]

@@ -190,7 +190,7 @@ impl<const N: usize, const M: usize> Channel<N, M> for EventChannel {
                 Ok(())
             }
             Record::End(e) => {
-                let kind = if matches!(e.outcome, crate::RunOutcome::Fell { .. }) { "fall" } else { "end" };
+                let kind = if matches!(e.outcome, super::RunOutcome::Fell { .. }) { "fall" } else { "end" };
                 event(e.t, kind, e.detail.to_owned())
             }
         }

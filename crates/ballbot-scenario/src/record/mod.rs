@@ -1,6 +1,7 @@
 //! What a run produces, and what consumes it.
 //!
-//! The run ([`crate::run()`]) steps the simulation and applies the
+//! The run (`crate::run()`, which depends on this module and not the other
+//! way round) steps the simulation and applies the
 //! disturbances; it hands each thing that happens, in order, as a
 //! [`Record`] to every [`Recorder`]: the MCAP log and its channels
 //! ([`channels`]), the summary ([`summary`]), the progress report
@@ -17,7 +18,11 @@ use ballbot_core::sim::Sample;
 
 use crate::controller::Logged;
 use crate::error::RunError;
-use crate::run::RunOutcome;
+use ballbot_core::sim::Outcome;
+
+/// How a run ended: the core's [`Outcome`], named by [`Outcome::name`]
+/// in the summary (`completed`, `fell`, `diverged`, `interrupted`).
+pub type RunOutcome = Outcome<f64>;
 
 /// Every `period` seconds on the control grid of `dt`: the sample stride.
 pub(crate) fn stride(period: f64, dt: f64) -> usize {

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
+use super::RunOutcome;
 use super::{Record, Recorder};
 use crate::error::RunError;
 use crate::model::LoggedModel;
-use crate::run::RunOutcome;
 
 /// What a run did, in numbers. Serialises to the summary of `ballbot run
 /// --json` and of Python's `run_scenario`.

@@ -2,9 +2,8 @@
 //! whatever the model's sizes, and [`Trace`] keeps every control sample in
 //! memory (Python's `trace=True` gives it as numpy arrays).
 
-use super::{Record, Recorder};
+use super::{Record, Recorder, RunOutcome};
 use crate::error::RunError;
-use crate::run::RunOutcome;
 
 /// A recorder passed in through [`crate::RunOptions::recorders`]: the run's
 /// start, each control sample and its end, for a model of any size.
