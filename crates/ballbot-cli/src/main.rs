@@ -194,6 +194,11 @@ struct LqrArgs {
     /// Parameter override NAME=VALUE (SI units; the model's own names), repeatable.
     #[arg(long = "param", value_parser = parse_param)]
     params: Vec<(String, f64)>,
+    /// Override by a scenario's path: `model.params.NAME=VALUE` (as
+    /// `--param`) or `model.robot=NAME`, repeatable, after `--robot` and
+    /// `--param`.
+    #[arg(long = "set", value_name = "PATH=VALUE", value_parser = parse_set)]
+    set: Vec<(String, String)>,
     /// Print the gain as JSON.
     #[arg(long)]
     json: bool,
@@ -543,24 +548,48 @@ fn design<const W: usize>(
 }
 
 /// The gain for the command's model: the robot (with overrides) or the thesis's model.
+/// What `lqr --set` says: the robot it chooses, and parameter values in order.
+type ModelSets = (Option<String>, Vec<(String, f64)>);
+
+/// `lqr --set`'s paths as the robot they choose and the parameter values
+/// they set, in order.
+fn lqr_sets(set: &[(String, String)]) -> Result<ModelSets, String> {
+    let (mut robot, mut params) = (None, Vec::new());
+    for (path, value) in set {
+        if path == "model.robot" {
+            robot = Some(value.trim_matches('"').to_owned());
+        } else if let Some(name) = path.strip_prefix("model.params.") {
+            let v = value.parse().map_err(|_| format!("--set {path}={value}: expected a number"))?;
+            params.push((name.to_owned(), v));
+        } else {
+            return Err(format!(
+                "--set {path}: lqr designs for a model, so it takes model.params.NAME and model.robot"
+            ));
+        }
+    }
+    Ok((robot, params))
+}
+
 fn lqr_gain(args: &LqrArgs) -> Result<Design, String> {
+    let (set_robot, set_params) = lqr_sets(&args.set)?;
+    let params: Vec<(String, f64)> = args.params.iter().cloned().chain(set_params).collect();
     match args.model {
         ModelArg::Ballbot => {
-            let mut robot = robot::load(args.robot.as_deref().unwrap_or(robot::DEFAULT), Path::new(""))
-                .map_err(|e| format!("--robot: {e}"))?;
-            overrides(&BallbotParams::<f64>::NAMES, &mut robot.scalars, &args.params)?;
+            let name = set_robot.as_deref().or(args.robot.as_deref()).unwrap_or(robot::DEFAULT);
+            let mut robot = robot::load(name, Path::new("")).map_err(|e| format!("--robot: {e}"))?;
+            overrides(&BallbotParams::<f64>::NAMES, &mut robot.scalars, &params)?;
             let plant = Plant::build(&ModelSpec::Ballbot(robot.clone())).map_err(|e| robot.explain(&e))?;
             let rest = plant.rest(0.0);
             ballbot_scenario::each_ballbot!(&plant, m => design(m, rest, args), _ => Err("not a ballbot".to_owned()))
         }
         ModelArg::Thesis => {
-            if args.robot.is_some() {
+            if args.robot.is_some() || set_robot.is_some() {
                 return Err(
                     "--robot chooses the ballbot's robot; --model thesis has its own parameters".into()
                 );
             }
             let mut v = ThesisParams::<f64>::default().to_array();
-            overrides(&ThesisParams::<f64>::NAMES, &mut v, &args.params)?;
+            overrides(&ThesisParams::<f64>::NAMES, &mut v, &params)?;
             let model = ThesisBallbot::new(ThesisParams::from_array(&v)).map_err(|e| e.to_string())?;
             design(&model, None, args)
         }

@@ -482,6 +482,30 @@ fn lqr_designs_for_every_robot_with_overrides() {
 }
 
 #[test]
+fn lqr_takes_overrides_by_the_scenario_paths_of_the_model() {
+    let (code, by_param, err) =
+        lqr_json(&["--robot", "kugle", "--states", "full", "--param", "body_mass=30"]);
+    assert_eq!(code, Some(0), "{err}");
+    let (_, by_set, _) =
+        lqr_json(&["--states", "full", "--set", "model.robot=kugle", "--set", "model.params.body_mass=30"]);
+    assert_eq!(by_set, by_param);
+    let (_, plain, _) = lqr_json(&["--robot", "kugle", "--states", "full"]);
+    assert_ne!(plain, by_set, "the override changes the design");
+    for (set, expected) in [
+        (
+            "initial.q[2]=0.1",
+            "--set initial.q[2]: lqr designs for a model, so it takes model.params.NAME and model.robot",
+        ),
+        ("model.params.body_mass=heavy", "--set model.params.body_mass=heavy: expected a number"),
+        ("model.params.bodymass=3", "unknown parameter `bodymass`"),
+    ] {
+        let (code, _, err) = lqr_json(&["--set", set]);
+        assert_eq!(code, Some(2), "{set}: {err}");
+        assert!(err.contains(expected), "{set}: {err}");
+    }
+}
+
+#[test]
 fn lqr_designs_an_irregular_wheel_set_at_its_trim() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("irregular.toml");
