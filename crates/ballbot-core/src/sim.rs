@@ -380,8 +380,12 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         Ok(self.integrate(plant, &sample, stop)?.then_some(sample))
     }
 
-    /// The checks of a sample, then the controller's command, clipped.
-    fn sample<P, C>(&mut self, plant: &P, controller: &mut C) -> Result<Sample<T, N, M>, Outcome<T>>
+    /// The first half of a period: the checks of the sample at [`Self::t`]
+    /// (finite, upright, time left), then the controller's command,
+    /// clipped. `Err` is how the run ended. Follow it with
+    /// [`Self::integrate`] or [`Self::advance`] before sampling again: a
+    /// second call samples the controller again at the same time.
+    pub fn sample<P, C>(&mut self, plant: &P, controller: &mut C) -> Result<Sample<T, N, M>, Outcome<T>>
     where
         P: BodyTilt<T, N>,
         C: Controller<T, N, M> + ?Sized,
@@ -409,13 +413,14 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         Ok(Sample { t, x: self.x, command, applied, saturated })
     }
 
-    /// Integrates the plant over the period of `sample` with its input held;
-    /// `Ok(false)` if `stop` asked to stop first (nothing changed).
-    fn integrate<P, S>(
+    /// The second half of a period: integrates the plant over the period
+    /// of `sample` ([`Self::sample`]'s) with its input held; `Ok(false)` if
+    /// `stop` asked to stop first (nothing changed).
+    pub fn integrate<P, S>(
         &mut self,
         plant: &P,
         sample: &Sample<T, N, M>,
-        mut stop: S,
+        stop: S,
     ) -> Result<bool, Outcome<T>>
     where
         P: Dynamics<T, N, M>,
@@ -427,14 +432,10 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         self.x = match self.settings.integrator {
             PlantIntegrator::Rk4 { substeps } => {
                 let h = dt / T::from_count(substeps);
-                let mut x = self.x;
-                for i in 0..substeps {
-                    if i % STOP_STRIDE == 0 && stop() {
-                        return Ok(false);
-                    }
-                    x = rk4_step(plant, t + T::from_count(i) * h, &x, &sample.applied, h);
+                match rk4_period(plant, t, &self.x, &sample.applied, h, substeps, stop) {
+                    Some(x) => x,
+                    None => return Ok(false),
                 }
-                x
             }
             PlantIntegrator::Dopri5(opts) => {
                 // The settings were validated with the run, and `sample`
@@ -453,6 +454,26 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         Ok(true)
     }
 
+    /// The RK4 step (s) and the steps of a period, for a run integrated by
+    /// RK4; `None` for Dopri5.
+    pub fn rk4_steps(&self) -> Option<(T, usize)> {
+        match self.settings.integrator {
+            PlantIntegrator::Rk4 { substeps } => {
+                Some((self.settings.control_period / T::from_count(substeps), substeps))
+            }
+            PlantIntegrator::Dopri5(_) => None,
+        }
+    }
+
+    /// The second half of a period integrated elsewhere: `x` is the state
+    /// at its end, which [`rk4_period`] gives from the sample's state and
+    /// applied input with [`Self::rk4_steps`] (a batch of robots does so
+    /// for many at once).
+    pub fn advance(&mut self, x: [T; N]) {
+        self.x = x;
+        self.samples += 1;
+    }
+
     /// Runs to the end, calling `observe` at every sample; returns how the
     /// run ended and the final state.
     pub fn run<P, C, F>(&mut self, plant: &P, controller: &mut C, mut observe: F) -> Outcome<T>
@@ -468,6 +489,35 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
             }
         }
     }
+}
+
+/// The plant's path over one control period from `(t, x)` (s): `substeps`
+/// RK4 steps of `h` (s) with `u` held, the `i`-th from `t + i h`; `stop`
+/// is asked every [`STOP_STRIDE`] steps from the first, `None` if it said
+/// to stop. Every closed loop integrated by RK4 takes its periods here.
+#[inline]
+pub fn rk4_period<T, P, S, const N: usize, const M: usize>(
+    plant: &P,
+    t: T,
+    x: &[T; N],
+    u: &[T; M],
+    h: T,
+    substeps: usize,
+    mut stop: S,
+) -> Option<[T; N]>
+where
+    T: Real,
+    P: Dynamics<T, N, M> + ?Sized,
+    S: FnMut() -> bool,
+{
+    let mut x = *x;
+    for i in 0..substeps {
+        if i % STOP_STRIDE == 0 && stop() {
+            return None;
+        }
+        x = rk4_step(plant, t + T::from_count(i) * h, &x, u, h);
+    }
+    Some(x)
 }
 
 /// Runs `plant` under `controller` from `x0` with `settings`; returns the

@@ -9,7 +9,7 @@
 use ballbot_core::display::Num;
 use ballbot_core::generated::ballbot::PARAM_LEN;
 use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES, STATE_NAMES};
-use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ParamError, Real};
+use ballbot_core::{with_wheel_count, Ballbot, BallbotParams, ParamError};
 use numpy::prelude::*;
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
@@ -18,7 +18,6 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::control::{design_pid, AnyPid, PidDesign};
 use crate::convert::{array1, check_shape, real_array, vector};
-use crate::lanes::Lanes;
 use crate::model::{Methods, ModelClass};
 use crate::params::{as_dict, from_kwargs};
 use crate::wrapped::Model;
@@ -425,12 +424,6 @@ impl PyBallbot {
 }
 
 impl<const W: usize> Model<STATES, W> for Ballbot<f64, W> {
-    type Lanes<const L: usize> = Ballbot<Lanes<L>, W>;
-
-    fn lanes<const L: usize>(&self) -> Option<Ballbot<Lanes<L>, W>> {
-        Ballbot::new(self.params().map(Lanes::lit)).ok()
-    }
-
     fn trim_state(&self) -> Option<[f64; STATES]> {
         Some(Ballbot::trim(self, 0.0).to_array())
     }

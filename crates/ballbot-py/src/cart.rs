@@ -8,7 +8,6 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
-use crate::lanes::Lanes;
 use crate::model::{Methods, ModelClass};
 use crate::params::as_dict;
 use crate::wrapped::Model;
@@ -179,14 +178,7 @@ impl PyCart {
     }
 }
 
-impl Model<STATES, INPUTS> for Cart<f64> {
-    type Lanes<const L: usize> = Cart<Lanes<L>>;
-
-    /// Batch stepping runs the cart robot by robot.
-    fn lanes<const L: usize>(&self) -> Option<Cart<Lanes<L>>> {
-        None
-    }
-}
+impl Model<STATES, INPUTS> for Cart<f64> {}
 
 impl ModelClass for PyCart {
     fn methods(&self) -> &dyn Methods {

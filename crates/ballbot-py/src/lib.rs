@@ -7,19 +7,18 @@
 //! that carry a failed run's outcome. The Python side (`python/ballbot`)
 //! re-exports it and adds the Gymnasium environments.
 //!
-//! A model class is the core model, its [`wrapped::Model`] impl (the model
-//! in [`lanes::Lanes`] arithmetic for batch stepping) and [`model_class!`],
+//! The batches themselves are `ballbot-batch`'s. A model class is the core
+//! model, its [`wrapped::Model`] impl (with the model's lanes form for
+//! batches, `ballbot_batch::Vectorised`) and [`model_class!`],
 //! which supplies every method written against the core's traits; see
 //! `ballbot.rs`.
 
 pub mod ballbot;
-pub mod batch;
 pub mod cart;
 pub mod control;
 mod convert;
 pub mod errors;
 pub mod integrator;
-pub mod lanes;
 pub mod model;
 mod params;
 pub mod robots;
@@ -56,6 +55,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scenario::PyPlan>()?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::run_batch, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robots, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robot, m)?)?;
     m.add_function(wrap_pyfunction!(simd::simd, m)?)?;

@@ -14,7 +14,6 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 
-use crate::batch::{self, Stepped};
 use crate::convert::{
     array1, array2, check_shape, in_use, pair, positive, real_array, shape_str, try_vec, vector,
 };
@@ -22,6 +21,7 @@ use crate::errors::Outcome;
 use crate::integrator::{dopri5_options, Method};
 use crate::signals::{interrupted, Signals};
 use crate::wrapped::Model;
+use ballbot_batch::{rk4_in_place, Stepped};
 use ballbot_core::display::Num;
 
 /// `x_dot = f(x, tau)`.
@@ -220,7 +220,7 @@ pub fn step_batch<'py, S: Model<N, M>, const N: usize, const M: usize>(
     let tau = &*tau;
     let (end, signals) = py.detach(|| {
         let mut signals = Signals::new();
-        let end = batch::rk4_in_place::<S, N, M>(model, states, tau, dt, steps, isa, &mut signals);
+        let end = rk4_in_place::<S, N, M>(model, states, tau, dt, steps, isa, &mut signals);
         (end, signals)
     });
     drop(guard);

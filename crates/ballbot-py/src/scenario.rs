@@ -423,6 +423,56 @@ impl PyPlan {
     }
 }
 
+/// Runs every plan of ``plans`` (a sequence of ``Plan``, or ``Scenario``
+/// resolved here) without a log, together on the closed-loop batch engine:
+/// a vector of runs at a time in the SIMD lanes of ``ballbot.simd()``, each
+/// with its own robot, initial state, controller and disturbances, on
+/// every core. Returns their summaries in order, each equal bit for bit to
+/// what ``plan.run()`` gives it alone. A plan that cannot be resolved
+/// raises ``ScenarioError``, anything else in ``plans`` ``TypeError``
+/// naming its index; both before anything runs. Runs without the GIL;
+/// Ctrl-C stops the batch within milliseconds and raises
+/// ``KeyboardInterrupt`` (no summary is kept).
+#[pyfunction]
+pub fn run_batch<'py>(py: Python<'py>, plans: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyList>> {
+    let isa = crate::simd::chosen_py()?;
+    if plans.cast::<PyString>().is_ok() {
+        return Err(PyTypeError::new_err(
+            "plans: expected a sequence of Plan or Scenario objects, got a str (Scenario.load(name).plan() gives one)",
+        ));
+    }
+    let items = plans.try_iter().map_err(|_| {
+        let kind = plans.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+        PyTypeError::new_err(format!("plans: expected a sequence of Plan or Scenario objects, got {kind}"))
+    })?;
+    let mut kept: Vec<Py<PyPlan>> = Vec::new();
+    for (i, item) in items.enumerate() {
+        let item = item?;
+        let plan = if let Ok(plan) = item.cast::<PyPlan>() {
+            plan.clone().unbind()
+        } else if let Ok(scenario) = item.cast::<PyScenario>() {
+            Py::new(py, scenario.get().plan(py)?)?
+        } else {
+            let kind = item.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+            return Err(PyTypeError::new_err(format!("plans[{i}]: expected a Plan or a Scenario, got {kind}")));
+        };
+        kept.push(plan);
+    }
+    let refs: Vec<&ballbot_scenario::Scenario> = kept.iter().map(|p| &p.get().plan).collect();
+    let (results, signals) = py.detach(|| {
+        let mut signals = Signals::new();
+        (ballbot_scenario::run_batch(&refs, isa, &mut signals), signals)
+    });
+    let Ok(results) = results else {
+        return Err(signals.into_raised().unwrap_or_else(crate::signals::interrupted));
+    };
+    let list = PyList::empty(py);
+    for result in results {
+        list.append(summary_dict(py, &result.map_err(run_error)?)?)?;
+    }
+    Ok(list)
+}
+
 /// Reads the log ``path`` (an MCAP file that ``ballbot run`` or
 /// ``run_scenario`` wrote) into numpy arrays, every number exactly as the
 /// run had it: ``times`` (n,) and ``states`` (n, state size) of the logged

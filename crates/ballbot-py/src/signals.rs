@@ -7,14 +7,13 @@
 //! they raise stops the work, and the caller raises it once the work has
 //! stopped in a documented state.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
+pub use ballbot_batch::schedule::POLL;
+use ballbot_batch::Stop;
 use pyo3::exceptions::PySystemExit;
 use pyo3::prelude::*;
 use pyo3::types::PyCFunction;
-
-/// Longest time between two checks for signals.
-pub const POLL: Duration = Duration::from_millis(5);
 
 /// Work units (one RK4 step of one robot, about 0.5 us) between two reads
 /// of the clock: the clock costs a few percent of a step.
@@ -81,6 +80,17 @@ pub(crate) fn interrupted() -> PyErr {
 
 /// The exit status of a process ended by SIGTERM (128 + 15), as the CLI's.
 const TERMINATED: i32 = 143;
+
+/// Python's signals stop a batch (Ctrl-C).
+impl Stop for Signals {
+    fn poll(&mut self, work: usize) -> bool {
+        Signals::poll(self, work)
+    }
+
+    fn check_now(&mut self) -> bool {
+        Signals::check_now(self)
+    }
+}
 
 /// SIGTERM for the length of a run, handled as `ballbot run` handles it.
 /// Its default action ends a Python process at once, leaving a log half

@@ -8,7 +8,6 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array1, vector};
-use crate::lanes::Lanes;
 use crate::model::{Methods, ModelClass};
 use crate::params::as_dict;
 use crate::wrapped::Model;
@@ -155,15 +154,7 @@ impl PyThesisBallbot {
     }
 }
 
-impl Model<STATES, INPUTS> for ThesisBallbot<f64> {
-    type Lanes<const L: usize> = ThesisBallbot<Lanes<L>>;
-
-    /// The thesis model solves with pivoting LU, whose pivot choice may
-    /// differ between robots: batch stepping runs it robot by robot.
-    fn lanes<const L: usize>(&self) -> Option<ThesisBallbot<Lanes<L>>> {
-        None
-    }
-}
+impl Model<STATES, INPUTS> for ThesisBallbot<f64> {}
 
 impl ModelClass for PyThesisBallbot {
     fn methods(&self) -> &dyn Methods {

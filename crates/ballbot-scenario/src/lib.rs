@@ -15,6 +15,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod batch;
 pub mod controller;
 pub mod error;
 pub mod log;
@@ -30,6 +31,7 @@ pub mod spec;
 pub mod stability;
 
 pub use ballbot_core::sim::Divergence;
+pub use batch::{run_batch, BatchResult};
 pub use error::{Location, RunError, ScenarioError};
 pub use record::trace::{Observer, Trace};
 pub use run::{run, RunOptions, RunOutcome, RunSummary};

@@ -2,7 +2,6 @@
 //! when it counts as settled, and the disturbances it can take.
 
 use ballbot_core::angle;
-use ballbot_core::control::Controller;
 use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES};
 use ballbot_core::models::cart::{self, Cart, CartState};
 use ballbot_core::sim::{BodyTilt, Outcome, Sample, Simulation};
@@ -40,21 +39,21 @@ pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + Bod
         false
     }
 
-    /// One step of `sim` with a force (N) on the body's centre of mass,
-    /// looking at `stop` inside the period
-    /// ([`Simulation::step_or_stop`]). The default, for models that take no
-    /// disturbances (see [`Self::apply_impulse`]), is the plain step.
-    fn step_pushed(
+    /// Integrates the period of `sample` with a force (N) on the body's
+    /// centre of mass, looking at `stop` inside it
+    /// ([`Simulation::integrate`]). The default, for models that take no
+    /// disturbances (see [`Self::apply_impulse`]), integrates the plain model.
+    fn integrate_pushed(
         &self,
         sim: &mut Simulation<f64, N, M>,
-        controller: &mut dyn Controller<f64, N, M>,
+        sample: &Sample<f64, N, M>,
         _force: [f64; 3],
         stop: &mut dyn FnMut() -> bool,
-    ) -> Result<Option<Sample<f64, N, M>>, Outcome<f64>>
+    ) -> Result<bool, Outcome<f64>>
     where
         Self: Sized,
     {
-        sim.step_or_stop(self, controller, stop)
+        sim.integrate(self, sample, stop)
     }
 }
 
@@ -132,14 +131,14 @@ impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
         true
     }
 
-    fn step_pushed(
+    fn integrate_pushed(
         &self,
         sim: &mut Simulation<f64, STATES, W>,
-        controller: &mut dyn Controller<f64, STATES, W>,
+        sample: &Sample<f64, STATES, W>,
         force: [f64; 3],
         stop: &mut dyn FnMut() -> bool,
-    ) -> Result<Option<Sample<f64, STATES, W>>, Outcome<f64>> {
-        sim.step_or_stop(&Pushed { model: self, force }, controller, stop)
+    ) -> Result<bool, Outcome<f64>> {
+        sim.integrate(&Pushed { model: self, force }, sample, stop)
     }
 }
 

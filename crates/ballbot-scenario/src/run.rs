@@ -5,7 +5,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ballbot_core::models::cart;
-use ballbot_core::sim::{Divergence, Simulation};
+use ballbot_core::sim::{Divergence, Sample, Simulation};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
 use crate::error::RunError;
@@ -57,34 +57,20 @@ pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunSummary, R
 /// it, and completes the log and the summary.
 fn run_model<P: LoggedModel<N, M>, const N: usize, const M: usize>(
     model: &P,
-    mut ctrl: Box<dyn Logged<N, M>>,
+    ctrl: Box<dyn Logged<N, M>>,
     scenario: &Scenario,
     options: RunOptions<'_>,
 ) -> Result<RunSummary, RunError> {
-    let x0 = <[f64; N]>::try_from(scenario.x0.as_slice()).map_err(|_| {
-        RunError::Invalid(format!("the initial state has {} entries: expected {N}", scenario.x0.len()))
-    })?;
-    let sim =
-        Simulation::new(scenario.closed_loop::<M>(), x0).map_err(|e| RunError::Invalid(e.to_string()))?;
     let dt = scenario.control_period;
-    let mut log = LogRecorder::new(model, scenario, options.log, options.fail_log_after)?;
-    let mut summary = SummaryRecorder::new(model, &scenario.name, scenario.controller.angle_targets());
     let mut progress = options.progress.map(|report| Progress { every: stride(0.05, dt), report });
     let mut observed: Vec<Observed<'_, '_>> = options.recorders.into_iter().map(Observed).collect();
-    let mut recorders: Vec<&mut dyn Recorder<N, M>> = vec![&mut log, &mut summary];
-    recorders.extend(progress.as_mut().map(|p| p as &mut dyn Recorder<N, M>));
-    recorders.extend(observed.iter_mut().map(|o| o as &mut dyn Recorder<N, M>));
-    Run {
-        model,
-        sim,
-        dt,
-        disturbances: scenario.disturbances.iter().map(|d| (*d, Phase::Pending)).collect(),
-        recorders,
-        cancel: options.cancel,
-    }
-    .complete(&mut *ctrl)?;
-    let log = log.finish()?;
-    summary.finish(log).ok_or_else(|| RunError::Invalid("the run recorded no end".into()))
+    let mut others: Vec<&mut dyn Recorder<N, M>> = Vec::new();
+    others.extend(progress.as_mut().map(|p| p as &mut dyn Recorder<N, M>));
+    others.extend(observed.iter_mut().map(|o| o as &mut dyn Recorder<N, M>));
+    let log = Logging { path: options.log, fail_after: options.fail_log_after };
+    let mut run = Run::start(model, ctrl, scenario, log, others, options.cancel)?;
+    let outcome = run.run_out()?;
+    run.finish(outcome)
 }
 
 /// Where a disturbance is in its life.
@@ -95,27 +81,92 @@ enum Phase {
     Done,
 }
 
-/// A simulation in progress, its disturbances, and the recorders of what
-/// happens in it.
-struct Run<'a, 'r, P, const N: usize, const M: usize> {
+/// Where a run's log goes.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Logging<'a> {
+    /// The MCAP file (none: no log).
+    pub path: Option<&'a Path>,
+    /// As [`RunOptions::fail_log_after`].
+    pub fail_after: Option<u64>,
+}
+
+/// What the next control period of a run holds.
+pub(crate) enum Next<const N: usize, const M: usize> {
+    /// The controller's sample, and the total force (N) of the pushes
+    /// active over the period.
+    Period(Sample<f64, N, M>, [f64; 3]),
+    /// The run ended.
+    Ended(RunOutcome),
+}
+
+/// A simulation in progress, its controller and disturbances, and the
+/// recorders of what happens in it (the log and the summary, then the
+/// caller's), advanced a control period at a time: [`Run::begin`], then
+/// [`Run::integrate`] (or [`Simulation::advance`] with the period
+/// integrated elsewhere), then [`Run::record`].
+pub(crate) struct Run<'a, 'r, P, const N: usize, const M: usize> {
     model: &'a P,
-    sim: Simulation<f64, N, M>,
+    ctrl: Box<dyn Logged<N, M>>,
+    pub(crate) sim: Simulation<f64, N, M>,
     /// The control period (s).
     dt: f64,
     disturbances: Vec<(Disturbance, Phase)>,
-    recorders: Vec<&'r mut dyn Recorder<N, M>>,
+    log: LogRecorder<'a, N, M>,
+    summary: SummaryRecorder<'a, P>,
+    others: Vec<&'r mut dyn Recorder<N, M>>,
     cancel: Option<&'a AtomicBool>,
+    /// Samples recorded.
+    k: usize,
+    /// A sample a recorder did not admit, which ended the run there.
+    refused: Option<(f64, [f64; N])>,
 }
 
-impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'_, '_, P, N, M> {
-    /// Hands `record` to every recorder, in order.
-    fn emit(&mut self, record: Record<'_, N, M>) -> Result<(), RunError> {
-        self.recorders.iter_mut().try_for_each(|r| r.record(&record))
+impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P, N, M> {
+    /// The run of `scenario` on `model` under `ctrl` at its start (recorded).
+    pub(crate) fn start(
+        model: &'a P,
+        ctrl: Box<dyn Logged<N, M>>,
+        scenario: &'a Scenario,
+        log: Logging<'_>,
+        others: Vec<&'r mut dyn Recorder<N, M>>,
+        cancel: Option<&'a AtomicBool>,
+    ) -> Result<Self, RunError> {
+        let x0 = <[f64; N]>::try_from(scenario.x0.as_slice()).map_err(|_| {
+            RunError::Invalid(format!("the initial state has {} entries: expected {N}", scenario.x0.len()))
+        })?;
+        let sim =
+            Simulation::new(scenario.closed_loop::<M>(), x0).map_err(|e| RunError::Invalid(e.to_string()))?;
+        let mut run = Run {
+            model,
+            ctrl,
+            sim,
+            dt: scenario.control_period,
+            disturbances: scenario.disturbances.iter().map(|d| (*d, Phase::Pending)).collect(),
+            log: LogRecorder::new(model, scenario, log.path, log.fail_after)?,
+            summary: SummaryRecorder::new(model, &scenario.name, scenario.controller.angle_targets()),
+            others,
+            cancel,
+            k: 0,
+            refused: None,
+        };
+        run.emit(Record::Start { x0: &x0 })?;
+        Ok(run)
     }
 
-    /// Whether every recorder admits the state `x` at `t` (all are asked).
-    fn admitted(&mut self, t: f64, x: &[f64; N], controller: Option<&dyn Logged<N, M>>) -> bool {
-        self.recorders.iter_mut().fold(true, |ok, r| r.admits(t, x, controller) & ok)
+    /// Hands `record` to every recorder, in order.
+    fn emit(&mut self, record: Record<'_, N, M>) -> Result<(), RunError> {
+        self.log.record(&record)?;
+        self.summary.record(&record)?;
+        self.others.iter_mut().try_for_each(|r| r.record(&record))
+    }
+
+    /// Whether every recorder admits the state `x` at `t`, with the
+    /// controller at a sample (all are asked).
+    fn admitted(&mut self, t: f64, x: &[f64; N], at_sample: bool) -> bool {
+        let controller = at_sample.then_some(&*self.ctrl);
+        let mut ok = self.log.admits(t, x, controller);
+        ok &= self.summary.admits(t, x, controller);
+        self.others.iter_mut().fold(ok, |ok, r| r.admits(t, x, controller) & ok)
     }
 
     fn cancelled(&self) -> bool {
@@ -156,50 +207,79 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'_, '_, P, N, M> 
         Ok(force)
     }
 
-    /// Runs the simulation to its end under `ctrl`, recording it.
-    fn complete(&mut self, ctrl: &mut dyn Logged<N, M>) -> Result<(), RunError> {
-        let x0 = *self.sim.state();
-        self.emit(Record::Start { x0: &x0 })?;
-        let mut k = 0usize;
-        // A sample a recorder does not admit ends the run there, unrecorded.
-        let mut diverged_at = None;
-        let outcome = loop {
-            let t = self.sim.t();
-            if self.cancelled() {
-                break RunOutcome::Interrupted { t };
-            }
-            let force = self.disturb(t)?;
-            let cancel = self.cancel;
-            let mut stop = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-            let step = if force == [0.0; 3] {
-                self.sim.step_or_stop(self.model, &mut *ctrl, &mut stop)
-            } else {
-                self.model.step_pushed(&mut self.sim, &mut *ctrl, force, &mut stop)
-            };
-            match step {
-                Ok(Some(sample)) => {
-                    if !self.admitted(sample.t, &sample.x, Some(&*ctrl)) {
-                        diverged_at = Some((sample.t, sample.x));
-                        break RunOutcome::Diverged { t: sample.t, cause: Divergence::NonFinite };
-                    }
-                    let (next, t_next, dt) = (*self.sim.state(), self.sim.t(), self.dt);
-                    self.emit(Record::Sample(Step {
-                        k,
-                        sample: &sample,
-                        controller: &*ctrl,
-                        next: &next,
-                        t_next,
-                        dt,
-                    }))?;
-                    k += 1;
-                }
-                Ok(None) => break RunOutcome::Interrupted { t },
-                Err(outcome) => break outcome,
-            }
+    /// The first half of the next period: the disturbances due, then the
+    /// controller's sample; or how the run ended.
+    pub(crate) fn begin(&mut self) -> Result<Next<N, M>, RunError> {
+        let t = self.sim.t();
+        if self.cancelled() {
+            return Ok(Next::Ended(RunOutcome::Interrupted { t }));
+        }
+        let force = self.disturb(t)?;
+        Ok(match self.sim.sample(self.model, &mut *self.ctrl) {
+            Ok(sample) => Next::Period(sample, force),
+            Err(outcome) => Next::Ended(outcome),
+        })
+    }
+
+    /// Integrates the period of `sample` under `force` (N) here; how the
+    /// run ended if it did.
+    pub(crate) fn integrate(&mut self, sample: &Sample<f64, N, M>, force: [f64; 3]) -> Option<RunOutcome> {
+        let cancel = self.cancel;
+        let mut stop = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+        let integrated = if force == [0.0; 3] {
+            self.sim.integrate(self.model, sample, &mut stop)
+        } else {
+            self.model.integrate_pushed(&mut self.sim, sample, force, &mut stop)
         };
-        let (t, x) = diverged_at.unwrap_or((self.sim.t(), *self.sim.state()));
+        match integrated {
+            Ok(true) => None,
+            Ok(false) => Some(RunOutcome::Interrupted { t: sample.t }),
+            Err(outcome) => Some(outcome),
+        }
+    }
+
+    /// Records the period of `sample`, integrated; how the run ended if a
+    /// recorder refused the sample.
+    pub(crate) fn record(&mut self, sample: &Sample<f64, N, M>) -> Result<Option<RunOutcome>, RunError> {
+        if !self.admitted(sample.t, &sample.x, true) {
+            self.refused = Some((sample.t, sample.x));
+            return Ok(Some(RunOutcome::Diverged { t: sample.t, cause: Divergence::NonFinite }));
+        }
+        let (next, t_next, dt, k) = (*self.sim.state(), self.sim.t(), self.dt, self.k);
+        // The recorders are fields beside the controller the record borrows.
+        let record = Record::Sample(Step { k, sample, controller: &*self.ctrl, next: &next, t_next, dt });
+        self.log.record(&record)?;
+        self.summary.record(&record)?;
+        self.others.iter_mut().try_for_each(|r| r.record(&record))?;
+        self.k += 1;
+        Ok(None)
+    }
+
+    /// Runs every period to the end; how the run ended.
+    pub(crate) fn run_out(&mut self) -> Result<RunOutcome, RunError> {
+        loop {
+            let (sample, force) = match self.begin()? {
+                Next::Period(sample, force) => (sample, force),
+                Next::Ended(outcome) => return Ok(outcome),
+            };
+            if let Some(outcome) = self.integrate(&sample, force) {
+                return Ok(outcome);
+            }
+            if let Some(outcome) = self.record(&sample)? {
+                return Ok(outcome);
+            }
+        }
+    }
+
+    /// Records the end, completes the log and gives the summary.
+    pub(crate) fn finish(mut self, outcome: RunOutcome) -> Result<RunSummary, RunError> {
+        let refused = self.refused;
+        let (t, x) = refused.unwrap_or((self.sim.t(), *self.sim.state()));
         let detail = outcome.to_string();
-        let recorded = diverged_at.is_none() && x.iter().all(|v| v.is_finite()) && self.admitted(t, &x, None);
-        self.emit(Record::End(End { outcome, detail: &detail, t, x: &x, recorded }))
+        let recorded = refused.is_none() && x.iter().all(|v| v.is_finite()) && self.admitted(t, &x, false);
+        self.emit(Record::End(End { outcome, detail: &detail, t, x: &x, recorded }))?;
+        let Run { log, summary, .. } = self;
+        let log = log.finish()?;
+        summary.finish(log).ok_or_else(|| RunError::Invalid("the run recorded no end".into()))
     }
 }

@@ -425,8 +425,6 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
     pub fn new(params: BallbotParams<T, W>) -> Result<Self, ParamError> {
         params.validate()?;
         let moments = params.moments();
-        let (st, ct) = (params.contact_zenith.sin(), params.contact_zenith.cos());
-        let axles = params.wheel_azimuths.map(|b| [ct * b.cos(), ct * b.sin(), -st]);
         // Balanced when the moments are within rounding of (n, 0, 0, n/2, 0):
         // the terms the balanced path leaves out are then below the
         // arithmetic's own rounding.
@@ -445,7 +443,7 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
                          `irregular-wheels` feature",
             });
         }
-        let model = Self { params, cache: gen::cache(&params.to_array(), &moments), axles, balanced };
+        let model = Self::unchecked(params, balanced);
         let model = super::finite_at_rest(model, &BallbotParams::<T, W>::NAMES, &params.to_array())?;
         // The derivative at rest is zero whatever M is; M itself must be
         // positive definite to working precision: every pivot above the
@@ -465,6 +463,19 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
             ));
         }
         Ok(model)
+    }
+
+    /// The model of `params` with every parameter-only term precomputed
+    /// and none of [`Self::new`]'s checks; `balanced` chooses the path of a
+    /// balanced wheel set. For a scalar that carries several robots side by
+    /// side (a batch's lanes), whose numbers [`Self::new`] each accepted
+    /// alone with the same [`Self::is_balanced`]: each lane then computes
+    /// as its robot's own model does.
+    pub fn unchecked(params: BallbotParams<T, W>, balanced: bool) -> Self {
+        let moments = params.moments();
+        let (st, ct) = (params.contact_zenith.sin(), params.contact_zenith.cos());
+        let axles = params.wheel_azimuths.map(|b| [ct * b.cos(), ct * b.sin(), -st]);
+        Self { params, cache: gen::cache(&params.to_array(), &moments), axles, balanced }
     }
 
     /// The parameters the model was built with.

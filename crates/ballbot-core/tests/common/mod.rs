@@ -6,10 +6,9 @@
 
 pub mod dual;
 pub mod laws;
-mod proptest_config;
 pub mod robots;
 
-pub use proptest_config::config;
+pub use ballbot_testkit::config;
 
 use ballbot_core::generated::ballbot as gen;
 use ballbot_core::models::ballbot::{DOF, INPUTS, STATES};

@@ -17,11 +17,13 @@ builds one, whose ``INPUT_SIZE`` and array shapes follow its wheel count.
 cart; ``run_scenario(path, log=...)`` runs a scenario file exactly as the
 ``ballbot run`` command does, and ``Scenario.load("lqr").with_overrides(
 {"model.params.body_mass": 12.0}).run()`` runs it with numbers changed by
-path (``.plan()`` resolves it without running). ``import ballbot.envs``
+path (``.plan()`` resolves it without running); ``run_batch(plans)`` runs
+many plans at once on the closed-loop batch engine, each summary as its
+plan alone gives it. ``import ballbot.envs``
 registers the Gymnasium environment ``ballbot/Balance-v0`` (``import
 ballbot`` does not): import it before ``gymnasium.make("ballbot/Balance-v0")``,
 or use the id ``"ballbot.envs:ballbot/Balance-v0"``, which makes Gymnasium
-import it. ``step_batch`` runs in the widest vector instructions the CPU
+import it. ``step_batch`` and ``run_batch`` run in the widest vector instructions the CPU
 has (``simd()`` says which, so its result depends on the machine; the
 environment variable ``BALLBOT_SIMD``, read at import, forces a narrower
 one).
@@ -53,6 +55,7 @@ from ballbot._ballbot import (
     read_log,
     robot,
     robots,
+    run_batch,
     run_scenario,
     simd,
 )
@@ -79,6 +82,7 @@ __all__ = [
     "read_log",
     "robot",
     "robots",
+    "run_batch",
     "run_scenario",
     "simd",
 ]

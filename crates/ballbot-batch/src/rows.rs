@@ -1,4 +1,5 @@
-//! Stepping many robots at once on every core.
+//! Open-loop batches: many robots' states advanced by RK4 under held
+//! torques, on every core (Python's `step_batch`).
 //!
 //! Each robot is advanced by [`rk4_step`], either alone or as one lane of
 //! the model in [`Lanes`] arithmetic, which gives every lane the bits of
@@ -6,66 +7,22 @@
 //! how the rows are split between threads and lanes, or on the instruction
 //! set ([`Isa`]) the kernel runs in.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::{Mutex, OnceLock, PoisonError};
-use std::thread;
-
 use ballbot_core::integrate::rk4_step;
 use ballbot_core::{Dynamics, Real};
 
-use crate::lanes::Lanes;
-use crate::signals::{Signals, POLL};
+#[cfg(target_arch = "x86_64")]
+use crate::kernels::x86;
+use crate::kernels::Models;
+use crate::lanes::{all_finite, Lanes};
+use crate::schedule::{in_blocks, threads_for, Stop, Stopped};
 use crate::simd::{Isa, Kind};
-use crate::wrapped::Model;
-
-/// Robot-steps below which a batch stays on the calling thread: starting a
-/// thread and waking another core for it takes 50 to 500 us on a virtual
-/// machine, the time of a few hundred to a thousand RK4 steps.
-const MIN_WORK_PER_THREAD: usize = 2048;
+use crate::vectorised::Vectorised;
 
 /// Blocks of rows a batch is cut into per thread: enough that the threads
 /// end within about one block (1/16 of each one's work) of each other
 /// however unevenly the machine runs them, few enough that taking one costs
 /// nothing next to stepping it.
 const BLOCKS_PER_THREAD: usize = 16;
-
-fn cores() -> usize {
-    static CORES: OnceLock<usize> = OnceLock::new();
-    *CORES.get_or_init(|| thread::available_parallelism().map_or(1, |n| n.get()))
-}
-
-/// A request to stop, polled by the calling thread of a long batch.
-pub trait Stop {
-    /// Called after `work` more robot-steps; true to stop.
-    fn poll(&mut self, work: usize) -> bool;
-    /// Called every [`POLL`] while waiting for other threads; true to stop.
-    fn check_now(&mut self) -> bool;
-}
-
-/// Python's signals stop a batch (Ctrl-C).
-impl Stop for Signals {
-    fn poll(&mut self, work: usize) -> bool {
-        Signals::poll(self, work)
-    }
-
-    fn check_now(&mut self) -> bool {
-        Signals::check_now(self)
-    }
-}
-
-/// A batch that is never asked to stop.
-pub struct Never;
-
-impl Stop for Never {
-    fn poll(&mut self, _work: usize) -> bool {
-        false
-    }
-
-    fn check_now(&mut self) -> bool {
-        false
-    }
-}
 
 /// How a batch ended.
 #[derive(Debug, PartialEq, Eq)]
@@ -86,7 +43,7 @@ pub enum Stepped {
 /// polling `stop` on this thread between steps. Returns how it ended.
 ///
 /// `torques` must hold `M` numbers per row of `states`.
-// The kernels beyond the baseline are unsafe to call: see `x86`.
+// The kernels beyond the baseline are unsafe to call: see `kernels::x86`.
 #[allow(unsafe_code)]
 pub fn rk4_in_place<S, const N: usize, const M: usize>(
     model: &S,
@@ -98,30 +55,30 @@ pub fn rk4_in_place<S, const N: usize, const M: usize>(
     stop: &mut dyn Stop,
 ) -> Stepped
 where
-    S: Model<N, M>,
+    S: Vectorised<N, M>,
 {
     let job = Job { states, torques, dt, steps, stop };
     match isa.0 {
         #[cfg(target_arch = "x86_64")]
-        Kind::Sse2 => job.run(&Models { scalar: model, lanes: model.lanes::<2>() }, rk4_rows),
+        Kind::Sse2 => job.run(&Models { scalar: model, lanes: S::lanes_of([model; 2]) }, rk4_rows),
         #[cfg(target_arch = "x86_64")]
         Kind::Avx2 => {
             // SAFETY: an `Isa` of AVX2 exists only where the CPU has it.
-            let lanes = model.lanes::<4>().map(|l| unsafe { x86::Avx2::new(l) });
+            let lanes = S::lanes_of([model; 4]).map(|l| unsafe { x86::Avx2::new(l) });
             // SAFETY: as above.
             job.run(&Models { scalar: model, lanes }, |m, c, s| unsafe { x86::avx2_rows(m, c, s) })
         }
         #[cfg(target_arch = "x86_64")]
         Kind::Avx512f => {
             // SAFETY: an `Isa` of AVX-512F exists only where the CPU has it.
-            let lanes = model.lanes::<8>().map(|l| unsafe { x86::Avx512f::new(l) });
+            let lanes = S::lanes_of([model; 8]).map(|l| unsafe { x86::Avx512f::new(l) });
             // SAFETY: as above.
             job.run(&Models { scalar: model, lanes }, |m, c, s| unsafe { x86::avx512f_rows(m, c, s) })
         }
         #[cfg(target_arch = "aarch64")]
-        Kind::Neon => job.run(&Models { scalar: model, lanes: model.lanes::<2>() }, rk4_rows),
+        Kind::Neon => job.run(&Models { scalar: model, lanes: S::lanes_of([model; 2]) }, rk4_rows),
         #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
-        Kind::Portable => job.run(&Models { scalar: model, lanes: model.lanes::<4>() }, rk4_rows),
+        Kind::Portable => job.run(&Models { scalar: model, lanes: S::lanes_of([model; 4]) }, rk4_rows),
     }
 }
 
@@ -145,11 +102,7 @@ pub(crate) struct Chunk<'a> {
 
 impl Job<'_> {
     /// Steps the rows in blocks of whole vectors of `L` rows with `kernel`,
-    /// on as many threads as the work is worth: each thread takes the next
-    /// block left until none is, so a thread that another job on the
-    /// machine slows down takes fewer (a fixed share per thread would leave
-    /// the call waiting for the slowest), and the blocks of a thread the
-    /// system could not start are taken by the others.
+    /// on as many threads as the work is worth.
     fn run<S, D, K, const N: usize, const M: usize, const L: usize>(
         self,
         model: &Models<'_, S, D>,
@@ -162,82 +115,22 @@ impl Job<'_> {
     {
         let Job { states, torques, dt, steps, stop } = self;
         let rows = states.len() / N;
-        let threads = (rows.saturating_mul(steps) / MIN_WORK_PER_THREAD).clamp(1, cores());
+        let threads = threads_for(rows.saturating_mul(steps));
         let per_block = rows.div_ceil(threads * BLOCKS_PER_THREAD).next_multiple_of(L).max(L);
-        let blocks =
-            Mutex::new(states.chunks_mut(per_block * N).zip(torques.chunks(per_block * M)).enumerate().map(
-                |(k, (states, torques))| Chunk { states, torques, dt, steps, first_row: k * per_block },
-            ));
-        // The blocks left; a thread that panics holds no lock (`next` cannot panic).
-        let next_block = || blocks.lock().unwrap_or_else(PoisonError::into_inner).next();
-        // Every block this thread takes, or `None` once `stopped` said to stop.
-        let take_blocks = |stopped: &mut dyn FnMut(usize) -> bool| {
-            let mut non_finite = Vec::new();
-            while let Some(chunk) = next_block() {
-                non_finite.extend(kernel(model, chunk, stopped)?);
+        let blocks = states
+            .chunks_mut(per_block * N)
+            .zip(torques.chunks(per_block * M))
+            .enumerate()
+            .map(|(k, (states, torques))| Chunk { states, torques, dt, steps, first_row: k * per_block });
+        match in_blocks(blocks, threads, |chunk, stopped| kernel(model, chunk, stopped), stop) {
+            Ok(results) => {
+                let mut non_finite: Vec<usize> = results.into_iter().flatten().collect();
+                non_finite.sort_unstable();
+                Stepped::All { non_finite }
             }
-            Some(non_finite)
-        };
-        let take_blocks = &take_blocks;
-        let cancel = &AtomicBool::new(false);
-        let (done, finished) = mpsc::channel();
-        thread::scope(|scope| {
-            let handles = (1..threads)
-                .map(|_| {
-                    let done = done.clone();
-                    thread::Builder::new().spawn_scoped(scope, move || {
-                        let mut stopped = |_| cancel.load(Ordering::Relaxed);
-                        let _ = done.send(take_blocks(&mut stopped));
-                    })
-                })
-                .collect::<Vec<_>>();
-            drop(done);
-            let mut stopped = |work| {
-                if cancel.load(Ordering::Relaxed) {
-                    return true;
-                }
-                let stop_now = stop.poll(work);
-                if stop_now {
-                    cancel.store(true, Ordering::Relaxed);
-                }
-                stop_now
-            };
-            let mut results = vec![take_blocks(&mut stopped)];
-            let mut running = handles.iter().filter(|handle| handle.is_ok()).count();
-            while running > 0 {
-                match finished.recv_timeout(POLL) {
-                    Ok(result) => {
-                        results.push(result);
-                        running -= 1;
-                    }
-                    Err(RecvTimeoutError::Timeout) => {
-                        if stop.check_now() {
-                            cancel.store(true, Ordering::Relaxed);
-                        }
-                    }
-                    // A worker ended without a result: it panicked; joining re-raises that.
-                    Err(RecvTimeoutError::Disconnected) => break,
-                }
-            }
-            for handle in handles.into_iter().flatten() {
-                if let Err(panic) = handle.join() {
-                    std::panic::resume_unwind(panic);
-                }
-            }
-            if cancel.load(Ordering::Relaxed) {
-                return Stepped::Stopped;
-            }
-            let mut non_finite: Vec<usize> = results.into_iter().flatten().flatten().collect();
-            non_finite.sort_unstable();
-            Stepped::All { non_finite }
-        })
+            Err(Stopped) => Stepped::Stopped,
+        }
     }
-}
-
-/// A model in both arithmetics.
-pub(crate) struct Models<'a, S, D> {
-    scalar: &'a S,
-    lanes: Option<D>,
 }
 
 /// Steps the rows of one block, `L` at a time if the model has a lanes form
@@ -248,7 +141,7 @@ pub(crate) struct Models<'a, S, D> {
 /// indices (offset by `first_row`) of the rows that ended non-finite, or
 /// `None` if `stopped` said to stop.
 #[inline(always)]
-fn rk4_rows<S, D, const N: usize, const M: usize, const L: usize>(
+pub(crate) fn rk4_rows<S, D, const N: usize, const M: usize, const L: usize>(
     model: &Models<'_, S, D>,
     chunk: Chunk<'_>,
     stopped: &mut dyn FnMut(usize) -> bool,
@@ -316,13 +209,6 @@ where
     Some(bad.map(|(i, _)| first_row + i).collect())
 }
 
-/// True if every lane of every number in `x` is finite; without a branch
-/// per number, so that it vectorises.
-#[inline(always)]
-fn all_finite<const L: usize, const N: usize>(x: &[Lanes<L>; N]) -> bool {
-    x.iter().flat_map(|v| v.0).fold(true, |finite, v| finite & v.is_finite())
-}
-
 /// `next`, the lanes' step from `x`, with each lane that is not finite
 /// stepped again alone in `f64`. Such a lane is either one the lanes'
 /// `sin_cos` left NaN (an angle beyond its kernel's limit, see [`Lanes`]),
@@ -354,96 +240,10 @@ where
     next
 }
 
-/// The kernel and the model's derivative compiled for the x86-64
-/// instruction sets beyond the baseline.
-///
-/// A function compiled for an instruction set (`#[target_feature]`) may
-/// only run where the CPU has it: the lanes models are made, and the kernels
-/// called, only for an [`Isa`], which exists only for a set the CPU has.
-/// The derivative gets a function of its own compiled for the set, which
-/// calls the model once: a model the compiler inlines there runs in the
-/// set's instructions, one it leaves out of line in the baseline's (still
-/// `L` lanes wide). The core's feature `always-inline` makes the ballbot's
-/// derivative inline for this; its general (irregular wheel set) dynamics stay out of
-/// line and run in the baseline's instructions.
-#[cfg(target_arch = "x86_64")]
-#[allow(unsafe_code)]
-mod x86 {
-    use super::{rk4_rows, Chunk, Models};
-    use crate::lanes::Lanes;
-    use ballbot_core::Dynamics;
-
-    macro_rules! compiled_for {
-        ($isa:ident, $rows:ident, $feature:literal) => {
-            #[doc = concat!("A lanes model whose derivative runs in ", $feature, " instructions.")]
-            pub struct $isa<D>(D);
-
-            impl<D> $isa<D> {
-                #[doc = concat!("`model` for ", $feature, ".")]
-                ///
-                /// # Safety
-                ///
-                /// The CPU must have the instruction set.
-                pub unsafe fn new(model: D) -> Self {
-                    Self(model)
-                }
-            }
-
-            impl<D, const L: usize, const N: usize, const M: usize> Dynamics<Lanes<L>, N, M> for $isa<D>
-            where
-                D: Dynamics<Lanes<L>, N, M>,
-            {
-                #[inline(always)]
-                fn derivative(&self, t: Lanes<L>, x: &[Lanes<L>; N], u: &[Lanes<L>; M]) -> [Lanes<L>; N] {
-                    // Out of line, so that the model has one call, here,
-                    // where the compiler may inline it into these
-                    // instructions; inlined into the kernel, it would leave
-                    // the model four calls.
-                    #[inline(never)]
-                    #[target_feature(enable = $feature)]
-                    unsafe fn derivative<D, const L: usize, const N: usize, const M: usize>(
-                        model: &D,
-                        t: Lanes<L>,
-                        x: &[Lanes<L>; N],
-                        u: &[Lanes<L>; M],
-                    ) -> [Lanes<L>; N]
-                    where
-                        D: Dynamics<Lanes<L>, N, M>,
-                    {
-                        model.derivative(t, x, u)
-                    }
-                    // SAFETY: `new`'s caller made sure the CPU has it.
-                    unsafe { derivative(&self.0, t, x, u) }
-                }
-            }
-
-            #[doc = concat!("[`rk4_rows`] in ", $feature, " instructions.")]
-            ///
-            /// # Safety
-            ///
-            /// The CPU must have the instruction set.
-            #[target_feature(enable = $feature)]
-            pub unsafe fn $rows<S, D, const N: usize, const M: usize, const L: usize>(
-                model: &Models<'_, S, $isa<D>>,
-                chunk: Chunk<'_>,
-                stopped: &mut dyn FnMut(usize) -> bool,
-            ) -> Option<Vec<usize>>
-            where
-                S: Dynamics<f64, N, M>,
-                D: Dynamics<Lanes<L>, N, M>,
-            {
-                rk4_rows(model, chunk, stopped)
-            }
-        };
-    }
-
-    compiled_for!(Avx2, avx2_rows, "avx2");
-    compiled_for!(Avx512f, avx512f_rows, "avx512f");
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::schedule::Never;
     use ballbot_core::{Ballbot, BallbotParams, BallbotState};
 
     /// Stops once `work` robot-steps are done on the calling thread.

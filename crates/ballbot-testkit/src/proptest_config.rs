@@ -1,5 +1,4 @@
-//! The configuration of every property test of the workspace (also
-//! included by `crates/ballbot-py/tests`).
+//! The configuration of every property test of the workspace.
 
 use proptest::prelude::ProptestConfig;
 use proptest::test_runner::{RngAlgorithm, RngSeed};

@@ -12,19 +12,13 @@
 //! in vector and in scalar code, which changes only which NaN payload
 //! propagates.
 
-#[path = "../../ballbot-core/tests/common/proptest_config.rs"]
-mod proptest_config;
-
-use _ballbot::batch::{rk4_in_place, Never, Stepped};
-use _ballbot::lanes::Lanes;
-use _ballbot::simd::Isa;
-use _ballbot::wrapped::Model;
+use ballbot_batch::{rk4_in_place, Isa, Lanes, Never, Stepped, Vectorised};
 use ballbot_core::integrate::rk4_step;
 use ballbot_core::models::ballbot::{q, INPUTS, STATES};
 use ballbot_core::{trig, Ballbot, BallbotParams, Dynamics, Real};
+use ballbot_testkit::config;
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
-use proptest_config::config;
 
 /// A physical ballbot: a solid cylinder body and solid-disc wheels of
 /// random sizes and masses around the default robot's, a ball between a
@@ -103,7 +97,7 @@ fn each_lane_is_f64<const W: usize>(
     x: &[[f64; STATES]; LANES],
     tau: &[[f64; W]; LANES],
 ) -> Result<(), TestCaseError> {
-    let lanes = model.lanes::<LANES>().expect("the ballbot has a lanes form");
+    let lanes = Ballbot::lanes_of([model; LANES]).expect("the ballbot has a lanes form");
     let x_dot = lanes.derivative(Lanes::lit(0.0), &pack(x), &pack(tau));
     for k in 0..LANES {
         let want = model.derivative(0.0, &x[k], &tau[k]);

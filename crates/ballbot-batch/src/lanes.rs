@@ -14,7 +14,7 @@
 //! One exception keeps the hot path free of calls: [`Real::sin_cos`] is the
 //! core's vector kernel alone, NaN in a lane beyond the kernel's limit
 //! (where `f64` calls `libm`). The batch kernel steps such a lane again
-//! alone in `f64` (see `batch`), so a batch still gives every robot the bits
+//! alone in `f64` (see [`crate::rows`]), so a batch still gives every robot the bits
 //! of stepping it alone.
 
 use core::cmp::Ordering;
@@ -187,6 +187,13 @@ impl<const L: usize> Real for Lanes<L> {
     }
 }
 
+/// True if every lane of every number in `x` is finite; without a branch
+/// per number, so that it vectorises.
+#[inline(always)]
+pub(crate) fn all_finite<const L: usize, const N: usize>(x: &[Lanes<L>; N]) -> bool {
+    x.iter().flat_map(|v| v.0).fold(true, |finite, v| finite & v.is_finite())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -290,27 +297,5 @@ mod tests {
         let (a, b) = (Lanes([1.0, -2.0, 3.0, -4.0]), Lanes([-1.0, 2.0, -3.0, 4.0]));
         assert_eq!(a.max(b), Lanes([1.0, 2.0, 3.0, 4.0]));
         assert_eq!(a.min(b), Lanes([-1.0, -2.0, -3.0, -4.0]));
-    }
-
-    /// For every wheel count, balanced sets and irregular ones.
-    #[test]
-    fn the_ballbot_has_a_lanes_form() {
-        use crate::wrapped::Model;
-        use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS};
-        use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
-        for wheels in MIN_WHEELS..=MAX_WHEELS {
-            for irregular in [0.0, 17.0] {
-                let lanes = with_wheel_count!(wheels, W => {
-                    let degrees: [f64; W] =
-                        core::array::from_fn(|i| 360.0 * i as f64 / W as f64 + irregular * (i % 2) as f64);
-                    let model = Ballbot::new(BallbotParams::<f64>::default().with_wheel_azimuths_deg(degrees));
-                    model.unwrap().lanes::<8>().is_some()
-                }, else false);
-                assert!(
-                    lanes,
-                    "{wheels} wheels (+{irregular} deg): batch stepping would go one robot at a time"
-                );
-            }
-        }
     }
 }
