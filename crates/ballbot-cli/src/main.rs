@@ -66,7 +66,9 @@ Exit codes:
        log at the path is kept
   129  interrupted by SIGHUP       } the run stopped early; its log is
   130  interrupted by SIGINT       } complete up to that point
-  143  interrupted by SIGTERM      }";
+  143  interrupted by SIGTERM      }
+`ballbot batch` exits with its runs' worst: 3 if one diverged, else 1 if
+one fell, else 0; interrupted, it keeps no summary.";
 
 /// Simulate omniwheel ballbots (the robots of `ballbot robots`, or your own
 /// robot file) from scenario files.
@@ -84,6 +86,20 @@ enum Command {
     /// Run a scenario, print a summary and write its MCAP log.
     #[command(after_help = EXIT_CODES)]
     Run(RunArgs),
+    /// Run several scenarios at once without logs, on the closed-loop
+    /// batch engine, and print a summary of each.
+    #[command(after_help = EXIT_CODES)]
+    Batch {
+        /// Scenario files (TOML), or names of shipped scenarios (`ballbot list`).
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Override PATH=VALUE of every scenario (as for `run`), repeatable.
+        #[arg(long = "set", value_name = "PATH=VALUE", value_parser = parse_set)]
+        set: Vec<(String, String)>,
+        /// Print the summaries as JSON, one line each, in order.
+        #[arg(long)]
+        json: bool,
+    },
     /// List the shipped scenarios with their descriptions.
     List {
         /// Folder of scenario files (default: the shipped scenarios).
@@ -286,6 +302,7 @@ fn main() -> ExitCode {
             run_command(RunArgs { scenario: None, output: None, no_log: false, json: false, set: vec![] })
         }
         Some(Command::Run(args)) => run_command(args),
+        Some(Command::Batch { scenarios, set, json }) => batch_command(&scenarios, &set, json),
         Some(Command::List { dir }) => list(dir.as_deref()),
         Some(Command::Check { files, set }) => check(&files, &set),
         Some(Command::Lqr(args)) => lqr_command(&args),
@@ -363,6 +380,83 @@ fn run_command(args: RunArgs) -> ExitCode {
         RunOutcome::Diverged { .. } => ExitCode::from(exit::DIVERGED),
         RunOutcome::Interrupted { .. } => ExitCode::from(interrupted_code(signal.load(Ordering::SeqCst))),
     }
+}
+
+/// The process's stop request, for a batch.
+struct Cancelled<'a>(&'a AtomicBool);
+
+impl ballbot_batch::Stop for Cancelled<'_> {
+    fn poll(&mut self, _work: usize) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    fn check_now(&mut self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// `ballbot batch SCENARIO...`: every scenario resolved first (any error
+/// stops before anything runs), then run together; one summary line each.
+fn batch_command(names: &[PathBuf], set: &[(String, String)], json: bool) -> ExitCode {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let signal = Arc::new(AtomicUsize::new(0));
+    if let Err(e) = stop_on_signals(&cancel, &signal) {
+        return fail(exit::IO, format!("cannot handle signals: {e}"));
+    }
+    let isa = match ballbot_batch::simd::chosen() {
+        Ok(isa) => isa,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let mut plans = Vec::with_capacity(names.len());
+    for name in names {
+        match resolve(name, set) {
+            Ok((plan, _)) => plans.push(plan),
+            Err(e) => return fail(exit::USAGE, e),
+        }
+    }
+    let refs: Vec<&Scenario> = plans.iter().collect();
+    let Ok(results) = ballbot_scenario::run_batch(&refs, isa, &mut Cancelled(&cancel)) else {
+        errln!("interrupted: no summary kept");
+        return ExitCode::from(interrupted_code(signal.load(Ordering::SeqCst)));
+    };
+    let mut worst = ExitCode::SUCCESS;
+    let mut rows =
+        vec![["scenario", "outcome", "settled (s)", "peak tilt (deg)", "peak torque (N m)", "x, y (m)"]
+            .map(str::to_owned)
+            .to_vec()];
+    for result in results {
+        let summary = match result {
+            Ok(s) => s,
+            Err(e) => return fail(run_error_code(&e), e),
+        };
+        worst = match (&summary.outcome, worst == ExitCode::from(exit::DIVERGED)) {
+            (RunOutcome::Diverged { .. }, _) => ExitCode::from(exit::DIVERGED),
+            (RunOutcome::Fell { .. }, false) => ExitCode::from(exit::FELL),
+            _ => worst,
+        };
+        if json {
+            match serde_json::to_string(&summary) {
+                Ok(line) => outln!("{line}"),
+                Err(e) => return fail(exit::IO, format!("cannot write the summary as JSON: {e}")),
+            }
+            continue;
+        }
+        let or_dash = |v: Option<f64>, digits: usize| v.map_or("-".to_owned(), |v| format!("{v:.digits$}"));
+        rows.push(vec![
+            summary.scenario.clone(),
+            summary.detail.clone(),
+            or_dash(summary.settling_time, 3),
+            or_dash(summary.peak_tilt_deg, 2),
+            format!("{:.3}", summary.peak_torque),
+            format!("{:.4}, {:.4}", summary.final_position[0], summary.final_position[1]),
+        ]);
+    }
+    if !json {
+        for line in table::lines(&rows) {
+            outln!("{line}");
+        }
+    }
+    worst
 }
 
 fn print_summary(scenario: &Scenario, s: &RunSummary, wall: Duration) {

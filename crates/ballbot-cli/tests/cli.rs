@@ -737,3 +737,31 @@ fn set_overrides_a_scenario_by_path_for_run_and_check() {
     let out = bin().args(["check", "robot-kugle-lqr", "--set", "model.robot=rezero"]).output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// `ballbot batch` gives each scenario the summary `ballbot run --no-log`
+/// gives it alone, in order, and exits with the worst outcome.
+#[test]
+fn batch_runs_each_scenario_as_run_does() {
+    let names = ["lqr", "robot-kugle-lqr", "cart-straight", "lqr", "thesis-pid"];
+    let set = ["--set", "simulation.duration=0.5"];
+    let out = bin().arg("batch").args(names).args(set).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let lines: Vec<String> = String::from_utf8_lossy(&out.stdout).lines().map(str::to_owned).collect();
+    assert_eq!(lines.len(), names.len());
+    for (name, line) in names.iter().zip(&lines) {
+        let alone = bin().args(["run", "--no-log", "--json", name]).args(set).output().unwrap();
+        assert_eq!(String::from_utf8_lossy(&alone.stdout).trim_end(), line, "{name}");
+    }
+    // The table names every scenario; a fall makes the exit code 1.
+    let file = tmp("batch-fall.toml");
+    let text = std::fs::read_to_string(scenarios().join("lqr.toml")).unwrap();
+    std::fs::write(&file, &text[..text.find("[controller]").unwrap()]).unwrap();
+    let out = bin().args(["batch", "lqr"]).arg(&file).output().unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("batch-fall") && table.contains("fell at t = "), "{table}");
+    // A bad scenario stops before anything runs.
+    let out = bin().args(["batch", "lqr", "no-such-scenario"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+}

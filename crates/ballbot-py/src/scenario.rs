@@ -454,7 +454,9 @@ pub fn run_batch<'py>(py: Python<'py>, plans: &Bound<'py, PyAny>) -> PyResult<Bo
             Py::new(py, scenario.get().plan(py)?)?
         } else {
             let kind = item.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
-            return Err(PyTypeError::new_err(format!("plans[{i}]: expected a Plan or a Scenario, got {kind}")));
+            return Err(PyTypeError::new_err(format!(
+                "plans[{i}]: expected a Plan or a Scenario, got {kind}"
+            )));
         };
         kept.push(plan);
     }

@@ -140,3 +140,31 @@ def test_a_trace_holds_every_sample_as_the_log_does(tmp_path: Path) -> None:
         assert "trace" not in scenario.run()
         plan_trace = scenario.plan().run(trace=True)["trace"]
         assert plan_trace["applied"].tobytes() == trace["applied"].tobytes()
+
+
+def test_run_batch_gives_each_plan_its_own_summary() -> None:
+    base = ballbot.Scenario.load("robot-kugle-lqr").with_overrides({"simulation.duration": 0.5})
+    plans = [
+        base.with_overrides({"model.params.body_mass": 13.0 + 0.5 * i, "initial.q[2]": 0.02 * i}).plan()
+        for i in range(9)
+    ]
+    mixed = [*plans, ballbot.Scenario.load("cart-straight").with_overrides({"simulation.duration": 0.5})]
+    batch = ballbot.run_batch(mixed)
+    alone = [p.run() for p in plans] + [mixed[-1].run()]
+    assert len(batch) == len(alone)
+    for got, want in zip(batch, alone, strict=True):
+        assert got == want  # every number, to the bit (float ==)
+    assert len({s["final_state"][2] for s in batch[:9]}) == 9  # each lane its own case
+    assert ballbot.run_batch([]) == []
+
+
+def test_run_batch_refuses_what_is_no_plan() -> None:
+    with pytest.raises(TypeError, match=r"plans\[1\]: expected a Plan or a Scenario, got int"):
+        ballbot.run_batch([ballbot.Scenario.load("lqr").plan(), 3])
+    with pytest.raises(TypeError, match="got a str"):
+        ballbot.run_batch("lqr")
+    with pytest.raises(TypeError, match="got float"):
+        ballbot.run_batch(1.5)
+    bad = ballbot.Scenario.load("lqr").with_overrides({"model.params.body_mass": -1.0})
+    with pytest.raises(ballbot.ScenarioError):
+        ballbot.run_batch([bad])

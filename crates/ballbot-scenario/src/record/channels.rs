@@ -105,6 +105,11 @@ impl<const N: usize, const M: usize> Channel<N, M> for ControlChannel {
 
     fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
         let Record::Sample(step) = record else { return Ok(()) };
+        // Without a log there is nothing to write (its terms were admitted).
+        if !out.is_open() {
+            self.terms = None;
+            return Ok(());
+        }
         let s = step.sample;
         let terms = self.terms.take().unwrap_or_else(|| step.controller.terms(&s.x));
         let control = json!({ "t": s.t, "command": &s.command[..], "applied": &s.applied[..], "saturated": &s.saturated[..], "terms": terms });
