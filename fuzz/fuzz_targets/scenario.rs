@@ -1,18 +1,15 @@
 //! libFuzzer target: a scenario file, parsed and run under the checks of
-//! the stable harness (`crates/ballbot-scenario/tests/fuzz/`), mutated by
+//! the stable harness (`ballbot-testkit`'s `fuzz`), mutated by
 //! its structured mutations half of the time and by libFuzzer's own byte
 //! mutations otherwise. See docs/fuzzing.md.
 
 #![no_main]
 
-#[path = "../../crates/ballbot-scenario/tests/fuzz/mod.rs"]
-mod fuzz;
-
 use std::path::Path;
 use std::sync::{Mutex, OnceLock};
 
-use fuzz::check::{quiet_panics, Oracle};
-use fuzz::mutate::Corpus;
+use ballbot_testkit::fuzz::check::{quiet_panics, Oracle};
+use ballbot_testkit::fuzz::mutate::Corpus;
 use libfuzzer_sys::{fuzz_mutator, fuzz_target, fuzzer_mutate};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -20,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 /// The shipped scenarios: what the structured mutations borrow from.
 fn corpus() -> &'static Corpus {
     static CORPUS: OnceLock<Corpus> = OnceLock::new();
-    CORPUS.get_or_init(|| fuzz::shipped_corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios")))
+    CORPUS.get_or_init(|| ballbot_testkit::fuzz::shipped_corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/ballbot-scenario/scenarios")))
 }
 
 /// One oracle per process, in its own scratch directory.

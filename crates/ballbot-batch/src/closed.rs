@@ -7,15 +7,17 @@
 //! the periods that are plain RK4 with the same step are then integrated
 //! together in [`Lanes`], each lane with its own robot's parameters, by the
 //! core's [`rk4_period`], which every closed loop integrated by RK4 takes.
+//!
+//! [`rk4_period`]: ballbot_core::sim::rk4_period
 //! Since a lane computes exactly as its robot alone does, every run ends
 //! with the bits of running it alone, whatever the batch, its order, the
 //! thread count or the instruction set. A period a lane cannot share (a
 //! push on the body, an adaptive integrator, a lane whose vector result is
 //! not finite) the run integrates alone.
 
-use ballbot_core::sim::rk4_period;
-use ballbot_core::{Dynamics, Real};
+use ballbot_core::Dynamics;
 
+use crate::kernels::lanes_period;
 #[cfg(target_arch = "x86_64")]
 use crate::kernels::x86;
 use crate::lanes::Lanes;
@@ -27,7 +29,7 @@ use crate::vectorised::Vectorised;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Period<const M: usize> {
     /// `substeps` RK4 steps of `h` (s) from the sample at `t` (s) with
-    /// `applied` held ([`rk4_period`]): a period the batch may integrate
+    /// `applied` held (`ballbot_core::sim::rk4_period`): a period the batch may integrate
     /// with other runs'.
     Rk4 {
         /// The sample's time (s).
@@ -53,7 +55,7 @@ pub trait Lane<const N: usize, const M: usize> {
     /// The state the period begun starts from.
     fn state(&self) -> [f64; N];
     /// Ends the period begun: `Some(x)` is its end state, integrated by the
-    /// batch as [`rk4_period`] gives it from [`Lane::state`]; with `None`
+    /// batch as `ballbot_core::sim::rk4_period` gives it from [`Lane::state`]; with `None`
     /// the run integrates the period itself.
     fn end(&mut self, integrated: Option<[f64; N]>);
 }
@@ -96,18 +98,43 @@ where
 {
     match isa.0 {
         #[cfg(target_arch = "x86_64")]
-        Kind::Sse2 => in_vectors::<C, _, N, M, 2>(cases, |l| l, stop),
+        Kind::Sse2 => in_vectors::<C, _, N, M, 2>(cases, |l| l, lanes_period, stop),
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: an `Isa` of AVX2 exists only where the CPU has it.
-        Kind::Avx2 => in_vectors::<C, _, N, M, 4>(cases, |l| unsafe { x86::Avx2::new(l) }, stop),
+        Kind::Avx2 => in_vectors::<C, _, N, M, 4>(
+            cases,
+            // SAFETY: an `Isa` of AVX2 exists only where the CPU has it.
+            |l| unsafe { x86::Avx2::new(l) },
+            // SAFETY: as above.
+            |m, t, x, u, h, s| unsafe { x86::avx2_period(m, t, x, u, h, s) },
+            stop,
+        ),
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: an `Isa` of AVX-512F exists only where the CPU has it.
-        Kind::Avx512f => in_vectors::<C, _, N, M, 8>(cases, |l| unsafe { x86::Avx512f::new(l) }, stop),
+        Kind::Avx512f => in_vectors::<C, _, N, M, 8>(
+            cases,
+            // SAFETY: an `Isa` of AVX-512F exists only where the CPU has it.
+            |l| unsafe { x86::Avx512f::new(l) },
+            // SAFETY: as above.
+            |m, t, x, u, h, s| unsafe { x86::avx512f_period(m, t, x, u, h, s) },
+            stop,
+        ),
         #[cfg(target_arch = "aarch64")]
-        Kind::Neon => in_vectors::<C, _, N, M, 2>(cases, |l| l, stop),
+        Kind::Neon => in_vectors::<C, _, N, M, 2>(cases, |l| l, lanes_period, stop),
         #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
-        Kind::Portable => in_vectors::<C, _, N, M, 4>(cases, |l| l, stop),
+        Kind::Portable => in_vectors::<C, _, N, M, 4>(cases, |l| l, lanes_period, stop),
     }
+}
+
+/// A control period of a vector of runs ([`lanes_period`] compiled for an
+/// instruction set): the model, the sample's time (s), the states, the
+/// inputs, the RK4 step (s) and the steps.
+trait PeriodKernel<D, const N: usize, const M: usize, const L: usize>:
+    Fn(&D, f64, &[Lanes<L>; N], &[Lanes<L>; M], f64, usize) -> Option<[Lanes<L>; N]> + Sync
+{
+}
+
+impl<F, D, const N: usize, const M: usize, const L: usize> PeriodKernel<D, N, M, L> for F where
+    F: Fn(&D, f64, &[Lanes<L>; N], &[Lanes<L>; M], f64, usize) -> Option<[Lanes<L>; N]> + Sync
+{
 }
 
 /// The lanes model of `C`'s plant.
@@ -119,6 +146,7 @@ type LanesOf<C, const N: usize, const M: usize, const L: usize> =
 fn in_vectors<C, D, const N: usize, const M: usize, const L: usize>(
     cases: &[C],
     wrap: impl Fn(LanesOf<C, N, M, L>) -> D + Sync,
+    period: impl PeriodKernel<D, N, M, L>,
     stop: &mut dyn Stop,
 ) -> Result<Vec<C::Result>, Stopped>
 where
@@ -129,7 +157,7 @@ where
     let blocks = cases.chunks(L).enumerate();
     let kernel = |(k, block): (usize, &[C]), stopped: &mut dyn FnMut(usize) -> bool| {
         let model = C::Plant::lanes_of(core::array::from_fn(|i| block[i.min(block.len() - 1)].plant()));
-        run_block(block, model.map(&wrap).as_ref(), stopped).map(|results| (k, results))
+        run_block(block, model.map(&wrap).as_ref(), &period, stopped).map(|results| (k, results))
     };
     let mut done = in_blocks(blocks, threads_for(work), kernel, stop)?;
     done.sort_unstable_by_key(|(k, _)| *k);
@@ -141,6 +169,7 @@ where
 fn run_block<C, D, const N: usize, const M: usize, const L: usize>(
     block: &[C],
     model: Option<&D>,
+    period: &impl PeriodKernel<D, N, M, L>,
     stopped: &mut dyn FnMut(usize) -> bool,
 ) -> Option<Vec<C::Result>>
 where
@@ -181,23 +210,18 @@ where
                 }
                 _ => false,
             };
-            let members: Vec<bool> = periods.iter().map(takes).collect();
+            let members: [bool; L] = core::array::from_fn(|k| periods.get(k).is_some_and(takes));
             // A vector costs about as much as L / 2 runs' periods alone.
             if 2 * members.iter().filter(|m| **m).count() >= L {
-                let states: Vec<[f64; N]> = runs
-                    .iter()
-                    .zip(&members)
-                    .map(|(run, &member)| match run {
-                        Some(run) if member => run.state(),
-                        _ => [0.0; N],
-                    })
-                    .collect();
-                let x = in_lanes(|k| states.get(k).copied().unwrap_or([0.0; N]));
+                let x = in_lanes(|k| match runs.get(k) {
+                    Some(Some(run)) if members[k] => run.state(),
+                    _ => [0.0; N],
+                });
                 let u = in_lanes(|k| match periods.get(k) {
                     Some(Period::Rk4 { applied, .. }) if members[k] => *applied,
                     _ => [0.0; M],
                 });
-                let end = rk4_period(model, Lanes::lit(t), &x, &u, Lanes::lit(h), substeps, || false);
+                let end = period(model, t, &x, &u, h, substeps);
                 for (k, run) in runs.iter_mut().enumerate().filter(|(k, _)| members[*k]) {
                     let x_k = end.map(|x| x.map(|v| v.0[k])).filter(|x| x.iter().all(|v| v.is_finite()));
                     if let Some(run) = run {

@@ -1,12 +1,36 @@
 //! What the batch kernels share: a model in both arithmetics, and the
 //! wrappers that compile a lanes model's derivative for an instruction set.
 
+use ballbot_core::{Dynamics, Real};
+
+use crate::lanes::Lanes;
+
 /// A model in both arithmetics: `f64`, and `L` lanes where it has that form.
 pub(crate) struct Models<'a, S, D> {
     /// The model alone.
     pub scalar: &'a S,
     /// The model in lanes (`None`: every robot alone).
     pub lanes: Option<D>,
+}
+
+/// One control period of `L` closed loops in lanes: [`rk4_period`] from
+/// the sample at `t` (s) with RK4 steps of `h` (s), not asked to stop
+/// (so never `None`).
+///
+/// [`rk4_period`]: ballbot_core::sim::rk4_period
+#[inline(always)]
+pub(crate) fn lanes_period<D, const N: usize, const M: usize, const L: usize>(
+    model: &D,
+    t: f64,
+    x: &[Lanes<L>; N],
+    u: &[Lanes<L>; M],
+    h: f64,
+    substeps: usize,
+) -> Option<[Lanes<L>; N]>
+where
+    D: Dynamics<Lanes<L>, N, M>,
+{
+    ballbot_core::sim::rk4_period(model, Lanes::lit(t), x, u, Lanes::lit(h), substeps, || false)
 }
 
 /// The kernel and the model's derivative compiled for the x86-64
@@ -24,13 +48,13 @@ pub(crate) struct Models<'a, S, D> {
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 pub(crate) mod x86 {
-    use super::Models;
+    use super::{lanes_period, Models};
     use crate::lanes::Lanes;
     use crate::rows::{rk4_rows, Chunk};
     use ballbot_core::Dynamics;
 
     macro_rules! compiled_for {
-        ($isa:ident, $rows:ident, $feature:literal) => {
+        ($isa:ident, $rows:ident, $period:ident, $feature:literal) => {
             #[doc = concat!("A lanes model whose derivative runs in ", $feature, " instructions.")]
             pub struct $isa<D>(D);
 
@@ -90,9 +114,29 @@ pub(crate) mod x86 {
             {
                 rk4_rows(model, chunk, stopped)
             }
+
+            #[doc = concat!("[`lanes_period`] in ", $feature, " instructions.")]
+            ///
+            /// # Safety
+            ///
+            /// The CPU must have the instruction set.
+            #[target_feature(enable = $feature)]
+            pub unsafe fn $period<D, const N: usize, const M: usize, const L: usize>(
+                model: &$isa<D>,
+                t: f64,
+                x: &[Lanes<L>; N],
+                u: &[Lanes<L>; M],
+                h: f64,
+                substeps: usize,
+            ) -> Option<[Lanes<L>; N]>
+            where
+                D: Dynamics<Lanes<L>, N, M>,
+            {
+                lanes_period(model, t, x, u, h, substeps)
+            }
         };
     }
 
-    compiled_for!(Avx2, avx2_rows, "avx2");
-    compiled_for!(Avx512f, avx512f_rows, "avx512f");
+    compiled_for!(Avx2, avx2_rows, avx2_period, "avx2");
+    compiled_for!(Avx512f, avx512f_rows, avx512f_period, "avx512f");
 }

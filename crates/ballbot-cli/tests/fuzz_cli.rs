@@ -1,5 +1,5 @@
 //! Fuzzing `ballbot run`, `check` and `plot` through the binary, with the
-//! mutations of the scenario crate's harness (a smaller budget: each case
+//! mutations of the fuzzing harness (`ballbot-testkit`'s `fuzz`) (a smaller budget: each case
 //! starts processes), and log paths (`-o` or `output.path`) that cannot take
 //! a log. Per case: `check` and `run` agree on whether the file is bad;
 //! `run` exits 0, 1, 2 or 3 (130 only when the harness sent SIGINT, 4 only
@@ -10,8 +10,7 @@
 //! `BALLBOT_FUZZ_CLI_CASES` and `BALLBOT_FUZZ_FINDINGS` change the run
 //! (docs/fuzzing.md).
 
-#[path = "../../ballbot-scenario/tests/fuzz/mod.rs"]
-mod fuzz;
+mod common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -19,8 +18,8 @@ use std::process::{Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use ballbot_scenario::Scenario;
-use fuzz::check::{files, minimize, substeps, within_limits, Finding, Oracle, HANG_TIMEOUT};
-use fuzz::{case_rng, env_number, shipped_corpus, DEFAULT_SEED};
+use ballbot_testkit::fuzz::check::{files, minimize, substeps, within_limits, Finding, Oracle, HANG_TIMEOUT};
+use ballbot_testkit::fuzz::{case_rng, env_number, shipped_corpus, DEFAULT_SEED};
 use rand::seq::IndexedRandom;
 use rand::Rng;
 
@@ -227,7 +226,7 @@ fn last_line(s: &str) -> &str {
 fn mutated_scenarios_through_the_binary() {
     let seed = env_number("BALLBOT_FUZZ_SEED", DEFAULT_SEED);
     let cases = env_number("BALLBOT_FUZZ_CLI_CASES", DEFAULT_CASES);
-    let corpus = shipped_corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios"));
+    let corpus = shipped_corpus(&common::scenarios());
     let root = std::env::temp_dir().join(format!("ballbot-fuzz-cli-{}", std::process::id()));
     let io = root.join("io");
     std::fs::create_dir_all(&io).unwrap();

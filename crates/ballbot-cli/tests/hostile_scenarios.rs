@@ -2,11 +2,11 @@
 //! `check` rejects `run` rejects too (exit 2, nothing written), and what
 //! both accept runs to an outcome with a log of finite numbers.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 mod common;
-use common::bin;
+use common::{bin, scenarios};
 
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ballbot-hostile-test-{}", std::process::id()));
@@ -17,8 +17,7 @@ fn tmp(name: &str) -> PathBuf {
 /// The shipped scenario `name` with `from` replaced by `to`, written to a
 /// file of its own.
 fn edited(name: &str, from: &str, to: &str, file: &str) -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
-    let text = std::fs::read_to_string(path).unwrap();
+    let text = std::fs::read_to_string(scenarios().join(name)).unwrap();
     assert!(text.contains(from), "{name} has no {from:?}");
     let out = tmp(file);
     std::fs::write(&out, text.replacen(from, to, 1)).unwrap();

@@ -1,11 +1,11 @@
 //! `ballbot run`'s summary: what it prints for each model, as text and JSON.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
+use common::{bin, scenarios};
 
 fn run(scenario: &str, json: bool) -> String {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(scenario);
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_ballbot"));
+    let file = scenarios().join(scenario);
+    let mut cmd = bin();
     cmd.args(["run", "--no-log"]).arg(file);
     if json {
         cmd.arg("--json");

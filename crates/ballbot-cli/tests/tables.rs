@@ -1,11 +1,10 @@
 //! What the CLI prints in columns: `list` aligned whatever the names'
 //! lengths, `lqr` gains without signed zeros.
 
-use std::path::Path;
 use std::process::Output;
 
 mod common;
-use common::bin;
+use common::{bin, scenarios};
 
 fn stdout(out: &Output) -> String {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -15,8 +14,7 @@ fn stdout(out: &Output) -> String {
 #[test]
 fn list_aligns_descriptions_after_the_longest_name() {
     let dir = tempfile::tempdir().unwrap();
-    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/cart-arc.toml");
-    let text = std::fs::read_to_string(shipped).unwrap();
+    let text = std::fs::read_to_string(scenarios().join("cart-arc.toml")).unwrap();
     let names = ["a", "a-scenario-name-longer-than-any-column-width"];
     for name in names {
         let described = text.replacen("description = \"", &format!("description = \"{name}: "), 1);

@@ -153,7 +153,9 @@ def test_run_batch_gives_each_plan_its_own_summary() -> None:
     alone = [p.run() for p in plans] + [mixed[-1].run()]
     assert len(batch) == len(alone)
     for got, want in zip(batch, alone, strict=True):
-        assert got == want  # every number, to the bit (float ==)
+        assert got.keys() == want.keys()
+        for key, value in want.items():  # every number, to the bit
+            assert np.array_equal(got[key], value) if isinstance(value, np.ndarray) else got[key] == value, key
     assert len({s["final_state"][2] for s in batch[:9]}) == 9  # each lane its own case
     assert ballbot.run_batch([]) == []
 

@@ -5,12 +5,19 @@ use ballbot_core::models::ballbot::{q, STATES};
 use serde_json::{json, Value};
 
 use crate::error::RunError;
+use crate::log::finite_json;
 use crate::spec::ControllerSpec;
 
 /// A controller of the scenario, with what it logs about itself.
 pub trait Logged<const N: usize, const M: usize>: Controller<f64, N, M> {
     /// Controller internals for the log, at state `x`.
     fn terms(&self, x: &[f64; N]) -> Value;
+
+    /// Whether every number of [`Self::terms`] at `x` is finite, without
+    /// building them where the controller can say so.
+    fn terms_finite(&self, x: &[f64; N]) -> bool {
+        finite_json(&self.terms(x))
+    }
 }
 
 /// Open-loop torques, each held from its time on (none before the first).
@@ -28,6 +35,10 @@ impl<const N: usize, const M: usize> Logged<N, M> for Schedule<M> {
     fn terms(&self, _x: &[f64; N]) -> Value {
         json!({})
     }
+
+    fn terms_finite(&self, _x: &[f64; N]) -> bool {
+        true
+    }
 }
 
 impl<const W: usize> Logged<STATES, W> for BallbotPid<f64, W> {
@@ -35,11 +46,19 @@ impl<const W: usize> Logged<STATES, W> for BallbotPid<f64, W> {
         let [tx, ty, h] = self.axis_terms();
         json!({ "psi_x_pid": tx, "psi_y_pid": ty, "psi_z_pid": h })
     }
+
+    fn terms_finite(&self, _x: &[f64; STATES]) -> bool {
+        self.axis_terms().iter().flatten().all(|v| v.is_finite())
+    }
 }
 
 impl<const N: usize, const M: usize> Logged<N, M> for StateFeedback<f64, N, M> {
     fn terms(&self, x: &[f64; N]) -> Value {
         json!({ "state_error": &self.error(x)[..] })
+    }
+
+    fn terms_finite(&self, x: &[f64; N]) -> bool {
+        self.error(x).iter().all(|v| v.is_finite())
     }
 }
 

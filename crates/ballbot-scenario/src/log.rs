@@ -24,6 +24,17 @@ use tempfile::NamedTempFile;
 use crate::error::RunError;
 use crate::output::{check_output, disk_full, io_message};
 
+/// True if no number in `v` stopped being finite: serde_json writes a
+/// non-finite f64 as `null`, which no schema of the log admits.
+pub fn finite_json(v: &Value) -> bool {
+    match v {
+        Value::Null => false,
+        Value::Array(a) => a.iter().all(finite_json),
+        Value::Object(o) => o.values().all(finite_json),
+        Value::Bool(_) | Value::Number(_) | Value::String(_) => true,
+    }
+}
+
 /// The log's channels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Topic {

@@ -8,6 +8,7 @@ use ballbot_core::sim::{BodyTilt, Outcome, Sample, Simulation};
 use ballbot_core::{Ballbot, Dynamics, ThesisBallbot};
 use serde_json::{json, Value};
 
+use crate::log::finite_json;
 use crate::scene::{BallbotGeometry, BallbotScene, CartScene, Scene};
 
 /// Angle error (rad) below which a balancing robot counts as settled: both
@@ -21,6 +22,11 @@ pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + Bod
     fn state_channel(&self) -> (&'static str, &'static str, String);
     /// The state message at time `t` (s).
     fn state_message(&self, t: f64, x: &[f64; N]) -> Value;
+    /// Whether every number of [`Self::state_message`] is finite, without
+    /// building it where the model can say so.
+    fn state_finite(&self, t: f64, x: &[f64; N]) -> bool {
+        finite_json(&self.state_message(t, x))
+    }
     /// The display state for the 3-D scene, at rest.
     fn scene(&self) -> Box<dyn Scene<N> + '_>;
     /// True for a balancing robot: a model with body angles, whose tilt
@@ -85,17 +91,55 @@ fn ballbot_state_channel(wheels: usize) -> (&'static str, &'static str, String) 
     ("/ballbot/state", "ballbot.State", schema.to_string())
 }
 
-/// The `ballbot.State` message, shared by the physical and the thesis model.
-fn ballbot_state(t: f64, x: &[f64; STATES], tilt: f64, wheel_speeds: &[f64], energy: (f64, f64)) -> Value {
-    let (kinetic, potential) = energy;
-    json!({
-        "t": t,
-        "q": named(&BALLBOT_Q, &x[..DOF]),
-        "q_dot": named(&BALLBOT_Q, &x[rate(0)..]),
-        "tilt_deg": tilt.to_degrees(),
-        "wheel_speeds": wheel_speeds,
-        "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
-    })
+/// The numbers of a `ballbot.State` message, shared by the physical and
+/// the thesis model: the message, and the check that it is finite.
+struct BallbotState<'a, const W: usize> {
+    t: f64,
+    x: &'a [f64; STATES],
+    wheel_speeds: [f64; W],
+    /// Kinetic and potential energy (J).
+    energy: (f64, f64),
+}
+
+/// The ballbot models' state messages.
+trait BallbotStateOf<const W: usize> {
+    /// The numbers of the state message at `t` (s), `x`.
+    fn state_numbers<'a>(&self, t: f64, x: &'a [f64; STATES]) -> BallbotState<'a, W>;
+}
+
+impl<const W: usize> BallbotStateOf<W> for Ballbot<f64, W> {
+    fn state_numbers<'a>(&self, t: f64, x: &'a [f64; STATES]) -> BallbotState<'a, W> {
+        BallbotState { t, x, wheel_speeds: self.wheel_speeds(x), energy: self.energy(x) }
+    }
+}
+
+impl BallbotStateOf<INPUTS> for ThesisBallbot<f64> {
+    fn state_numbers<'a>(&self, t: f64, x: &'a [f64; STATES]) -> BallbotState<'a, INPUTS> {
+        BallbotState { t, x, wheel_speeds: self.wheel_speeds(x), energy: self.energy(x) }
+    }
+}
+
+impl<const W: usize> BallbotState<'_, W> {
+    /// The message, with the body's `tilt` (rad).
+    fn message(&self, tilt: f64) -> Value {
+        let (kinetic, potential) = self.energy;
+        json!({
+            "t": self.t,
+            "q": named(&BALLBOT_Q, &self.x[..DOF]),
+            "q_dot": named(&BALLBOT_Q, &self.x[rate(0)..]),
+            "tilt_deg": tilt.to_degrees(),
+            "wheel_speeds": &self.wheel_speeds[..],
+            "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
+        })
+    }
+
+    /// Every number of [`Self::message`] finite. The tilt needs no look: a
+    /// finite state's is an angle in [0, pi] (`BodyTilt::tilt`).
+    fn finite(&self) -> bool {
+        let (kinetic, potential) = self.energy;
+        let numbers = [self.t, kinetic, potential, kinetic + potential];
+        numbers.iter().chain(self.x).chain(&self.wheel_speeds).all(|v| v.is_finite())
+    }
 }
 
 impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
@@ -104,7 +148,11 @@ impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
     }
 
     fn state_message(&self, t: f64, x: &[f64; STATES]) -> Value {
-        ballbot_state(t, x, self.tilt(x), &self.wheel_speeds(x), self.energy(x))
+        self.state_numbers(t, x).message(self.tilt(x))
+    }
+
+    fn state_finite(&self, t: f64, x: &[f64; STATES]) -> bool {
+        self.state_numbers(t, x).finite()
     }
 
     fn scene(&self) -> Box<dyn Scene<STATES> + '_> {
@@ -149,7 +197,11 @@ impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
 
     /// Energy as the thesis's model defines it (its `H_i` and its gravity term).
     fn state_message(&self, t: f64, x: &[f64; STATES]) -> Value {
-        ballbot_state(t, x, self.tilt(x), &self.wheel_speeds(x), self.energy(x))
+        self.state_numbers(t, x).message(self.tilt(x))
+    }
+
+    fn state_finite(&self, t: f64, x: &[f64; STATES]) -> bool {
+        self.state_numbers(t, x).finite()
     }
 
     fn scene(&self) -> Box<dyn Scene<STATES> + '_> {

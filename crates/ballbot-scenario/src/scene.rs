@@ -214,6 +214,23 @@ pub struct BallbotScene<'a, const W: usize> {
     ball: Quat,
     wheel_angles: [f64; W],
     floor: Floor,
+    /// The state the last period ended at, with its ball angular velocity
+    /// and wheel speeds: the next period usually starts there.
+    last: Option<Rates<W>>,
+}
+
+/// A state's rates the scene turns by: the ball's angular velocity (rad/s)
+/// and the wheels' speeds (rad/s).
+struct Rates<const W: usize> {
+    x: [f64; STATES],
+    ball: [f64; 3],
+    wheels: [f64; W],
+}
+
+impl<const W: usize> Rates<W> {
+    fn of(model: &dyn BallbotKinematics<W>, x: &[f64; STATES]) -> Self {
+        Self { x: *x, ball: model.ball_angular_velocity(x), wheels: model.wheel_speeds(x) }
+    }
 }
 
 /// Adds the mean of two rates times `dt` to each angle, modulo a turn.
@@ -226,22 +243,31 @@ fn integrate_angles<const K: usize>(angles: &mut [f64; K], r0: &[f64; K], r1: &[
 impl<'a, const W: usize> BallbotScene<'a, W> {
     /// At rest: ball and wheels unturned.
     pub fn new(model: &'a dyn BallbotKinematics<W>, geometry: BallbotGeometry<W>) -> Self {
-        Self { model, geometry, ball: Quat::identity(), wheel_angles: [0.0; W], floor: Floor::new() }
+        Self {
+            model,
+            geometry,
+            ball: Quat::identity(),
+            wheel_angles: [0.0; W],
+            floor: Floor::new(),
+            last: None,
+        }
     }
 }
 
 impl<const W: usize> Scene<STATES> for BallbotScene<'_, W> {
     fn advance(&mut self, x0: &[f64; STATES], x1: &[f64; STATES], dt: f64) {
-        let (w0, w1) = (self.model.ball_angular_velocity(x0), self.model.ball_angular_velocity(x1));
-        let w = core::array::from_fn(|i| 0.5 * (w0[i] + w1[i]));
+        // The rates of the period's start, kept from the last one's end
+        // unless the state jumped in between (an impulse).
+        let start = match self.last.take() {
+            Some(last) if last.x.iter().zip(x0).all(|(a, b)| a.to_bits() == b.to_bits()) => last,
+            _ => Rates::of(self.model, x0),
+        };
+        let end = Rates::of(self.model, x1);
+        let w = core::array::from_fn(|i| 0.5 * (start.ball[i] + end.ball[i]));
         self.ball = turn(w, dt) * self.ball;
-        integrate_angles(
-            &mut self.wheel_angles,
-            &self.model.wheel_speeds(x0),
-            &self.model.wheel_speeds(x1),
-            dt,
-        );
+        integrate_angles(&mut self.wheel_angles, &start.wheels, &end.wheels, dt);
         self.floor.cover(x1[q::X], x1[q::Y]);
+        self.last = Some(end);
     }
 
     fn is_finite(&self) -> bool {

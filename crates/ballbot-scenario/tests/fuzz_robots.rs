@@ -8,16 +8,14 @@
 //! around the edges of their ranges are swept apart. A fixed seed and case
 //! count; `BALLBOT_FUZZ_SEED` and `BALLBOT_FUZZ_ROBOT_CASES` change them.
 
-mod fuzz;
-
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
 use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES};
 use ballbot_robot::{self as robot, Robot, RobotError};
 use ballbot_scenario::{run, RunOptions, Scenario};
-use fuzz::check::{quiet_panics, HANG_TIMEOUT, LONGEST_DIGITS};
-use fuzz::{case_rng, env_number, mutate::Corpus, DEFAULT_SEED};
+use ballbot_testkit::fuzz::check::{quiet_panics, HANG_TIMEOUT, LONGEST_DIGITS};
+use ballbot_testkit::fuzz::{case_rng, env_number, mutate::Corpus, DEFAULT_SEED};
 
 /// Cases of the test command's run (under ten seconds in a debug build).
 const DEFAULT_CASES: u64 = 1000;

@@ -4,14 +4,12 @@
 //! `BALLBOT_FUZZ_SEED`, `BALLBOT_FUZZ_CASES` and `BALLBOT_FUZZ_FINDINGS`
 //! change them (docs/fuzzing.md).
 
-mod fuzz;
-
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
-use fuzz::check::{minimize, quiet_panics, Finding, Oracle, Verdict};
-use fuzz::{case_rng, env_number, shipped_corpus, DEFAULT_SEED};
+use ballbot_testkit::fuzz::check::{minimize, quiet_panics, Finding, Oracle, Verdict};
+use ballbot_testkit::fuzz::{case_rng, env_number, shipped_corpus, DEFAULT_SEED};
 
 /// Cases of the test command's run: about 30-60 s in a debug build on two
 /// busy cores (docs/fuzzing.md has the measured rate).
@@ -32,7 +30,7 @@ struct Example {
 fn mutated_scenarios_parse_and_run_cleanly() {
     let seed = env_number("BALLBOT_FUZZ_SEED", DEFAULT_SEED);
     let cases = env_number("BALLBOT_FUZZ_CASES", DEFAULT_CASES);
-    let corpus = shipped_corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios"));
+    let corpus = shipped_corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"));
     let dir = std::env::temp_dir().join(format!("ballbot-fuzz-scenarios-{}", std::process::id()));
     let mut oracle = Oracle::new(dir.clone());
     quiet_panics();

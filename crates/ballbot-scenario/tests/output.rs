@@ -9,7 +9,7 @@ use ballbot_scenario::output::{check_output, path_text_problem};
 use ballbot_scenario::{run, RunError, RunOptions, Scenario};
 
 fn scenario(name: &str) -> Scenario {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name);
     Scenario::from_path(&file).unwrap()
 }
 

@@ -8,7 +8,7 @@ use ballbot_scenario::log::Messages;
 use ballbot_scenario::{run, RunOptions, RunOutcome, RunSummary, Scenario};
 
 fn scenario(name: &str) -> Scenario {
-    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name);
     Scenario::from_path(&file).unwrap()
 }
 

@@ -251,6 +251,9 @@ fn a_run_whose_numbers_overflow_stops_as_diverged_and_logs_only_finite_samples()
     for (text, name, diverged_at) in [(spinning, "spinning.mcap", 0.0), (strong, "strong.mcap", 1e-3)] {
         let (outcome, msgs) = run_logged(&text, name);
         assert_eq!(outcome, RunOutcome::Diverged { t: diverged_at, cause: Divergence::NonFinite }, "{name}");
+        // Without a log the run checks the same numbers, and ends the same.
+        let unlogged = run(&parse(&text).unwrap(), RunOptions::default()).unwrap();
+        assert_eq!(unlogged.outcome, outcome, "{name} without a log");
         let kinds: Vec<&Value> =
             msgs.iter().filter(|(t, _, _)| t == "/ballbot/events").map(|(_, _, v)| &v["kind"]).collect();
         assert_eq!(kinds, ["start", "end"], "{name}");

@@ -58,6 +58,7 @@ __all__ = [
     "robot",
     "robots",
     "read_log",
+    "run_batch",
     "run_scenario",
     "simd",
 ]

@@ -13,7 +13,7 @@ use serde_json::{json, Value};
 use super::{stride, Record, Recorder};
 use crate::controller::Logged;
 use crate::error::RunError;
-use crate::log::{Log, Topic};
+use crate::log::{finite_json, Log, Topic};
 use crate::model::LoggedModel;
 use crate::scene::Scene;
 use crate::spec::{ModelSpec, Scenario};
@@ -50,28 +50,23 @@ pub trait Channel<const N: usize, const M: usize> {
     fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError>;
 }
 
-/// True if no number in `v` stopped being finite: serde_json writes a
-/// non-finite f64 as `null`, which no schema of the log admits.
-fn finite_json(v: &Value) -> bool {
-    match v {
-        Value::Null => false,
-        Value::Array(a) => a.iter().all(finite_json),
-        Value::Object(o) => o.values().all(finite_json),
-        Value::Bool(_) | Value::Number(_) | Value::String(_) => true,
-    }
-}
-
 /// The model's state (`/ballbot/state` or `/cart/state`) every `every`
 /// samples, and the final state.
 struct StateChannel<'a, P> {
     model: &'a P,
     every: usize,
+    /// Whether a log is written: without one, admitting a state checks its
+    /// message's numbers without building it.
+    logging: bool,
     /// The message of the state last admitted.
     admitted: Option<Value>,
 }
 
 impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Channel<N, M> for StateChannel<'_, P> {
     fn admits(&mut self, t: f64, x: &[f64; N], _controller: Option<&dyn Logged<N, M>>) -> bool {
+        if !self.logging {
+            return self.model.state_finite(t, x);
+        }
         let message = self.model.state_message(t, x);
         let finite = finite_json(&message);
         self.admitted = Some(message);
@@ -80,6 +75,8 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Channel<N, M> for Sta
 
     fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
         let (t, x) = match record {
+            // Without a log there is nothing to write.
+            _ if !out.is_open() => return Ok(()),
             Record::Sample(s) if s.k % self.every == 0 => (s.sample.t, &s.sample.x),
             Record::End(e) if e.recorded => (e.t, e.x),
             _ => return Ok(()),
@@ -95,19 +92,24 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Channel<N, M> for Sta
 struct ControlChannel {
     /// The controller's terms at the sample last admitted.
     terms: Option<Value>,
+    /// Whether a log is written: without one, admitting a sample checks
+    /// the terms' numbers without building them.
+    logging: bool,
 }
 
 impl<const N: usize, const M: usize> Channel<N, M> for ControlChannel {
     fn admits(&mut self, _t: f64, x: &[f64; N], controller: Option<&dyn Logged<N, M>>) -> bool {
+        if !self.logging {
+            return controller.map_or(true, |c| c.terms_finite(x));
+        }
         self.terms = controller.map(|c| c.terms(x));
         self.terms.as_ref().map_or(true, finite_json)
     }
 
     fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
         let Record::Sample(step) = record else { return Ok(()) };
-        // Without a log there is nothing to write (its terms were admitted).
+        // Without a log there is nothing to write.
         if !out.is_open() {
-            self.terms = None;
             return Ok(());
         }
         let s = step.sample;
@@ -171,6 +173,10 @@ struct EventChannel {
 
 impl<const N: usize, const M: usize> Channel<N, M> for EventChannel {
     fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        // Without a log there is nothing to write.
+        if !out.is_open() {
+            return Ok(());
+        }
         let mut event = |t: f64, kind: &str, detail: String| {
             out.write(Topic::Events, t, &json!({ "t": t, "kind": kind, "detail": detail }))
         };
@@ -228,8 +234,8 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
         let dt = scenario.control_period;
         let state_every = stride(scenario.output.state_period, dt);
         let channels: Vec<Box<dyn Channel<N, M> + 'a>> = vec![
-            Box::new(StateChannel { model, every: state_every, admitted: None }),
-            Box::new(ControlChannel { terms: None }),
+            Box::new(StateChannel { model, every: state_every, logging: log.is_some(), admitted: None }),
+            Box::new(ControlChannel { terms: None, logging: log.is_some() }),
             Box::new(SceneChannel { scene: model.scene(), every: stride(scenario.output.scene_period, dt) }),
             Box::new(EventChannel {
                 start: format!("{}: {}", scenario.name, scenario.description),

@@ -1,8 +1,5 @@
-//! The fuzzing harness shared by the scenario crate's test, the CLI's test
+//! The fuzzing harness shared by the scenario crate's tests, the CLI's test
 //! and the libFuzzer targets under `fuzz/`: see `docs/fuzzing.md`.
-
-// Each test crate that includes this module uses a part of it.
-#![allow(dead_code)]
 
 pub mod check;
 pub mod mutate;
