@@ -39,12 +39,12 @@ def outputs() -> Iterator[tuple[Path, str]]:
     made when asked for (the derivations take a while)."""
     yield from parameter_outputs().items()
     yield Path("crates/ballbot-core/src/generated/ballbot.rs"), emit_ballbot.render()
-    yield Path("tests/fixtures/ballbot_dynamics.json"), fixture.ballbot_fixture()
-    yield Path("tests/fixtures/ballbot_wheels_dynamics.json"), fixture.wheels_fixture()
+    yield Path("crates/ballbot-core/tests/fixtures/ballbot_dynamics.json"), fixture.ballbot_fixture()
+    yield Path("crates/ballbot-core/tests/fixtures/ballbot_wheels_dynamics.json"), fixture.wheels_fixture()
     yield Path("crates/ballbot-core/src/generated/cart.rs"), emit_cart.render()
-    yield Path("tests/fixtures/cart_dynamics.json"), cart_fixture.cart_fixture()
+    yield Path("crates/ballbot-core/tests/fixtures/cart_dynamics.json"), cart_fixture.cart_fixture()
     yield Path("crates/ballbot-core/src/generated/thesis.rs"), emit_thesis.render()
-    yield Path("tests/fixtures/thesis_dynamics.json"), thesis_fixture.thesis_fixture()
+    yield Path("crates/ballbot-core/tests/fixtures/thesis_dynamics.json"), thesis_fixture.thesis_fixture()
 
 
 def main(argv=None) -> int:

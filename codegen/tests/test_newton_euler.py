@@ -1,7 +1,7 @@
 """Checks of the independent Newton-Euler formulation (newton_euler.py) and its
 agreement with the symbolic derivation's fixture.
 
-Model: docs/model.md. Fixture: tests/fixtures/ballbot_dynamics.json
+Model: docs/model.md. Fixture: crates/ballbot-core/tests/fixtures/ballbot_dynamics.json
 at the repository root, written by the symbolic derivation.
 """
 
@@ -13,7 +13,7 @@ import pytest
 
 import newton_euler as ne
 
-FIXTURE = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "ballbot_dynamics.json"
+FIXTURE = Path(__file__).resolve().parents[2] / "crates" / "ballbot-core" / "tests" / "fixtures" / "ballbot_dynamics.json"
 
 # A second, deliberately asymmetric parameter set (solid ball, I_rx != I_ry,
 # other contact angle, heavy wheels) so no check leans on the defaults' symmetry.

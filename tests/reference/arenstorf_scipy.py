@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Reference step counts of scipy's RK45 on one period of the Arenstorf orbit.
 
-Writes tests/fixtures/arenstorf_scipy.json, read by
+Writes crates/ballbot-core/tests/fixtures/arenstorf_scipy.json, read by
 crates/ballbot-core/tests/integrators.rs to check that the Rust Dopri5 takes a
 comparable number of steps. With --check, exits 1 if the checked-in file
 differs from a fresh run instead of writing it.

@@ -22,10 +22,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def main(doc: str, name: str, build, rtol: float | None = None) -> int:
     """`build()` returns the fixture as JSON data; writes it to
-    tests/fixtures/NAME, or with --check exits 1 if the file differs (by
+    crates/ballbot-core/tests/fixtures/NAME, or with --check exits 1 if the file differs (by
     more than `rtol` in its numbers, if given)."""
     script = Path(sys.argv[0]).name
-    rel = Path("tests/fixtures") / name
+    rel = Path("crates/ballbot-core/tests/fixtures") / name
 
     def files():
         return [(rel, json.dumps(build(), indent=1) + "\n")]

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Reference Riccati solutions and LQR gains from scipy.linalg.
 
-Writes tests/fixtures/riccati_scipy.json, read by
+Writes crates/ballbot-core/tests/fixtures/riccati_scipy.json, read by
 crates/ballbot-core/tests/control.rs. The ballbot's linearisation at the
 upright is computed here from the SymPy derivation of codegen/ (the raw
 Kane equations, differentiated by complex step), independently of the Rust

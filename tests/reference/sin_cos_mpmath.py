@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Reference sines and cosines at 300 bits, from mpmath.
 
-Writes tests/fixtures/sin_cos_mpmath.json, read by
+Writes crates/ballbot-core/tests/fixtures/sin_cos_mpmath.json, read by
 crates/ballbot-core/tests/trig.rs to bound the error of the core's f64
 sine and cosine (`ballbot_core::trig`). The angles are the ones that test
 the reduction by pi/2 hardest: the doubles nearest to the multiples of pi/2

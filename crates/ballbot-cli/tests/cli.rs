@@ -340,27 +340,25 @@ fn interrupting_a_run_leaves_a_valid_log() {
     assert!(msgs.iter().filter(|(t, _, _)| t == "/ballbot/state").count() > 10);
 }
 
+/// The gain `ballbot lqr` prints is the library's design, to the bit
+/// (the core's tests hold that design against scipy's).
 #[test]
-fn lqr_command_prints_scipys_gain() {
+fn lqr_command_prints_the_librarys_gain() {
+    use ballbot_core::models::ballbot::{INPUTS, STATES};
+    use ballbot_core::{Ballbot, BallbotParams};
+    use ballbot_scenario::{design_lqr, LqrStates, Weights};
     let out = bin().args(["lqr", "--json"]).output().unwrap();
     assert!(out.status.success());
     let ours = summary(&out);
-    let fixture: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/riccati_scipy.json"),
-        )
-        .unwrap(),
-    )
-    .unwrap();
-    let case =
-        fixture["cases"].as_array().unwrap().iter().find(|c| c["name"] == "ballbot_tilt_heading").unwrap();
-    let scipy = case["care"]["k"].as_array().unwrap();
-    for (i, row) in scipy.iter().enumerate() {
-        for (j, &col) in [2, 3, 4, 7, 8, 9].iter().enumerate() {
-            let (a, b) = (ours["gain"][i][col].as_f64().unwrap(), row[j].as_f64().unwrap());
-            assert!((a - b).abs() < 1e-9 * b.abs().max(1.0), "K[{i}][{col}]: {a} vs scipy {b}");
+    let model = Ballbot::new(BallbotParams::<f64>::default()).unwrap();
+    let ones = |n: usize| Weights::Diagonal(vec![1.0; n]);
+    let states = ballbot_scenario::spec::TILT_HEADING.len();
+    let want = design_lqr(&model, LqrStates::TiltHeading, &ones(states), &ones(INPUTS), &[0.0; STATES], None)
+        .unwrap();
+    for (i, row) in want.iter().enumerate() {
+        for (j, k) in row.iter().enumerate() {
+            assert_eq!(ours["gain"][i][j].as_f64(), Some(*k), "K[{i}][{j}]");
         }
-        assert_eq!(ours["gain"][i][0], 0.0, "the 6-state gain does not feed back position");
     }
     let out = bin().args(["lqr", "--states", "full", "--q", "1,1"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -381,7 +381,9 @@ type States = Vec<(f64, [f64; Q])>;
 /// by the library's own log writer with the metadata a run writes, so only
 /// the values are unusual.
 fn crafted_log(path: &Path, states: &States) {
-    let schema = include_str!("../../ballbot-scenario/schemas/ballbot.State.json");
+    use ballbot_scenario::model::LoggedModel;
+    let model = ballbot_core::Ballbot::new(ballbot_core::BallbotParams::<f64>::default()).unwrap();
+    let (topic, schema_name, schema) = model.state_channel();
     let metadata = std::collections::BTreeMap::from([
         ("name".to_owned(), "extreme".to_owned()),
         ("model".to_owned(), "ballbot".to_owned()),
@@ -389,10 +391,9 @@ fn crafted_log(path: &Path, states: &States) {
         ("wheel_azimuths_deg".to_owned(), "[90.0, 0.0, 270.0, 180.0]".to_owned()),
     ]);
     let mut log =
-        ballbot_scenario::log::Log::create(path, ("/ballbot/state", "ballbot.State", schema), metadata, None)
-            .unwrap();
+        ballbot_scenario::log::Log::create(path, (topic, schema_name, &schema), metadata, None).unwrap();
     for (t, q) in states {
-        let names = ["x", "y", "psi_x", "psi_y", "psi_z"];
+        let names = &ballbot_core::models::ballbot::STATE_NAMES[..Q];
         let named = |v: &[f64; Q]| -> serde_json::Map<String, serde_json::Value> {
             names.iter().zip(v).map(|(n, v)| ((*n).to_owned(), serde_json::json!(v))).collect()
         };

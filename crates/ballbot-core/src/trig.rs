@@ -25,7 +25,7 @@
 //! absolute (2^-53 of `n` times the tail): `y0 + y1` holds `r` to better
 //! than 2^-70 relative everywhere, so the error is the polynomials' and the
 //! final additions', below 1 ulp. Checked against 300-bit
-//! references (`tests/fixtures/sin_cos_mpmath.json`) at the doubles nearest
+//! references (`crates/ballbot-core/tests/fixtures/sin_cos_mpmath.json`) at the doubles nearest
 //! to multiples of pi/2 up to the limit, and against `libm` on dense sweeps
 //! and random angles (`tests/trig.rs`); the largest error seen against the
 //! references is 0.64 ulp. Exact: `sin(-x) = -sin(x)` and `cos(-x) = cos(x)`

@@ -43,7 +43,7 @@ struct Fixture {
 
 impl Fixture {
     fn load() -> Self {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/cart_dynamics.json");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/cart_dynamics.json");
         let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
         serde_json::from_str(&text).expect("fixture parses")
     }

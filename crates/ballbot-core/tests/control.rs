@@ -49,7 +49,7 @@ struct Fixture {
 }
 
 fn fixture() -> Fixture {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/riccati_scipy.json");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/riccati_scipy.json");
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 

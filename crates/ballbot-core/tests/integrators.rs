@@ -155,8 +155,7 @@ struct ScipyCase {
 
 #[test]
 fn dopri5_arenstorf_matches_tolerance_and_scipy_step_counts() {
-    let json =
-        include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/arenstorf_scipy.json"));
+    let json = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/arenstorf_scipy.json"));
     let reference: ScipyReference = serde_json::from_str(json).unwrap();
     assert_eq!((reference.mu, reference.x0, reference.period), (MU, ARENSTORF_X0, ARENSTORF_PERIOD));
     assert!(!reference.cases.is_empty());

@@ -58,7 +58,7 @@ const THESIS_SYMBOLS: [&str; 16] = [
 
 impl Fixture {
     fn load() -> Self {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/thesis_dynamics.json");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/thesis_dynamics.json");
         let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
         serde_json::from_str(&text).expect("fixture parses")
     }

@@ -68,7 +68,7 @@ fn check_against_libm(x: f64) -> f64 {
 
 #[test]
 fn within_1_ulp_of_300_bit_references_at_the_hardest_angles() {
-    let text = include_str!("../../../tests/fixtures/sin_cos_mpmath.json");
+    let text = include_str!("fixtures/sin_cos_mpmath.json");
     let fixture: Fixture = serde_json::from_str(text).unwrap();
     assert!(fixture.cases.len() > 2000, "{} cases", fixture.cases.len());
     let mut worst: f64 = 0.0;

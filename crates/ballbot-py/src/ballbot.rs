@@ -428,7 +428,7 @@ impl<const W: usize> Model<STATES, W> for Ballbot<f64, W> {
         Some(Ballbot::trim(self, 0.0).to_array())
     }
 
-    fn state_names(&self) -> &'static [&'static str] {
+    fn state_names(&self) -> &'static [&'static str; STATES] {
         &STATE_NAMES
     }
 }

@@ -1,7 +1,7 @@
 //! The two-wheeled cart as a Python class.
 
 use ballbot_core::generated::cart::PARAM_LEN;
-use ballbot_core::models::cart::{INPUTS, STATES};
+use ballbot_core::models::cart::{INPUTS, STATES, STATE_NAMES};
 use ballbot_core::{Cart, CartParams, CartState, ContactModel};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -178,7 +178,11 @@ impl PyCart {
     }
 }
 
-impl Model<STATES, INPUTS> for Cart<f64> {}
+impl Model<STATES, INPUTS> for Cart<f64> {
+    fn state_names(&self) -> &'static [&'static str; STATES] {
+        &STATE_NAMES
+    }
+}
 
 impl ModelClass for PyCart {
     fn methods(&self) -> &dyn Methods {

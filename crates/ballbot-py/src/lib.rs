@@ -31,6 +31,22 @@ pub mod wrapped;
 
 use pyo3::prelude::*;
 
+/// The PID `design` on `model` if it is a ballbot model class (see
+/// [`control::DesignOn`]): here, where the model classes and the
+/// controllers both are known, so that neither module knows the other.
+fn design_pid_on(
+    model: &Bound<'_, PyAny>,
+    design: control::PidDesign,
+) -> Option<Option<Box<dyn control::AnyPid>>> {
+    if let Ok(m) = model.cast::<ballbot::PyBallbot>() {
+        Some(m.get().robot().design_pid(design))
+    } else if let Ok(m) = model.cast::<thesis::PyThesisBallbot>() {
+        Some(control::design_pid::<_, { ballbot_core::models::ballbot::INPUTS }>(m.get().core(), design))
+    } else {
+        None
+    }
+}
+
 /// The extension module.
 #[pymodule]
 fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -46,6 +62,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<control::StateFeedback>()?;
     m.add_class::<control::PidGains>()?;
     m.add_class::<control::BallbotPid>()?;
+    control::set_models(design_pid_on);
     m.add_class::<errors::Outcome>()?;
     m.add("IntegrationError", m.py().get_type::<errors::IntegrationError>())?;
     m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;

@@ -248,6 +248,8 @@ pub trait Methods: Send + Sync {
     fn states(&self) -> usize;
     /// Number of inputs (torques).
     fn inputs(&self) -> usize;
+    /// The states' names, in the order of the state.
+    fn state_names(&self) -> &'static [&'static str];
     /// [`derivative`].
     fn derivative<'py>(
         &self,
@@ -308,6 +310,9 @@ macro_rules! impl_methods {
             }
             fn inputs(&self) -> usize {
                 $m
+            }
+            fn state_names(&self) -> &'static [&'static str] {
+                $crate::wrapped::Model::<{ $n }, { $m }>::state_names(self)
             }
             fn derivative<'py>(
                 &self,
@@ -394,6 +399,13 @@ macro_rules! model_class {
             #[getter(STATE_SIZE)]
             fn state_size(&self) -> usize {
                 $crate::model::ModelClass::methods(self).states()
+            }
+
+            /// The states' names, in the order of the state vector (a
+            /// ballbot's heading is ``STATE_NAMES.index("psi_z")``).
+            #[getter(STATE_NAMES)]
+            fn state_names<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
+                pyo3::types::PyTuple::new(py, $crate::model::ModelClass::methods(self).state_names())
             }
 
             /// Number of inputs (torques): the wheel count of a ballbot.

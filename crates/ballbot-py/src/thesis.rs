@@ -1,7 +1,7 @@
 //! The thesis's own ballbot model as a Python class.
 
 use ballbot_core::generated::thesis::PARAM_LEN;
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::{INPUTS, STATES, STATE_NAMES};
 use ballbot_core::{ThesisBallbot, ThesisParams};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -154,7 +154,12 @@ impl PyThesisBallbot {
     }
 }
 
-impl Model<STATES, INPUTS> for ThesisBallbot<f64> {}
+/// The thesis's model has the ballbot's coordinates.
+impl Model<STATES, INPUTS> for ThesisBallbot<f64> {
+    fn state_names(&self) -> &'static [&'static str; STATES] {
+        &STATE_NAMES
+    }
+}
 
 impl ModelClass for PyThesisBallbot {
     fn methods(&self) -> &dyn Methods {

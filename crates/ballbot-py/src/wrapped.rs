@@ -17,8 +17,6 @@ pub trait Model<const N: usize, const M: usize>:
         None
     }
 
-    /// The states' names, for messages (empty: unnamed).
-    fn state_names(&self) -> &'static [&'static str] {
-        &[]
-    }
+    /// The states' names, in the order of the state.
+    fn state_names(&self) -> &'static [&'static str; N];
 }

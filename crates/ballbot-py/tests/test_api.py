@@ -184,7 +184,7 @@ def test_state_feedback_takes_a_wrapped_heading_the_short_way_round() -> None:
     robot = ballbot.Ballbot()
     a, b = robot.linearize()
     k, _ = ballbot.lqr(a, b, np.eye(10), np.eye(4))
-    heading = 4  # psi_z
+    heading = robot.STATE_NAMES.index("psi_z")
     x = np.zeros(10)
     x[heading] = 2 * np.pi - 0.1
     near = np.zeros(10)

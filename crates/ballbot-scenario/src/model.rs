@@ -2,7 +2,7 @@
 //! when it counts as settled, and the disturbances it can take.
 
 use ballbot_core::angle;
-use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES};
+use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES, STATE_NAMES};
 use ballbot_core::models::cart::{self, Cart, CartState};
 use ballbot_core::sim::{BodyTilt, Outcome, Sample, Simulation};
 use ballbot_core::{Ballbot, Dynamics, ThesisBallbot};
@@ -68,8 +68,9 @@ pub fn named(names: &[&str], v: &[f64]) -> Value {
     names.iter().zip(v).map(|(n, x)| ((*n).to_owned(), json!(x))).collect::<serde_json::Map<_, _>>().into()
 }
 
-/// The ballbot's coordinates `q`, as the state message names them.
-pub(crate) const BALLBOT_Q: [&str; DOF] = ["x", "y", "psi_x", "psi_y", "psi_z"];
+/// The ballbot's coordinates `q`, as the state message names them: the
+/// first names of the state's.
+pub(crate) const BALLBOT_Q: &[&str] = STATE_NAMES.split_at(DOF).0;
 
 /// Settled when the body angles are within [`SETTLED`] of `angles` (the
 /// tilts the controller holds: zero, or a trim's; and its heading, a whole
@@ -125,8 +126,8 @@ impl<const W: usize> BallbotState<'_, W> {
         let (kinetic, potential) = self.energy;
         json!({
             "t": self.t,
-            "q": named(&BALLBOT_Q, &self.x[..DOF]),
-            "q_dot": named(&BALLBOT_Q, &self.x[rate(0)..]),
+            "q": named(BALLBOT_Q, &self.x[..DOF]),
+            "q_dot": named(BALLBOT_Q, &self.x[rate(0)..]),
             "tilt_deg": tilt.to_degrees(),
             "wheel_speeds": &self.wheel_speeds[..],
             "energy": { "kinetic": kinetic, "potential": potential, "total": kinetic + potential },
@@ -222,7 +223,7 @@ impl LoggedModel<STATES, INPUTS> for ThesisBallbot<f64> {
 }
 
 /// The cart's coordinates `q`, as the state message names them.
-pub(crate) const CART_Q: [&str; 3] = ["alpha", "x", "y"];
+pub(crate) const CART_Q: &[&str] = cart::STATE_NAMES.split_at(cart::DOF).0;
 
 impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
     fn state_channel(&self) -> (&'static str, &'static str, String) {
@@ -233,8 +234,8 @@ impl LoggedModel<{ cart::STATES }, { cart::INPUTS }> for Cart<f64> {
         let s = CartState::from_array(x);
         json!({
             "t": t,
-            "q": named(&CART_Q, &s.q),
-            "q_dot": named(&CART_Q, &s.q_dot),
+            "q": named(CART_Q, &s.q),
+            "q_dot": named(CART_Q, &s.q_dot),
             "forward_speed": s.forward_speed(),
             "lateral_speed": s.lateral_speed(),
             "wheel_speeds": self.wheel_speeds(x),

@@ -120,7 +120,7 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         wheel_azimuths_deg,
         ..LogData::default()
     };
-    let coordinates: &[&str] = if log.model == "cart" { &CART_Q } else { &BALLBOT_Q };
+    let coordinates: &[&str] = if log.model == "cart" { CART_Q } else { BALLBOT_Q };
     log.state_names = coordinates
         .iter()
         .map(|c| c.to_string())

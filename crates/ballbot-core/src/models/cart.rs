@@ -32,6 +32,13 @@ pub const STATES: usize = 6;
 /// Number of inputs: wheel torques.
 pub const INPUTS: usize = 2;
 
+/// Number of coordinates `q`.
+pub const DOF: usize = STATES / 2;
+
+/// The states' names, in the order of the state `x`: the coordinates of
+/// [`q`], then their rates.
+pub const STATE_NAMES: [&str; STATES] = ["alpha", "x", "y", "alpha_dot", "x_dot", "y_dot"];
+
 /// Indices of the coordinates in `q` (and in the state `x`).
 pub mod q {
     /// Heading (rad).

@@ -44,7 +44,7 @@ pub struct Fixture {
 
 impl Fixture {
     pub fn load() -> Self {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/ballbot_dynamics.json");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/ballbot_dynamics.json");
         let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
         serde_json::from_str(&text).expect("fixture parses")
     }
@@ -95,7 +95,7 @@ pub struct WheelsFixture {
 
 impl WheelsFixture {
     pub fn load() -> Self {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/fixtures/ballbot_wheels_dynamics.json");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/ballbot_wheels_dynamics.json");
         let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
         serde_json::from_str(&text).expect("fixture parses")
     }

@@ -16,8 +16,8 @@ use crate::convert::{actual_shape, array1, check_shape, real_array};
 /// ``gain`` has shape ``(inputs, states)``; ``x_ref`` (default zero) one
 /// entry per state, ``u_ref`` (default zero) one per input. ``wrapped``
 /// names the state that is an angle of a whole turn (for a ballbot the
-/// heading, ``psi_z``: index 4), whose error is then taken the short way
-/// round, in (-pi, pi].
+/// heading, ``robot.STATE_NAMES.index("psi_z")``), whose error is then
+/// taken the short way round, in (-pi, pi].
 #[pyclass(module = "ballbot", frozen)]
 pub struct StateFeedback {
     gain: Vec<Vec<f64>>,

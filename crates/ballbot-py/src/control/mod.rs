@@ -12,6 +12,6 @@ mod simulate;
 mod sizes;
 
 pub use feedback::StateFeedback;
-pub use pid::{design_pid, AnyPid, BallbotPid, Loops, PidDesign, PidGains};
+pub use pid::{design_pid, set_models, AnyPid, BallbotPid, DesignOn, Loops, PidDesign, PidGains};
 pub use riccati::{dlqr, lqr};
 pub use simulate::{controller_arg, Control};

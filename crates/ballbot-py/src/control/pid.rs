@@ -2,17 +2,17 @@
 //! to any wheel count, and its design on a model.
 
 use std::any::Any;
+use std::sync::OnceLock;
 
 use ballbot_core::control::{
     BallbotPid as CoreBallbotPid, Controller, Linearize, Pid, PidGains as CorePidGains, PositionLoop,
     WheelMixer,
 };
-use ballbot_core::models::ballbot::{INPUTS, STATES};
+use ballbot_core::models::ballbot::STATES;
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
-use crate::ballbot::PyBallbot;
 use crate::convert::{array1, array2, positive, vector};
 use ballbot_core::display::Num;
 
@@ -218,14 +218,26 @@ pub struct BallbotPid {
     pub(super) inner: Box<dyn AnyPid>,
 }
 
+/// The PID `design` on the model object, or `None` for an object that is
+/// no ballbot model; the inner `None` where its wheels cannot act on all
+/// three angles.
+pub type DesignOn = fn(&Bound<'_, PyAny>, PidDesign) -> Option<Option<Box<dyn AnyPid>>>;
+
+/// How a PID is designed on the model classes: set by the extension
+/// module's initialisation, which knows them ([`set_models`]); this module,
+/// which the model classes use, knows none of them.
+static MODELS: OnceLock<DesignOn> = OnceLock::new();
+
+/// Sets how a PID is designed on the model classes (at the module's
+/// initialisation; a second call changes nothing).
+pub fn set_models(design_on: DesignOn) {
+    let _ = MODELS.set(design_on);
+}
+
 /// The controller `design` on `model`, any model class with the ballbot's
 /// 10 states and one torque per wheel.
 fn design_on(model: &Bound<'_, PyAny>, design: PidDesign) -> PyResult<BallbotPid> {
-    let designed = if let Ok(m) = model.cast::<PyBallbot>() {
-        m.get().robot().design_pid(design)
-    } else if let Ok(m) = model.cast::<crate::thesis::PyThesisBallbot>() {
-        design_pid::<_, INPUTS>(m.get().core(), design)
-    } else {
+    let Some(designed) = MODELS.get().and_then(|on| on(model, design)) else {
         return Err(PyTypeError::new_err(format!(
             "model must be a ballbot model (Ballbot or ThesisBallbot), got {}",
             model.get_type().name()?
