@@ -5,7 +5,6 @@
 
 #![no_main]
 
-use std::path::Path;
 use std::sync::{Mutex, OnceLock};
 
 use ballbot_testkit::fuzz::check::{quiet_panics, Oracle};
@@ -17,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 /// The shipped scenarios: what the structured mutations borrow from.
 fn corpus() -> &'static Corpus {
     static CORPUS: OnceLock<Corpus> = OnceLock::new();
-    CORPUS.get_or_init(|| ballbot_testkit::fuzz::shipped_corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/ballbot-scenario/scenarios")))
+    CORPUS.get_or_init(ballbot_testkit::fuzz::shipped_corpus)
 }
 
 /// One oracle per process, in its own scratch directory.

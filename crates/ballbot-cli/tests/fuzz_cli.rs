@@ -226,7 +226,7 @@ fn last_line(s: &str) -> &str {
 fn mutated_scenarios_through_the_binary() {
     let seed = env_number("BALLBOT_FUZZ_SEED", DEFAULT_SEED);
     let cases = env_number("BALLBOT_FUZZ_CLI_CASES", DEFAULT_CASES);
-    let corpus = shipped_corpus(&common::scenarios());
+    let corpus = shipped_corpus();
     let root = std::env::temp_dir().join(format!("ballbot-fuzz-cli-{}", std::process::id()));
     let io = root.join("io");
     std::fs::create_dir_all(&io).unwrap();

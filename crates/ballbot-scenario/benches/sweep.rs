@@ -11,8 +11,9 @@
 //!    stepping as many robot-steps of the same robot.
 //!
 //! `cargo bench -p ballbot-scenario --bench sweep` times 10,000 cases in
-//! the widest instruction set this CPU has; the test command runs it with
-//! 8 (no `--bench` argument), as a check that it works.
+//! the widest instruction set this CPU has, and 2,000 with five times as
+//! many RK4 steps per control period; the test command runs it with 8
+//! (no `--bench` argument), as a check that it works.
 
 use std::time::Instant;
 
@@ -39,10 +40,19 @@ fn timed<R>(f: impl FnOnce() -> R) -> (R, f64) {
 
 fn main() {
     let measuring = std::env::args().any(|a| a == "--bench");
-    let cases = if measuring { 10_000 } else { 8 };
+    // The shipped step (two RK4 steps per 1 ms period), then a finer one
+    // (ten), over which each sample's own work is spread.
+    for (dt, cases) in [(5e-4, 10_000), (1e-4, 2_000)] {
+        sweep(dt, if measuring { cases } else { 8 });
+    }
+}
+
+/// The four timings of `cases` cases integrated with RK4 steps of `dt` (s).
+fn sweep(dt: f64, cases: usize) {
     let isa = Isa::widest();
     let mut base = shipped::find("lqr".as_ref()).and_then(|s| s.spec()).unwrap();
     base.set("simulation.duration", 1.0).unwrap();
+    base.set("simulation.integrator.dt", dt).unwrap();
 
     let (summaries, alone) = timed(|| {
         (0..cases)

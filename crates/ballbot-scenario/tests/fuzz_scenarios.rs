@@ -30,7 +30,7 @@ struct Example {
 fn mutated_scenarios_parse_and_run_cleanly() {
     let seed = env_number("BALLBOT_FUZZ_SEED", DEFAULT_SEED);
     let cases = env_number("BALLBOT_FUZZ_CASES", DEFAULT_CASES);
-    let corpus = shipped_corpus(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios"));
+    let corpus = shipped_corpus();
     let dir = std::env::temp_dir().join(format!("ballbot-fuzz-scenarios-{}", std::process::id()));
     let mut oracle = Oracle::new(dir.clone());
     quiet_panics();

@@ -4,8 +4,6 @@
 pub mod check;
 pub mod mutate;
 
-use std::path::Path;
-
 use ballbot_core::models::cart::CartParams;
 use ballbot_core::{BallbotParams, ThesisParams};
 use rand::SeedableRng;
@@ -30,10 +28,10 @@ pub fn case_rng(seed: u64, index: u64) -> ChaCha8Rng {
     rng
 }
 
-/// The shipped scenarios (`scenarios/`, its README's examples included) as
-/// a corpus, with every model parameter's name and default to borrow.
-pub fn shipped_corpus(scenarios: &Path) -> mutate::Corpus {
-    let mut corpus = mutate::Corpus::load(scenarios);
+/// The shipped scenarios (the format's documented examples included) as a
+/// corpus, with every model parameter's name and default to borrow.
+pub fn shipped_corpus() -> mutate::Corpus {
+    let mut corpus = mutate::Corpus::shipped();
     let names = BallbotParams::<f64>::NAMES
         .iter()
         .chain(&ThesisParams::<f64>::NAMES)

@@ -9,8 +9,7 @@
 //! Everything is drawn from the caller's RNG, so a seed gives the same
 //! cases on every machine.
 
-use std::path::Path;
-
+use ballbot_scenario::shipped::Source;
 use rand::seq::IndexedRandom;
 use rand::Rng;
 use toml::{Table, Value};
@@ -100,26 +99,26 @@ pub struct Corpus {
     entries: Vec<(String, Value)>,
 }
 
+/// The scenario format's documentation, whose examples hold every key.
+const SCENARIO_FORMAT: &str = include_str!("../../../ballbot-scenario/scenarios/README.md");
+
 impl Corpus {
-    /// Loads every `*.toml` of `dir` (the shipped `scenarios/`) as a seed,
-    /// and the TOML examples of its `README.md` (the documented keys the
+    /// The shipped scenarios, as the scenario crate embeds them, as seeds
+    /// (in the order of their file names, `NAME.toml`), and the TOML
+    /// examples of the format's documentation (the documented keys the
     /// seeds do not use, their commented-out lines included) as words to
     /// borrow.
-    pub fn load(dir: &Path) -> Self {
-        let mut files: Vec<_> = std::fs::read_dir(dir)
-            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-            .map(|e| e.expect("scenario directory entry").path())
-            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+    pub fn shipped() -> Self {
+        let mut texts: Vec<(String, String)> = ballbot_scenario::shipped::all()
+            .into_iter()
+            .filter_map(|source| match source {
+                Source::Shipped { name, text } => Some((format!("{name}.toml"), text.to_owned())),
+                Source::File(_) => None,
+            })
             .collect();
-        files.sort();
-        let texts = files.iter().map(|p| {
-            let name = p.file_name().expect("file name").to_string_lossy().into_owned();
-            (name, std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
-        });
+        texts.sort();
         let mut corpus = Self::from_texts(texts);
-        let readme = dir.join("README.md");
-        let doc = std::fs::read_to_string(&readme).unwrap_or_else(|e| panic!("{}: {e}", readme.display()));
-        for block in doc.split("```toml").skip(1).filter_map(|b| b.split("```").next()) {
+        for block in SCENARIO_FORMAT.split("```toml").skip(1).filter_map(|b| b.split("```").next()) {
             let uncommented =
                 block.lines().filter_map(|l| l.strip_prefix("# ")).filter(|l| l.contains(" = "));
             for text in std::iter::once(block).chain(uncommented) {
