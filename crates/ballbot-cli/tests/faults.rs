@@ -109,6 +109,47 @@ fn signals_end_a_run_with_a_complete_log_and_their_own_exit_code() {
     }
 }
 
+/// Processor time `pid` has used (s), from `/proc/PID/stat` (Linux).
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // The fields after the command's closing parenthesis; utime and stime
+    // are the 12th and 13th of them, in clock ticks (100 a second).
+    let fields: Vec<&str> = stat.rsplit_once(')').map_or("", |(_, rest)| rest).split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// A signal stops `ballbot batch` with its own exit code, keeping no
+/// summary; sent once the batch is running (its process has used 0.2 s of
+/// processor time: resolving takes milliseconds).
+#[test]
+fn signals_stop_a_batch_with_their_own_exit_code() {
+    for (signal, code) in [("INT", 130), ("TERM", 143)] {
+        let dir_folder = folder(&format!("batch-signal-{signal}"));
+        let scenario = endless(dir_folder.path());
+        let mut child = bin()
+            .arg("batch")
+            .args([&scenario, &scenario, &scenario])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while cpu_seconds(child.id()) < 0.2 {
+            assert!(child.try_wait().unwrap().is_none(), "the batch of a day ended");
+            assert!(start.elapsed() < HANG, "the batch did not start in {HANG:?}");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let sent =
+            Command::new("kill").arg(format!("-{signal}")).arg(child.id().to_string()).status().unwrap();
+        assert!(sent.success());
+        let out = wait(child, signal);
+        assert_eq!(out.status.code(), Some(code), "SIG{signal}: {}", stderr(&out));
+        assert!(out.stdout.is_empty(), "SIG{signal}: a summary was printed");
+        assert!(stderr(&out).contains("interrupted: no summary kept"), "SIG{signal}: {}", stderr(&out));
+    }
+}
+
 /// A tmpfs of `kib` KiB mounted at a fresh folder, unmounted on drop; `None`
 /// where this machine does not let the test mount one.
 struct Tmpfs(tempfile::TempDir);

@@ -89,6 +89,15 @@ def test_step_batch_of_the_cart() -> None:
     interrupt(lambda: cart.step_batch(x, np.zeros((8, 2)), 1e-4, steps=25_000_000))
 
 
+@pytest.mark.parametrize("cases", [1, 64])  # one block; every thread
+def test_run_batch(cases: int) -> None:
+    day = ballbot.Scenario.load("lqr").with_overrides({"simulation.duration": 86400.0}).plan()
+    interrupt(lambda: ballbot.run_batch([day] * cases))
+    # The engine works normally afterwards.
+    short = ballbot.Scenario.load("lqr").with_overrides({"simulation.duration": 0.01})
+    assert ballbot.run_batch([short])[0]["outcome"] == "completed"
+
+
 @pytest.mark.parametrize("method", ["rk4", "rk45"])
 def test_simulate_with_a_native_controller(method: str) -> None:
     robot = ballbot.Ballbot()
