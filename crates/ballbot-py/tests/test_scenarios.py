@@ -144,8 +144,9 @@ def test_a_trace_holds_every_sample_as_the_log_does(tmp_path: Path) -> None:
 
 def test_run_batch_gives_each_plan_its_own_summary() -> None:
     base = ballbot.Scenario.load("robot-kugle-lqr").with_overrides({"simulation.duration": 0.5})
+    tilt = ballbot.Ballbot.from_robot("kugle").STATE_NAMES.index("psi_x")
     plans = [
-        base.with_overrides({"model.params.body_mass": 13.0 + 0.5 * i, "initial.q[2]": 0.02 * i}).plan()
+        base.with_overrides({"model.params.body_mass": 13.0 + 0.5 * i, f"initial.q[{tilt}]": 0.02 * i}).plan()
         for i in range(9)
     ]
     mixed = [*plans, ballbot.Scenario.load("cart-straight").with_overrides({"simulation.duration": 0.5})]
@@ -156,7 +157,7 @@ def test_run_batch_gives_each_plan_its_own_summary() -> None:
         assert got.keys() == want.keys()
         for key, value in want.items():  # every number, to the bit
             assert np.array_equal(got[key], value) if isinstance(value, np.ndarray) else got[key] == value, key
-    assert len({s["final_state"][2] for s in batch[:9]}) == 9  # each lane its own case
+    assert len({s["final_state"][tilt] for s in batch[:9]}) == 9  # each lane its own case
     assert ballbot.run_batch([]) == []
 
 

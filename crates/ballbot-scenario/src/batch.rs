@@ -4,7 +4,6 @@
 
 use ballbot_batch::closed::{run_closed, Case, Lane, Period};
 use ballbot_batch::{Isa, Stop, Stopped, Vectorised};
-use ballbot_core::models::cart;
 use ballbot_core::sim::{PlantIntegrator, Sample};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
@@ -44,12 +43,12 @@ pub fn run_batch(plans: &[&Scenario], isa: Isa, stop: &mut dyn Stop) -> Result<V
             }
         }};
     }
-    group!(Ballbot3, ballbot_controller::<3>);
-    group!(Ballbot4, ballbot_controller::<4>);
-    group!(Ballbot5, ballbot_controller::<5>);
-    group!(Ballbot6, ballbot_controller::<6>);
-    group!(Thesis, ballbot_controller::<4>);
-    group!(Cart, open_loop::<{ cart::STATES }, { cart::INPUTS }>);
+    group!(Ballbot3, ballbot_controller);
+    group!(Ballbot4, ballbot_controller);
+    group!(Ballbot5, ballbot_controller);
+    group!(Ballbot6, ballbot_controller);
+    group!(Thesis, ballbot_controller);
+    group!(Cart, open_loop);
     Ok(results
         .into_iter()
         .map(|r| r.unwrap_or_else(|| Err(RunError::Invalid("a plan of no model".into()))))

@@ -109,7 +109,9 @@ fn pushes_and_impulses_in_a_batch_run_as_alone() {
             s.set("disturbance[0].t", rng.random_range(0.0..0.2)).unwrap();
             s.set("disturbance[0].duration", rng.random_range(0.001..0.1)).unwrap();
             s.set("disturbance[1].t", rng.random_range(0.0..0.3)).unwrap();
-            s.set("initial.q", vec![0.0, 0.0, 0.01 * i as f64, 0.0, 0.0]).unwrap();
+            let mut q0 = vec![0.0; DOF];
+            q0[q::PSI_X] = 0.01 * i as f64;
+            s.set("initial.q", q0).unwrap();
             s.resolve().unwrap()
         })
         .collect();

@@ -284,12 +284,11 @@ fn ball_orientations(model: &Ballbot<f64>, states: &[[f64; STATES]], dt: f64) ->
 /// The ballbot's coordinates as its state message names them.
 const COORDINATES: [&str; STATES / 2] = ["x", "y", "psi_x", "psi_y", "psi_z"];
 
-#[test]
-fn transforms_are_logged_at_the_time_of_their_state() {
-    let text = shipped("lqr-tilt-heading.toml").replace("duration = 10.0", "duration = 0.5");
-    let (outcome, msgs) = run_logged(&text, "tf.mcap");
-    assert_eq!(outcome, RunOutcome::Completed);
-    let dt = parse(&text).unwrap().control_period;
+/// The logged states `(ns, x)`, each time once, and the ball's logged
+/// orientations `(ns, [x, y, z, w])` of a run's messages.
+type StatesAndBalls = (Vec<(u64, [f64; STATES])>, Vec<(u64, [f64; 4])>);
+
+fn states_and_balls(msgs: &[(String, u64, Value)]) -> StatesAndBalls {
     let number = |v: &Value| v.as_f64().unwrap();
     let mut states: Vec<(u64, [f64; STATES])> = msgs
         .iter()
@@ -301,20 +300,70 @@ fn transforms_are_logged_at_the_time_of_their_state() {
         .collect();
     // The final state is logged once more at the end time.
     states.dedup_by_key(|(ns, _)| *ns);
-    let model = Ballbot::new(BallbotParams::default()).unwrap();
-    let x: Vec<[f64; STATES]> = states.iter().map(|(_, x)| *x).collect();
-    let expected = ball_orientations(&model, &x, dt);
-    let balls: Vec<(u64, [f64; 4])> = msgs
+    let balls = msgs
         .iter()
         .filter(|(topic, _, v)| topic == "/tf" && v["child_frame_id"] == "ball")
         .map(|(_, ns, v)| (*ns, ["x", "y", "z", "w"].map(|k| number(&v["rotation"][k]))))
         .collect();
+    (states, balls)
+}
+
+/// `1 - |q . r|`: zero when the unit quaternions are the same rotation.
+fn apart(q: &[f64; 4], r: &Quat) -> f64 {
+    1.0 - q.iter().zip(r.coords.iter()).map(|(a, b)| a * b).sum::<f64>().abs()
+}
+
+/// An impulse changes the state between two periods: over the period that
+/// starts at it, the scene turns the ball by the rates after the impulse,
+/// not by those the last period ended with.
+#[test]
+fn the_ball_turns_by_the_rates_after_an_impulse() {
+    let text = shipped("push-recovery.toml")
+        .replace("duration = 12.0", "duration = 0.5")
+        .replace("t = 2.0", "t = 0.1")
+        .replace("t = 6.0", "t = 0.25")
+        .replace("impulse = [0.0, -3.0, 0.0]", "impulse = [2.0, -3.0, 0.0]")
+        + "\n[output]\nstate_rate = 1000.0\nscene_rate = 1000.0\n";
+    let (outcome, msgs) = run_logged(&text, "tf-kick.mcap");
+    assert_eq!(outcome, RunOutcome::Completed);
+    let dt = parse(&text).unwrap().control_period;
+    let kick = msgs.iter().find(|(topic, _, v)| topic == "/ballbot/events" && v["kind"] == "impulse");
+    let kick = kick.expect("the impulse is logged").1;
+    let (states, balls) = states_and_balls(&msgs);
+    let model = Ballbot::new(BallbotParams::default()).unwrap();
+    let mut compared = 0;
+    for (s, b) in states.windows(2).zip(balls.windows(2)).filter(|(s, _)| s[0].0 >= kick) {
+        assert_eq!((s[0].0, s[1].0), (b[0].0, b[1].0), "a state and a transform apart");
+        let (w0, w1) = (model.ball_angular_velocity(&s[0].1), model.ball_angular_velocity(&s[1].1));
+        let mean: [f64; 3] = core::array::from_fn(|i| 0.5 * (w0[i] + w1[i]));
+        let [x, y, z, w] = b[0].1;
+        let start = Quat::new_unchecked(nalgebra::Quaternion::new(w, x, y, z));
+        let expected = turn(mean, dt) * start;
+        assert!(apart(&b[1].1, &expected) < 1e-12, "t = {} ns: {:?} vs {:?}", b[1].0, b[1].1, expected);
+        compared += 1;
+    }
+    assert!(compared > 200, "{compared}");
+}
+
+#[test]
+fn transforms_are_logged_at_the_time_of_their_state() {
+    let text = shipped("lqr-tilt-heading.toml").replace("duration = 10.0", "duration = 0.5");
+    let (outcome, msgs) = run_logged(&text, "tf.mcap");
+    assert_eq!(outcome, RunOutcome::Completed);
+    let dt = parse(&text).unwrap().control_period;
+    let (states, balls) = states_and_balls(&msgs);
+    let model = Ballbot::new(BallbotParams::default()).unwrap();
+    let x: Vec<[f64; STATES]> = states.iter().map(|(_, x)| *x).collect();
+    let expected = ball_orientations(&model, &x, dt);
     assert_eq!(balls.first().map(|b| b.1), Some([0.0, 0.0, 0.0, 1.0]), "the ball turned before t = 0");
     let mut compared = 0;
     for (ns, q) in &balls {
         let k = states.iter().position(|(t, _)| t == ns).expect("a transform without a state");
-        let dot: f64 = q.iter().zip(expected[k].coords.iter()).map(|(a, b)| a * b).sum();
-        assert!(1.0 - dot.abs() < 1e-12, "t = {ns} ns: logged {q:?}, from the states {:?}", expected[k]);
+        assert!(
+            apart(q, &expected[k]) < 1e-12,
+            "t = {ns} ns: logged {q:?}, from the states {:?}",
+            expected[k]
+        );
         compared += 1;
     }
     assert!(compared > 400, "{compared}");
