@@ -12,6 +12,8 @@ pub use crate::system::BodyTilt;
 use crate::system::Dynamics;
 pub use step::{Rk4Step, StepError};
 
+pub mod actuators;
+pub mod delay;
 mod step;
 
 /// How the plant is integrated over one control period.
@@ -426,13 +428,25 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         P: Dynamics<T, N, M>,
         S: FnMut() -> bool,
     {
-        let (t, dt) = (sample.t, self.settings.control_period);
+        self.integrate_held(plant, &sample.applied, stop)
+    }
+
+    /// [`Self::integrate`] with `u` held over the period from [`Self::t`]
+    /// in place of the sample's applied input: the drive of an actuator
+    /// stage, with `plant` the plant driven through it
+    /// ([`actuators::Driven`]).
+    pub fn integrate_held<P, S>(&mut self, plant: &P, u: &[T; M], stop: S) -> Result<bool, Outcome<T>>
+    where
+        P: Dynamics<T, N, M>,
+        S: FnMut() -> bool,
+    {
+        let (t, dt) = (self.t(), self.settings.control_period);
         let t_next = T::from_count(self.samples + 1) * dt;
         let failed = |error| Outcome::Diverged { t, cause: Divergence::Integration(error) };
         self.x = match self.settings.integrator {
             PlantIntegrator::Rk4 { substeps } => {
                 let h = dt / T::from_count(substeps);
-                match rk4_period(plant, t, &self.x, &sample.applied, h, substeps, stop) {
+                match rk4_period(plant, t, &self.x, u, h, substeps, stop) {
                     Some(x) => x,
                     None => return Ok(false),
                 }
@@ -441,10 +455,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
                 // The settings were validated with the run, and `sample`
                 // found the state finite at a finite time.
                 let mut stepper = Dopri5::new_checked(opts, t, &self.x);
-                if !stepper
-                    .advance_or_stop(plant, &sample.applied, &[t_next], |_, _| {}, stop)
-                    .map_err(failed)?
-                {
+                if !stepper.advance_or_stop(plant, u, &[t_next], |_, _| {}, stop).map_err(failed)? {
                     return Ok(false);
                 }
                 *stepper.x()

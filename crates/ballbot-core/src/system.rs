@@ -45,3 +45,18 @@ pub trait BodyTilt<T: Real, const N: usize> {
         (tilt > max).then_some(tilt)
     }
 }
+
+/// A model whose inputs are torques on wheels (or other joints) that turn
+/// at speeds the state gives: what a motor needs to know of its load.
+pub trait WheelSpeeds<T: Real, const N: usize, const M: usize> {
+    /// The speed of the joint each input drives (rad/s), in input order:
+    /// input `i` times speed `i`, summed, is the power the inputs deliver (W).
+    fn wheel_speeds(&self, x: &[T; N]) -> [T; M];
+}
+
+impl<T: Real, const N: usize, const M: usize, S: WheelSpeeds<T, N, M> + ?Sized> WheelSpeeds<T, N, M> for &S {
+    #[inline(always)]
+    fn wheel_speeds(&self, x: &[T; N]) -> [T; M] {
+        (**self).wheel_speeds(x)
+    }
+}

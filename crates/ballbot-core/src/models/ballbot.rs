@@ -49,7 +49,7 @@ use crate::array::from_fn;
 use crate::generated::ballbot as gen;
 use crate::linalg::max_abs;
 use crate::real::Real;
-use crate::system::{BodyTilt, Dynamics, Linearize};
+use crate::system::{BodyTilt, Dynamics, Linearize, WheelSpeeds};
 
 /// Calls the balanced version of a generated function for a balanced wheel
 /// set, else the general one (which exists with the `irregular-wheels`
@@ -766,6 +766,20 @@ impl<T: Real, const W: usize> BodyTilt<T, STATES> for Pushed<'_, T, W> {
     #[inline]
     fn tilt_beyond(&self, x: &[T; STATES], max: T) -> Option<T> {
         self.model.tilt_beyond(x, max)
+    }
+}
+
+impl<T: Real, const W: usize> WheelSpeeds<T, STATES, W> for Ballbot<T, W> {
+    #[inline]
+    fn wheel_speeds(&self, x: &[T; STATES]) -> [T; W] {
+        Ballbot::wheel_speeds(self, x)
+    }
+}
+
+impl<T: Real, const W: usize> WheelSpeeds<T, STATES, W> for Pushed<'_, T, W> {
+    #[inline]
+    fn wheel_speeds(&self, x: &[T; STATES]) -> [T; W] {
+        self.model.wheel_speeds(x)
     }
 }
 

@@ -25,7 +25,7 @@ use crate::array::from_fn;
 use crate::generated::cart as gen;
 use crate::models::ParamError;
 use crate::real::Real;
-use crate::system::{BodyTilt, Dynamics, Linearize};
+use crate::system::{BodyTilt, Dynamics, Linearize, WheelSpeeds};
 
 /// Number of states: `(q, q_dot)`.
 pub const STATES: usize = 6;
@@ -269,6 +269,13 @@ impl<T: Real> Cart<T> {
         };
         let zero = [T::zero(); INPUTS];
         [zero, zero, zero, g[0], g[1], g[2]]
+    }
+}
+
+impl<T: Real> WheelSpeeds<T, STATES, INPUTS> for Cart<T> {
+    #[inline]
+    fn wheel_speeds(&self, x: &[T; STATES]) -> [T; INPUTS] {
+        Cart::wheel_speeds(self, x)
     }
 }
 

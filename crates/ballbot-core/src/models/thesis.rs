@@ -22,7 +22,7 @@ use crate::linalg::{lu_solve, Mat};
 use crate::models::ballbot::{split_state, BallbotState, INPUTS, STATES};
 use crate::models::ParamError;
 use crate::real::Real;
-use crate::system::{BodyTilt, Dynamics, Linearize};
+use crate::system::{BodyTilt, Dynamics, Linearize, WheelSpeeds};
 
 pub use crate::generated::thesis_params::ThesisParams;
 
@@ -105,6 +105,13 @@ impl<T: Real> ThesisBallbot<T> {
     pub fn wheel_speeds(&self, x: &[T; STATES]) -> [T; INPUTS] {
         let (_, pi_dot) = split_state(x);
         gen::wheel_speeds(&self.cache, pi_dot)
+    }
+}
+
+impl<T: Real> WheelSpeeds<T, STATES, INPUTS> for ThesisBallbot<T> {
+    #[inline]
+    fn wheel_speeds(&self, x: &[T; STATES]) -> [T; INPUTS] {
+        ThesisBallbot::wheel_speeds(self, x)
     }
 }
 
