@@ -8,6 +8,7 @@ use std::ops::Range;
 use ballbot_core::display::Num;
 use ballbot_core::generated::ballbot::PARAM_LEN;
 use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS};
+use ballbot_core::sim::actuators::DcMotor;
 use ballbot_core::BallbotParams;
 use serde::Deserialize;
 use toml::Spanned;
@@ -26,6 +27,8 @@ struct RawRobot {
     wheels: RawWheels,
     params: Spanned<BTreeMap<Spanned<String>, Spanned<f64>>>,
     limits: RawLimits,
+    #[serde(default)]
+    motor: Option<Spanned<BTreeMap<Spanned<String>, Spanned<f64>>>>,
 }
 
 #[derive(Deserialize)]
@@ -128,6 +131,7 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
             format!("limits.torque = {}: expected a positive torque (N m)", Num(torque)),
         ));
     }
+    let motor = raw.motor.as_ref().map(|table| read_motor(table, &at)).transpose()?;
     let robot = Robot {
         name: name.to_owned(),
         description: raw.description.get_ref().trim().to_owned(),
@@ -135,6 +139,7 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
         scalars,
         azimuths: azimuths_deg.iter().map(|d| d.to_radians()).collect(),
         torque_limit: torque,
+        motor,
     };
     robot.check().map_err(|e| {
         let spans = raw.wheels.azimuths_deg.get_ref();
@@ -162,4 +167,38 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
         at(span, message)
     })?;
     Ok(robot)
+}
+
+/// The `[motor]` table: every key of [`DcMotor::NAMES`], validated; errors
+/// at the key or value at fault.
+fn read_motor(
+    table: &Spanned<BTreeMap<Spanned<String>, Spanned<f64>>>,
+    at: &impl Fn(Option<Range<usize>>, String) -> RobotError,
+) -> Result<DcMotor<f64>, RobotError> {
+    let names = DcMotor::<f64>::NAMES;
+    let entries = table.get_ref();
+    if let Some(key) = entries.keys().find(|k| !names.contains(&k.get_ref().as_str())) {
+        return Err(at(
+            Some(key.span()),
+            format!("unknown key `motor.{}`: expected one of {}", key.get_ref(), names.join(", ")),
+        ));
+    }
+    let mut values = [0.0; DcMotor::<f64>::NAMES.len()];
+    for (value, name) in values.iter_mut().zip(names) {
+        *value = match entries.iter().find(|(k, _)| k.get_ref() == name) {
+            Some((_, v)) => *v.get_ref(),
+            None => {
+                return Err(at(
+                    Some(table.span()),
+                    format!("missing key `motor.{name}`: a [motor] table gives every number (SI units)"),
+                ))
+            }
+        };
+    }
+    let motor = DcMotor::from_array(&values);
+    motor.validate().map_err(|e| {
+        let span = entries.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span());
+        at(span, format!("motor.{} = {}: {}", e.field, Num(e.value), e.reason))
+    })?;
+    Ok(motor)
 }

@@ -2,6 +2,7 @@
 
 use ballbot_core::generated::ballbot::PARAM_LEN;
 use ballbot_core::models::ballbot::{ParamError, MAX_WHEELS, MIN_WHEELS};
+use ballbot_core::sim::actuators::DcMotor;
 use ballbot_core::{with_wheel_count, Ballbot, BallbotParams};
 
 use crate::error::RobotError;
@@ -28,6 +29,9 @@ pub struct Robot {
     /// Peak torque per wheel (N m): the default torque limit of scenarios
     /// on this robot.
     pub torque_limit: f64,
+    /// The motor on every wheel, from the file's `[motor]` table, if it
+    /// has one (validated): what `[actuators] kind = "dc_motor"` drives.
+    pub motor: Option<DcMotor<f64>>,
 }
 
 /// The index of `contact_zenith` in [`Robot::scalars`].

@@ -4,6 +4,7 @@
 
 use std::fmt::Write as _;
 
+use ballbot_core::sim::actuators::DcMotor;
 use ballbot_core::BallbotParams;
 
 use crate::robot::{Robot, ZENITH};
@@ -28,6 +29,13 @@ impl Robot {
             let _ = writeln!(s, "{name} = {}  # {unit}", float(value));
         }
         let _ = writeln!(s, "\n[limits]\ntorque = {}  # N m", float(self.torque_limit));
+        if let Some(motor) = &self.motor {
+            s.push_str("\n[motor]\n");
+            let table = DcMotor::<f64>::NAMES.iter().zip(DcMotor::<f64>::UNITS).zip(motor.to_array());
+            for ((name, unit), value) in table {
+                let _ = writeln!(s, "{name} = {}  # {unit}", float(value));
+            }
+        }
         s
     }
 }

@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use ballbot_core::models::ballbot::DEFAULT_WHEELS;
+use ballbot_core::sim::actuators::DcMotor;
 use ballbot_core::BallbotParams;
 use ballbot_robot::robot::ZENITH;
 use ballbot_robot::{
@@ -255,6 +256,13 @@ fn varied_robots() -> Vec<Robot> {
             *a += 0.123_456_789_012_345_6 * (j + 1) as f64;
         }
         r.torque_limit *= 1.000_000_000_1;
+        // Every robot carries a motor in the copies, with infinite limits on some.
+        let mut motor = base.motor.unwrap_or(kugle_motor());
+        motor.resistance = f64::from_bits(motor.resistance.to_bits() + 3);
+        if k % 2 == 0 {
+            motor.voltage_limit = f64::INFINITY;
+        }
+        r.motor = Some(motor);
         if r.check().is_ok() {
             out.push(r);
         }
@@ -283,6 +291,10 @@ fn edited_robots_read_back_within_an_ulp_of_their_angles() {
         assert_eq!(again.name, robot.name);
         assert_eq!(again.description, robot.description);
         assert_eq!(again.torque_limit.to_bits(), robot.torque_limit.to_bits());
+        assert_eq!(
+            again.motor.map(|m| m.to_array().map(f64::to_bits)),
+            robot.motor.map(|m| m.to_array().map(f64::to_bits))
+        );
         let zenith = BallbotParams::<f64>::NAMES.iter().position(|n| *n == ZENITH).unwrap();
         for (i, (a, b)) in again.scalars.iter().zip(robot.scalars).enumerate() {
             // An angle set in radians may have no exact degree form: the
@@ -296,4 +308,83 @@ fn edited_robots_read_back_within_an_ulp_of_their_angles() {
         // Once written, the angles have their degree form: exact from then on.
         assert_eq!(parse("again.toml", &again.to_toml(), None).unwrap(), again);
     }
+}
+
+/// Kugle's motor, as its robot file gives it.
+fn kugle_motor() -> DcMotor<f64> {
+    load("kugle", Path::new("/nonexistent")).unwrap().motor.expect("kugle has a [motor] table")
+}
+
+const MOTOR: &str = "
+[motor]
+torque_constant = 0.03
+resistance = 0.2
+gear_ratio = 5.0
+gear_efficiency = 0.9
+current_limit = 10.0
+voltage_limit = inf
+viscous_friction = 0.001
+coulomb_friction = 0.05
+friction_speed = 0.1
+";
+
+/// The error of the good file with the motor table, `from` replaced by `to`.
+fn motor_error(from: &str, to: &str) -> RobotError {
+    assert!(MOTOR.contains(from), "{from:?} is not in the motor table");
+    let text = format!("{GOOD}{}", MOTOR.replacen(from, to, 1));
+    parse_text(&text).expect_err(&format!("{from:?} -> {to:?} must be refused"))
+}
+
+#[test]
+fn a_motor_table_is_read_and_checked_number_by_number() {
+    let robot = parse_text(&format!("{GOOD}{MOTOR}")).unwrap();
+    let m = robot.motor.unwrap();
+    assert_eq!((m.torque_constant, m.gear_ratio, m.voltage_limit), (0.03, 5.0, f64::INFINITY));
+    assert_eq!(parse_text(GOOD).unwrap().motor, None, "the table is optional");
+    let line = |key: &str| GOOD.lines().count() + 1 + MOTOR.lines().position(|l| l.starts_with(key)).unwrap();
+    for (from, to, message) in [
+        ("resistance = 0.2", "resistance = -0.2", "motor.resistance = -0.2: must be positive and finite"),
+        ("gear_efficiency = 0.9", "gear_efficiency = 1.5", "motor.gear_efficiency = 1.5: must be in (0, 1]"),
+        (
+            "current_limit = 10.0",
+            "current_limit = nan",
+            "motor.current_limit = NaN: must be positive (infinite for none)",
+        ),
+        (
+            "coulomb_friction = 0.05",
+            "coulomb_friction = -1e300",
+            "motor.coulomb_friction = -1e300: must be finite and not negative",
+        ),
+        (
+            "friction_speed = 0.1",
+            "friction_speed = 0.0",
+            "motor.friction_speed = 0: must be positive and finite",
+        ),
+    ] {
+        let e = motor_error(from, to);
+        assert!(e.message.contains(message), "{to}: {e}");
+        let key = from.split(' ').next().unwrap();
+        assert_eq!(e.location.unwrap().line, line(key), "{to}: {e}");
+    }
+    let e = motor_error("gear_ratio = 5.0", "gear_ration = 5.0");
+    assert!(e.message.contains("unknown key `motor.gear_ration`: expected one of torque_constant"), "{e}");
+    let e = motor_error("gear_ratio = 5.0\n", "");
+    assert!(e.message.contains("missing key `motor.gear_ratio`"), "{e}");
+    let e = motor_error("gear_ratio = 5.0", "gear_ratio = \"5\"");
+    assert!(e.location.is_some(), "{e}");
+}
+
+#[test]
+fn kugle_has_its_published_motor() {
+    let m = kugle_motor();
+    // Constants_Kugle.m: 30.5 mN m/A, 13/3 gear, 91 %, 15 A, 15 V, R = 12 V / 93.5 A.
+    assert_eq!(
+        (m.torque_constant, m.gear_efficiency, m.current_limit, m.voltage_limit),
+        (30.5e-3, 0.91, 15.0, 15.0)
+    );
+    assert!((m.gear_ratio - 13.0 / 3.0).abs() < 1e-15 && (m.resistance - 12.0 / 93.5).abs() < 1e-15);
+    // Its peak wheel torque through the driver, before the gear's loss, is
+    // the robot's torque limit.
+    let robot = load("kugle", Path::new("/nonexistent")).unwrap();
+    assert!((m.gear_ratio * m.torque_constant * m.current_limit - robot.torque_limit).abs() < 1e-12);
 }
