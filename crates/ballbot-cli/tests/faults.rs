@@ -432,7 +432,7 @@ fn crafted_log(path: &Path, states: &States) {
         ("wheel_azimuths_deg".to_owned(), "[90.0, 0.0, 270.0, 180.0]".to_owned()),
     ]);
     let mut log =
-        ballbot_scenario::log::Log::create(path, (topic, schema_name, &schema), metadata, None).unwrap();
+        ballbot_scenario::log::Log::create(path, (topic, schema_name, &schema), &[], metadata, None).unwrap();
     for (t, q) in states {
         let names = &ballbot_core::models::ballbot::STATE_NAMES[..Q];
         let named = |v: &[f64; Q]| -> serde_json::Map<String, serde_json::Value> {

@@ -49,12 +49,24 @@ pub enum Topic {
     Transforms,
     /// `/scene` (`foxglove.SceneUpdate`).
     Scene,
+    /// `/ballbot/motor` (`ballbot.Motor`), `/cart/motor` for the cart: in
+    /// the logs of runs whose wheels have motors.
+    Motor,
 }
 
 impl Topic {
-    /// Every topic, in channel order.
+    /// The topics of every log, in channel order.
     pub const ALL: [Topic; 5] =
         [Topic::State, Topic::Control, Topic::Events, Topic::Transforms, Topic::Scene];
+
+    /// The topics a log has only when its run produces them, in channel
+    /// order after [`Self::ALL`].
+    pub const OPTIONAL: [Topic; 1] = [Topic::Motor];
+
+    /// The index of the topic's channel in a log.
+    fn index(self) -> usize {
+        Self::ALL.iter().chain(&Self::OPTIONAL).position(|&x| x == self).unwrap_or(0)
+    }
 
     /// Topic name, schema name and JSON Schema text of the channels that
     /// are the same for every model, the model's own under its namespace
@@ -78,6 +90,9 @@ impl Topic {
                 "foxglove.SceneUpdate",
                 include_str!("../schemas/foxglove/foxglove.SceneUpdate.json"),
             ),
+            Topic::Motor => {
+                (format!("{ns}/motor"), "ballbot.Motor", include_str!("../schemas/ballbot.Motor.json"))
+            }
         })
     }
 }
@@ -120,7 +135,9 @@ impl Seek for Sink {
 /// An MCAP log being written.
 pub struct Log {
     writer: Writer<BufWriter<Sink>>,
-    channels: [u16; Topic::ALL.len()],
+    /// The channel of each topic, by [`Topic::index`]; `None` for an
+    /// optional topic the log does not have.
+    channels: [Option<u16>; Topic::ALL.len() + Topic::OPTIONAL.len()],
     sequence: u32,
     path: PathBuf,
     bytes: Vec<u8>,
@@ -141,13 +158,15 @@ fn io_error(path: &Path, e: &io::Error) -> RunError {
 impl Log {
     /// Starts a log at `path`, with the model's state channel `(topic,
     /// schema name, JSON Schema)` (its control and events channels under
-    /// the same namespace: `/ballbot/state` and `/ballbot/control`) and a metadata record `scenario` holding
-    /// `metadata`. Checks `path` first ([`check_output`]). `fail_after`
+    /// the same namespace: `/ballbot/state` and `/ballbot/control`), the
+    /// `optional` topics of [`Topic::OPTIONAL`] it is to have, and a
+    /// metadata record `scenario` holding `metadata`. Checks `path` first ([`check_output`]). `fail_after`
     /// makes writes fail as on a full disk once the file would pass that
     /// many bytes (for fault tests; `None` in normal use).
     pub fn create(
         path: &Path,
         state: (&str, &str, &str),
+        optional: &[Topic],
         metadata: BTreeMap<String, String>,
         fail_after: Option<u64>,
     ) -> Result<Self, RunError> {
@@ -195,15 +214,18 @@ impl Log {
         let mut writer = options.create(BufWriter::new(sink)).map_err(|e| log_error(path, e))?;
         // The model's channels go under its state's namespace.
         let namespace = state.0.rsplit_once('/').map_or("", |(ns, _)| ns);
-        let mut channels = [0u16; Topic::ALL.len()];
-        for (id, topic) in channels.iter_mut().zip(Topic::ALL) {
-            let (topic, name, schema) =
+        let mut channels = [None; Topic::ALL.len() + Topic::OPTIONAL.len()];
+        let wanted = Topic::OPTIONAL.into_iter().filter(|t| optional.contains(t));
+        for topic in Topic::ALL.into_iter().chain(wanted) {
+            let (name_of_topic, name, schema) =
                 topic.common(namespace).unwrap_or_else(|| (state.0.to_owned(), state.1, state.2));
             let schema_id =
                 writer.add_schema(name, "jsonschema", schema.as_bytes()).map_err(|e| log_error(path, e))?;
-            *id = writer
-                .add_channel(schema_id, &topic, "json", &BTreeMap::new())
-                .map_err(|e| log_error(path, e))?;
+            channels[topic.index()] = Some(
+                writer
+                    .add_channel(schema_id, &name_of_topic, "json", &BTreeMap::new())
+                    .map_err(|e| log_error(path, e))?,
+            );
         }
         writer
             .write_metadata(&Metadata { name: "scenario".to_owned(), metadata })
@@ -217,7 +239,12 @@ impl Log {
         serde_json::to_writer(&mut self.bytes, message)
             .map_err(|e| RunError::Log { path: self.path.clone(), message: e.to_string() })?;
         let ns = (t * 1e9).round() as u64;
-        let channel = self.channels[Topic::ALL.iter().position(|&x| x == topic).unwrap_or(0)];
+        let Some(channel) = self.channels[topic.index()] else {
+            return Err(RunError::Log {
+                path: self.path.clone(),
+                message: format!("the log has no channel for {topic:?} messages"),
+            });
+        };
         let header =
             MessageHeader { channel_id: channel, sequence: self.sequence, log_time: ns, publish_time: ns };
         self.sequence = self.sequence.wrapping_add(1);

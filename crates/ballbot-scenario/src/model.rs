@@ -4,7 +4,9 @@
 use ballbot_core::angle;
 use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES, STATE_NAMES};
 use ballbot_core::models::cart::{self, Cart, CartState};
-use ballbot_core::sim::{BodyTilt, Outcome, Sample, Simulation};
+use ballbot_core::sim::actuators::{DcMotors, Driven};
+use ballbot_core::sim::{BodyTilt, Outcome, Simulation};
+use ballbot_core::system::WheelSpeeds;
 use ballbot_core::{Ballbot, Dynamics, ThesisBallbot};
 use serde_json::{json, Value};
 
@@ -17,7 +19,9 @@ pub const SETTLED: f64 = 1e-3;
 
 /// A model the scenario runner can simulate and log, with `N` states and
 /// `M` inputs.
-pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + BodyTilt<f64, N> {
+pub trait LoggedModel<const N: usize, const M: usize>:
+    Dynamics<f64, N, M> + BodyTilt<f64, N> + WheelSpeeds<f64, N, M>
+{
     /// The state channel's topic, schema name and JSON Schema.
     fn state_channel(&self) -> (&'static str, &'static str, String);
     /// The state message at time `t` (s).
@@ -45,21 +49,40 @@ pub trait LoggedModel<const N: usize, const M: usize>: Dynamics<f64, N, M> + Bod
         false
     }
 
-    /// Integrates the period of `sample` with a force (N) on the body's
-    /// centre of mass, looking at `stop` inside it
-    /// ([`Simulation::integrate`]). The default, for models that take no
-    /// disturbances (see [`Self::apply_impulse`]), integrates the plain model.
-    fn integrate_pushed(
+    /// Integrates the coming period with `u` held: the wheel torques, or
+    /// the drive of `motors` when the wheels have them. `force` (N) pushes
+    /// the body's centre of mass; `stop` is looked at inside the period
+    /// ([`Simulation::integrate_held`]). The default, for models that take
+    /// no disturbances (see [`Self::apply_impulse`]), ignores the force.
+    fn integrate_period(
         &self,
         sim: &mut Simulation<f64, N, M>,
-        sample: &Sample<f64, N, M>,
+        u: &[f64; M],
         _force: [f64; 3],
+        motors: Option<&DcMotors<f64>>,
         stop: &mut dyn FnMut() -> bool,
     ) -> Result<bool, Outcome<f64>>
     where
         Self: Sized,
     {
-        sim.integrate(self, sample, stop)
+        integrate_through(sim, self, u, motors, stop)
+    }
+}
+
+/// [`LoggedModel::integrate_period`] of `plant`, through `motors` if any.
+fn integrate_through<P, const N: usize, const M: usize>(
+    sim: &mut Simulation<f64, N, M>,
+    plant: &P,
+    u: &[f64; M],
+    motors: Option<&DcMotors<f64>>,
+    stop: &mut dyn FnMut() -> bool,
+) -> Result<bool, Outcome<f64>>
+where
+    P: Dynamics<f64, N, M> + WheelSpeeds<f64, N, M>,
+{
+    match motors {
+        None => sim.integrate_held(plant, u, stop),
+        Some(actuators) => sim.integrate_held(&Driven { plant, actuators }, u, stop),
     }
 }
 
@@ -180,14 +203,19 @@ impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
         true
     }
 
-    fn integrate_pushed(
+    fn integrate_period(
         &self,
         sim: &mut Simulation<f64, STATES, W>,
-        sample: &Sample<f64, STATES, W>,
+        u: &[f64; W],
         force: [f64; 3],
+        motors: Option<&DcMotors<f64>>,
         stop: &mut dyn FnMut() -> bool,
     ) -> Result<bool, Outcome<f64>> {
-        sim.integrate(&Pushed { model: self, force }, sample, stop)
+        if force == [0.0; 3] {
+            integrate_through(sim, self, u, motors, stop)
+        } else {
+            integrate_through(sim, &Pushed { model: self, force }, u, motors, stop)
+        }
     }
 }
 

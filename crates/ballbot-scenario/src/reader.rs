@@ -10,6 +10,8 @@ use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde_json::Value;
 
+use ballbot_core::sim::actuators::{DcMotor, DcMotors, DriveMode};
+
 use crate::log::{record_limit, Messages};
 use crate::model::{BALLBOT_Q, CART_Q};
 use crate::record::channels::SCHEMA_VERSION;
@@ -46,6 +48,32 @@ pub struct LogData {
     pub commands: Vec<Vec<f64>>,
     /// The torques applied after saturation (N m), one row per control sample.
     pub applied: Vec<Vec<f64>>,
+    /// The wheels' motors, for a run with `[actuators] kind = "dc_motor"`.
+    pub motors: Option<DcMotors<f64>>,
+    /// The control periods between a command and its application.
+    pub delay: usize,
+    /// The motors' voltages (V), one row per control sample (none without motors).
+    pub motor_voltages: Vec<Vec<f64>>,
+    /// The motors' currents (A), one row per control sample.
+    pub motor_currents: Vec<Vec<f64>>,
+    /// The torques the motors put on the wheels (N m), one row per control sample.
+    pub motor_torques: Vec<Vec<f64>>,
+}
+
+/// The `actuators` metadata entry: the motors of a run.
+fn motors_of(text: &str) -> Result<DcMotors<f64>, String> {
+    let corrupt = |why: &str| format!("corrupt log: its actuators entry {why}");
+    let v: Value = serde_json::from_str(text).map_err(|e| corrupt(&format!("is not JSON: {e}")))?;
+    let mode = match v["drive"].as_str() {
+        Some("current") => DriveMode::Current,
+        Some("voltage") => DriveMode::Voltage,
+        _ => return Err(corrupt("has no drive \"current\" or \"voltage\"")),
+    };
+    let mut numbers = [0.0; DcMotor::<f64>::NAMES.len()];
+    for (value, name) in numbers.iter_mut().zip(DcMotor::<f64>::NAMES) {
+        *value = v["motor"][name].as_f64().ok_or_else(|| corrupt(&format!("has no number motor.{name}")))?;
+    }
+    Ok(DcMotors { motor: DcMotor::from_array(&numbers), mode })
 }
 
 /// `v[key]` as a number, or what is wrong.
@@ -118,6 +146,11 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         overrides: text("overrides"),
         parameters,
         wheel_azimuths_deg,
+        motors: meta.get("actuators").map(|a| motors_of(a)).transpose()?,
+        delay: match meta.get("delay") {
+            None => 0,
+            Some(d) => d.parse().map_err(|_| format!("corrupt log: delay `{d}` is no whole number"))?,
+        },
         ..LogData::default()
     };
     let coordinates: &[&str] = if log.model == "cart" { CART_Q } else { BALLBOT_Q };
@@ -130,13 +163,27 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         let message = message.map_err(|e| format!("corrupt or truncated MCAP log: {e}"))?;
         let topic = message.channel.topic.as_str();
         let is_state = topic == "/ballbot/state" || topic == "/cart/state";
+        let is_motor = topic == "/ballbot/motor" || topic == "/cart/motor";
         // A cart's control channel was under /ballbot before schema version 3.
-        if !is_state && topic != "/ballbot/control" && topic != "/cart/control" {
+        if !is_state && !is_motor && topic != "/ballbot/control" && topic != "/cart/control" {
             continue;
         }
         let v: Value = serde_json::from_slice(&message.data)
             .map_err(|e| format!("corrupt log: a {topic} message is not JSON: {e}"))?;
-        if is_state {
+        if is_motor {
+            let rows = ["voltage", "current", "torque"].map(|key| numbers(&v, key, topic));
+            let [voltage, current, torque] = rows;
+            let (voltage, current, torque) = (voltage?, current?, torque?);
+            let wheels = log.motor_torques.first().map_or(torque.len(), Vec::len);
+            if wheels == 0 || voltage.len() != wheels || current.len() != wheels || torque.len() != wheels {
+                return Err(format!(
+                    "corrupt log: a {topic} message does not have {wheels} numbers of each kind"
+                ));
+            }
+            log.motor_voltages.push(voltage);
+            log.motor_currents.push(current);
+            log.motor_torques.push(torque);
+        } else if is_state {
             let mut x = Vec::with_capacity(2 * coordinates.len());
             for half in ["q", "q_dot"] {
                 for c in coordinates {

@@ -5,6 +5,8 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ballbot_core::models::cart;
+use ballbot_core::sim::actuators::{Actuators, DcMotors, MotorState};
+use ballbot_core::sim::delay::Delay;
 use ballbot_core::sim::{Divergence, Sample, Simulation};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
@@ -119,6 +121,15 @@ pub(crate) struct Run<'a, 'r, P, const N: usize, const M: usize> {
     k: usize,
     /// A sample a recorder did not admit, which ended the run there.
     refused: Option<(f64, [f64; N])>,
+    /// The motors on the wheels; `None`: ideal actuators.
+    motors: Option<DcMotors<f64>>,
+    /// The delay of the applied torques and their saturation flags.
+    delay: Delay<([f64; M], [bool; M])>,
+    /// What is held over the period begun: the applied torques, or the
+    /// motors' drive.
+    drive: [f64; M],
+    /// The motors' operating point at the sample begun.
+    motor_states: Option<[MotorState<f64>; M]>,
 }
 
 impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P, N, M> {
@@ -148,6 +159,11 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             cancel,
             k: 0,
             refused: None,
+            motors: scenario.motors,
+            delay: Delay::new(scenario.delay, ([0.0; M], [false; M]))
+                .map_err(|e| RunError::Invalid(e.to_string()))?,
+            drive: [0.0; M],
+            motor_states: None,
         };
         run.emit(Record::Start { x0: &x0 })?;
         Ok(run)
@@ -215,10 +231,29 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             return Ok(Next::Ended(RunOutcome::Interrupted { t }));
         }
         let force = self.disturb(t)?;
-        Ok(match self.sim.sample(self.model, &mut *self.ctrl) {
-            Ok(sample) => Next::Period(sample, force),
-            Err(outcome) => Next::Ended(outcome),
-        })
+        let mut sample = match self.sim.sample(self.model, &mut *self.ctrl) {
+            Ok(sample) => sample,
+            Err(outcome) => return Ok(Next::Ended(outcome)),
+        };
+        (sample.applied, sample.saturated) = self.delay.pass((sample.applied, sample.saturated));
+        self.drive = sample.applied;
+        if let Some(motors) = &mut self.motors {
+            let speeds = self.model.wheel_speeds(&sample.x);
+            self.drive = motors.drive(&sample.applied, || speeds);
+            let states = motors.operating(&self.drive, &speeds);
+            if !states.iter().all(|m| m.voltage.is_finite() && m.current.is_finite() && m.torque.is_finite())
+            {
+                return Ok(Next::Ended(RunOutcome::Diverged { t, cause: Divergence::NonFinite }));
+            }
+            self.motor_states = Some(states);
+        }
+        Ok(Next::Period(sample, force))
+    }
+
+    /// Whether the periods integrate the plant alone, with the applied
+    /// torques held (ideal actuators), as a batch's lanes can together.
+    pub(crate) fn holds_torques(&self) -> bool {
+        self.motors.is_none()
     }
 
     /// Integrates the period of `sample` under `force` (N) here; how the
@@ -226,12 +261,8 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
     pub(crate) fn integrate(&mut self, sample: &Sample<f64, N, M>, force: [f64; 3]) -> Option<RunOutcome> {
         let cancel = self.cancel;
         let mut stop = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-        let integrated = if force == [0.0; 3] {
-            self.sim.integrate(self.model, sample, &mut stop)
-        } else {
-            self.model.integrate_pushed(&mut self.sim, sample, force, &mut stop)
-        };
-        match integrated {
+        let motors = self.motors.as_ref();
+        match self.model.integrate_period(&mut self.sim, &self.drive, force, motors, &mut stop) {
             Ok(true) => None,
             Ok(false) => Some(RunOutcome::Interrupted { t: sample.t }),
             Err(outcome) => Some(outcome),
@@ -247,7 +278,9 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
         }
         let (next, t_next, dt, k) = (*self.sim.state(), self.sim.t(), self.dt, self.k);
         // The recorders are fields beside the controller the record borrows.
-        let record = Record::Sample(Step { k, sample, controller: &*self.ctrl, next: &next, t_next, dt });
+        let motors = self.motor_states.as_ref();
+        let record =
+            Record::Sample(Step { k, sample, controller: &*self.ctrl, next: &next, t_next, dt, motors });
         self.log.record(&record)?;
         self.summary.record(&record)?;
         self.others.iter_mut().try_for_each(|r| r.record(&record))?;

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use ballbot_core::display::Num;
+use ballbot_core::sim::actuators::{DcMotor, DriveMode, MotorState};
 use serde_json::{json, Value};
 
 use super::{stride, Record, Recorder};
@@ -119,6 +120,25 @@ impl<const N: usize, const M: usize> Channel<N, M> for ControlChannel {
     }
 }
 
+/// `/ballbot/motor`: the motors' voltage, current and wheel torque at every
+/// control sample, in the logs of runs whose wheels have motors.
+struct MotorChannel;
+
+impl<const N: usize, const M: usize> Channel<N, M> for MotorChannel {
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        let Record::Sample(step) = record else { return Ok(()) };
+        let Some(motors) = step.motors.filter(|_| out.is_open()) else { return Ok(()) };
+        let field = |f: fn(&MotorState<f64>) -> f64| motors.iter().map(f).collect::<Vec<f64>>();
+        let message = json!({
+            "t": step.sample.t,
+            "voltage": field(|m| m.voltage),
+            "current": field(|m| m.current),
+            "torque": field(|m| m.torque),
+        });
+        out.write(Topic::Motor, step.sample.t, &message)
+    }
+}
+
 /// `/tf` and `/scene`: the model's 3-D view every `every` samples and at
 /// the end; the view's display-only angles advance at every sample.
 struct SceneChannel<'a, const N: usize> {
@@ -227,7 +247,8 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
         let log = match path {
             Some(path) => {
                 let (topic, name, schema) = model.state_channel();
-                Some(Log::create(path, (topic, name, &schema), metadata(scenario), fail_after)?)
+                let optional: &[Topic] = if scenario.motors.is_some() { &[Topic::Motor] } else { &[] };
+                Some(Log::create(path, (topic, name, &schema), optional, metadata(scenario), fail_after)?)
             }
             None => None,
         };
@@ -236,6 +257,7 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
         let channels: Vec<Box<dyn Channel<N, M> + 'a>> = vec![
             Box::new(StateChannel { model, every: state_every, logging: log.is_some(), admitted: None }),
             Box::new(ControlChannel { terms: None, logging: log.is_some() }),
+            Box::new(MotorChannel),
             Box::new(SceneChannel { scene: model.scene(), every: stride(scenario.output.scene_period, dt) }),
             Box::new(EventChannel {
                 start: format!("{}: {}", scenario.name, scenario.description),
@@ -292,6 +314,23 @@ fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
     ]);
     // What was run is the text with these set on it, one `path = value` a
     // line, in order (only a run with overrides has the entry).
+    // The stages between the controller and the plant, when not ideal.
+    if let Some(m) = &sc.motors {
+        let numbers: serde_json::Map<String, Value> = DcMotor::<f64>::NAMES
+            .iter()
+            .zip(m.motor.to_array())
+            .map(|(n, v)| ((*n).to_owned(), json!(v)))
+            .collect();
+        let drive = match m.mode {
+            DriveMode::Current => "current",
+            DriveMode::Voltage => "voltage",
+        };
+        let actuators = json!({ "kind": "dc_motor", "drive": drive, "motor": numbers });
+        metadata.insert("actuators".to_owned(), actuators.to_string());
+    }
+    if sc.delay > 0 {
+        metadata.insert("delay".to_owned(), sc.delay.to_string());
+    }
     if !sc.overrides.is_empty() {
         let lines: Vec<String> = sc.overrides.iter().map(|o| format!("{} = {}", o.path, o.value)).collect();
         metadata.insert("overrides".to_owned(), lines.join("\n"));

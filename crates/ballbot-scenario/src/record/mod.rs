@@ -14,6 +14,7 @@ pub mod channels;
 pub mod summary;
 pub mod trace;
 
+use ballbot_core::sim::actuators::MotorState;
 use ballbot_core::sim::Sample;
 
 use crate::controller::Logged;
@@ -43,6 +44,8 @@ pub struct Step<'a, const N: usize, const M: usize> {
     pub t_next: f64,
     /// The control period (s).
     pub dt: f64,
+    /// The motors' operating point at the sample, for wheels with motors.
+    pub motors: Option<&'a [MotorState<f64>; M]>,
 }
 
 /// How a run ended.

@@ -23,6 +23,8 @@ pub(super) struct RawScenario {
     pub(super) disturbances: Vec<Spanned<RawDisturbance>>,
     #[serde(default)]
     pub(super) output: RawOutput,
+    #[serde(default)]
+    pub(super) actuators: Option<Spanned<BTreeMap<Spanned<String>, Spanned<Setting>>>>,
 }
 
 #[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
@@ -119,6 +121,7 @@ pub(super) struct RawController {
     pub(super) r: Option<Spanned<Weights>>,
     pub(super) gain: Option<Spanned<Vec<Vec<f64>>>>,
     pub(super) discrete: Option<Spanned<bool>>,
+    pub(super) delay: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]
@@ -215,6 +218,39 @@ impl<'de> Deserialize<'de> for StateRate {
                     "every" => Ok(StateRate::Every),
                     _ => Err(E::invalid_value(serde::de::Unexpected::Str(word), &self)),
                 }
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
+}
+
+/// A value of a table whose keys take either a number or a word (the
+/// `[actuators]` table: `kind = "dc_motor"`, `current_limit = 10`).
+#[derive(Clone, Debug)]
+pub(super) enum Setting {
+    Number(f64),
+    Word(String),
+}
+
+impl<'de> Deserialize<'de> for Setting {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = Setting;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number or a word in quotes")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Setting, E> {
+                Ok(Setting::Number(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Setting, E> {
+                Ok(Setting::Number(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Setting, E> {
+                Ok(Setting::Number(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Setting, E> {
+                Ok(Setting::Word(v.to_owned()))
             }
         }
         d.deserialize_any(Visitor)

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use ballbot_core::control::{BallbotPid, Pid, PositionLoop, WheelMixer};
 use ballbot_core::models::ballbot::{q as coord, INPUTS, STATES};
 use ballbot_core::models::cart::{self, CartParams, ContactModel};
+use ballbot_core::sim::actuators::DcMotors;
 use ballbot_core::sim::{ClosedLoop, PlantIntegrator};
 use ballbot_core::{BallbotParams, ThesisParams};
 use serde::Deserialize;
@@ -229,6 +230,12 @@ pub struct Scenario {
     pub controller: ControllerSpec,
     /// Disturbances, in file order.
     pub disturbances: Vec<Disturbance>,
+    /// The motors on the wheels (`[actuators] kind = "dc_motor"`), or
+    /// `None` for ideal actuators: the wheels get the torques asked.
+    pub motors: Option<DcMotors<f64>>,
+    /// Control periods between a command and its application
+    /// (`[controller] delay`).
+    pub delay: usize,
     /// Logging.
     pub output: OutputSpec,
     /// What resolving chose that the file did not say (an LQR designed at

@@ -19,6 +19,7 @@ mod disturbance;
 mod limits;
 mod model;
 mod simulation;
+mod stages;
 
 pub use limits::{traction_torque, MAX_FRICTION_COEFFICIENT};
 
@@ -155,6 +156,8 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
     }
     model::initial_tilt(&c, raw.initial.as_ref(), &plant, &x0, max_tilt_deg)?;
     let torques = TorqueBound { limit: torque_limit, traction: traction_torque(&model) };
+    let motors = stages::actuators(&c, raw.actuators.as_ref(), &model)?;
+    let delay = stages::delay(&c, raw_ctrl.and_then(|r| r.get_ref().delay.as_ref()))?;
     let controller = match raw_ctrl {
         Some(rc) => controller::controller(&c, rc, &model, &plant, control_period, duration, torques)?,
         None => ControllerSpec::None,
@@ -223,6 +226,8 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
         torque_limit,
         controller,
         disturbances,
+        motors,
+        delay,
         output,
         notes: c.notes.take(),
     })

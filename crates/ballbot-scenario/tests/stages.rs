@@ -1,0 +1,206 @@
+//! The stages between the controller and the plant in scenarios: ideal
+//! ones change nothing, DC motors and a delay act as the core's stages
+//! say, the log carries them, and every bad setting is an error at its
+//! place.
+
+use ballbot_batch::{Isa, Never};
+use ballbot_core::sim::actuators::{Actuators, DcMotors, DriveMode};
+use ballbot_scenario::plant::Plant;
+use ballbot_scenario::reader::{read_log, LogData};
+use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario, Spec};
+
+/// Kugle's LQR scenario for `seconds`, logging every sample, with `set`.
+fn kugle(seconds: f64, set: &[(&str, toml::Value)]) -> Spec {
+    let mut spec = shipped::find("robot-kugle-lqr".as_ref()).unwrap().spec().unwrap();
+    spec.set("simulation.duration", seconds).unwrap().set("output.state_rate", "every").unwrap();
+    for (path, value) in set {
+        spec.set(path, value.clone()).unwrap();
+    }
+    spec
+}
+
+fn logged(plan: &Scenario) -> (ballbot_scenario::RunSummary, LogData) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let summary = run(plan, RunOptions { log: Some(&path), ..Default::default() }).unwrap();
+    (summary, read_log(&std::fs::read(&path).unwrap()).unwrap())
+}
+
+fn bits(rows: &[Vec<f64>]) -> Vec<u64> {
+    rows.iter().flatten().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn ideal_stages_said_out_loud_change_no_bit() {
+    let plain = kugle(1.0, &[]).resolve().unwrap();
+    let said =
+        kugle(1.0, &[("actuators.kind", "ideal".into()), ("controller.delay", 0.into())]).resolve().unwrap();
+    assert_eq!((said.motors, said.delay), (None, 0));
+    let ((a, la), (b, lb)) = (logged(&plain), logged(&said));
+    assert_eq!(bits(&la.states), bits(&lb.states));
+    assert_eq!(bits(&la.applied), bits(&lb.applied));
+    assert_eq!(bits(&[a.final_state]), bits(&[b.final_state]));
+    assert!(la.motors.is_none() && la.motor_torques.is_empty() && la.delay == 0);
+}
+
+#[test]
+fn kugle_balances_on_its_motors_and_the_log_shows_them() {
+    for drive in ["current", "voltage"] {
+        let plan = kugle(3.0, &[("actuators.kind", "dc_motor".into()), ("actuators.drive", drive.into())])
+            .resolve()
+            .unwrap();
+        let motors = plan.motors.expect("dc motors");
+        let (summary, log) = logged(&plan);
+        assert!(summary.outcome.is_completed(), "{drive}: {}", summary.outcome);
+        assert_eq!(log.motors, Some(motors));
+        let m = motors.motor;
+        assert_eq!(log.motor_torques.len(), summary.samples);
+        for (k, ((v, i), tau)) in
+            log.motor_voltages.iter().zip(&log.motor_currents).zip(&log.motor_torques).enumerate()
+        {
+            assert_eq!(tau.len(), 3);
+            for w in 0..3 {
+                assert!(
+                    i[w].abs() <= m.current_limit && v[w].abs() <= m.voltage_limit,
+                    "sample {k}: {v:?} V {i:?} A"
+                );
+            }
+        }
+        // The motors' torque at the sample is the stage's for the applied
+        // request at the logged state, recomputed here.
+        let Plant::Ballbot3(model) = &plan.plant else { panic!("kugle has three wheels") };
+        let mut stage = DcMotors {
+            motor: m,
+            mode: if drive == "voltage" { DriveMode::Voltage } else { DriveMode::Current },
+        };
+        for k in [0, 1, 100, summary.samples - 1] {
+            let x: [f64; 10] = log.states[k].clone().try_into().unwrap();
+            let applied: [f64; 3] = log.applied[k].clone().try_into().unwrap();
+            let speeds = model.wheel_speeds(&x);
+            let drive = stage.drive(&applied, || speeds);
+            let want = Actuators::<f64, 3>::torque(&stage, &drive, || speeds);
+            assert_eq!(
+                want.map(f64::to_bits).to_vec(),
+                log.motor_torques[k].iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
+        }
+        // Friction and the gear's loss: the motors give less than asked.
+        let asked: f64 = log.applied.iter().flatten().map(|v| v.abs()).sum();
+        let given: f64 = log.motor_torques.iter().flatten().map(|v| v.abs()).sum();
+        assert!(given < asked, "{drive}: {given} of {asked}");
+    }
+}
+
+#[test]
+fn a_delay_applies_each_command_its_periods_late() {
+    for periods in [1usize, 4] {
+        let plan = kugle(0.5, &[("controller.delay", (periods as i64).into())]).resolve().unwrap();
+        assert_eq!(plan.delay, periods);
+        let (summary, log) = logged(&plan);
+        assert!(summary.outcome.is_completed());
+        assert_eq!(log.delay, periods);
+        assert!(log.applied[..periods].iter().flatten().all(|u| *u == 0.0));
+        // Below the torque limit, applied is the command of `periods` ago.
+        let limit = plan.torque_limit;
+        for k in periods..log.applied.len() {
+            let late: Vec<f64> = log.commands[k - periods].iter().map(|c| c.clamp(-limit, limit)).collect();
+            assert_eq!(bits(&[late]), bits(&[log.applied[k].clone()]), "sample {k}");
+        }
+    }
+}
+
+#[test]
+fn batches_with_motors_and_delays_equal_single_runs() {
+    let plans: Vec<Scenario> = [
+        vec![("actuators.kind", "dc_motor".into())],
+        vec![
+            ("actuators.kind", "dc_motor".into()),
+            ("actuators.drive", "voltage".into()),
+            ("controller.delay", 2.into()),
+        ],
+        vec![("controller.delay", 1.into())],
+        vec![],
+    ]
+    .iter()
+    .map(|set| kugle(0.5, set).resolve().unwrap())
+    .collect();
+    let refs: Vec<&Scenario> = plans.iter().collect();
+    for isa in Isa::detected() {
+        let results = run_batch(&refs, isa, &mut Never).unwrap();
+        for (plan, result) in plans.iter().zip(results) {
+            let alone = run(plan, RunOptions::default()).unwrap();
+            let batch = result.unwrap();
+            assert_eq!(format!("{:?}", batch), format!("{alone:?}"), "{isa:?}");
+        }
+    }
+}
+
+/// The error of Kugle's scenario with `set`, as text.
+fn error(set: &[(&str, &str)]) -> String {
+    let mut spec = kugle(1.0, &[]);
+    for (path, value) in set {
+        spec.set_toml(path, value).unwrap();
+    }
+    spec.resolve().expect_err(&format!("{set:?} must be refused")).to_string()
+}
+
+#[test]
+fn bad_stage_settings_are_errors_at_their_place() {
+    for (set, want) in [
+        (vec![("actuators.kind", "\"dc_motr\"")], "actuators.kind = \"dc_motr\": expected \"ideal\" or \"dc_motor\" (did you mean \"dc_motor\"?)"),
+        (vec![("actuators.kind", "3")], "actuators.kind = 3: expected \"ideal\" or \"dc_motor\""),
+        (vec![("actuators.resistance", "0.1")], "actuators: missing key `kind`"),
+        (vec![("actuators.kind", "\"ideal\""), ("actuators.resistance", "0.1")], "`actuators.resistance` is not used by actuators kind `ideal`"),
+        (vec![("actuators.kind", "\"dc_motor\""), ("actuators.resistanse", "0.1")], "unknown key `actuators.resistanse` (did you mean `resistance`?)"),
+        (vec![("actuators.kind", "\"dc_motor\""), ("actuators.resistance", "-0.1")], "actuators.resistance = -0.1: must be positive and finite"),
+        (vec![("actuators.kind", "\"dc_motor\""), ("actuators.gear_efficiency", "nan")], "actuators.gear_efficiency = NaN: must be in (0, 1]"),
+        (vec![("actuators.kind", "\"dc_motor\""), ("actuators.friction_speed", "1e300"), ("actuators.coulomb_friction", "inf")], "actuators.coulomb_friction = inf: must be finite and not negative"),
+        (vec![("actuators.kind", "\"dc_motor\""), ("actuators.drive", "\"pwm\"")], "actuators.drive = \"pwm\": expected \"current\" or \"voltage\""),
+        (vec![("actuators.kind", "\"dc_motor\""), ("actuators.current_limit", "\"big\"")], "actuators.current_limit = \"big\": expected a number"),
+        (vec![("actuators.kind", "\"dc_motor\""), ("model.robot", "\"rezero\"")], "robot `rezero` has no [motor] table: give every motor number here (missing: torque_constant, resistance"),
+        (vec![("controller.delay", "1000000000")], "delay = 1000000000: expected a whole number of control periods from 0 to 256"),
+        (vec![("controller.delay", "-1")], "delay = -1: expected a whole number of control periods from 0 to 256"),
+        (vec![("controller.delay", "1.5")], "delay"),
+    ] {
+        let e = error(&set);
+        assert!(e.contains(want), "{set:?}: {e}");
+        // An error about an override names its path.
+        let (last, _) = set.last().unwrap();
+        if !want.starts_with("actuators: missing") && !want.contains("no [motor] table") {
+            assert!(e.contains(&format!("set {last}")) || e.contains(last), "{set:?}: {e}");
+        }
+    }
+}
+
+#[test]
+fn a_file_with_stages_points_at_the_line() {
+    let text = r#"
+description = "stages"
+[model]
+kind = "ballbot"
+robot = "kugle"
+[simulation]
+duration = 1.0
+integrator = "rk4"
+[controller]
+kind = "lqr"
+delay = 300
+[actuators]
+kind = "dc_motor"
+current_limit = 0.0
+"#;
+    let e = Scenario::parse("stages.toml", "stages", text).unwrap_err().to_string();
+    assert!(e.starts_with("stages.toml:14:17: actuators.current_limit = 0: must be positive"), "{e}");
+    let fixed = text.replace("current_limit = 0.0", "current_limit = 10.0");
+    let e = Scenario::parse("stages.toml", "stages", &fixed).unwrap_err().to_string();
+    assert!(e.starts_with("stages.toml:11:9: delay = 300"), "{e}");
+    // The thesis model has no robot file: every number is needed.
+    let thesis = text
+        .replace("kind = \"ballbot\"\nrobot = \"kugle\"", "kind = \"thesis\"")
+        .replace("delay = 300", "delay = 3");
+    let e = Scenario::parse("stages.toml", "stages", &thesis).unwrap_err().to_string();
+    assert!(
+        e.contains("stages.toml:12:8: actuators.kind = \"dc_motor\": this model has no robot file"),
+        "{e}"
+    );
+}
