@@ -14,6 +14,8 @@ pub use step::{Rk4Step, StepError};
 
 pub mod actuators;
 pub mod delay;
+pub mod noise;
+pub mod sensors;
 mod step;
 
 /// How the plant is integrated over one control period.
@@ -465,6 +467,45 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         Ok(true)
     }
 
+    /// [`Self::integrate_held`], handing `observe` the plant's state after
+    /// each of its steps with the step's index counted from the run's start
+    /// (from 1): each RK4 step, or each whole period under Dopri5. Sensors
+    /// sample the plant on that grid.
+    pub fn integrate_observed<P, S, O>(
+        &mut self,
+        plant: &P,
+        u: &[T; M],
+        mut stop: S,
+        mut observe: O,
+    ) -> Result<bool, Outcome<T>>
+    where
+        P: Dynamics<T, N, M>,
+        S: FnMut() -> bool,
+        O: FnMut(usize, &[T; N]),
+    {
+        match self.settings.integrator {
+            PlantIntegrator::Rk4 { substeps } => {
+                let (t, dt) = (self.t(), self.settings.control_period);
+                let h = dt / T::from_count(substeps);
+                let first = self.samples * substeps;
+                let observed = |i: usize, x: &[T; N]| observe(first + i, x);
+                match rk4_period_observed(plant, t, &self.x, u, h, substeps, &mut stop, observed) {
+                    Some(x) => self.x = x,
+                    None => return Ok(false),
+                }
+                self.samples += 1;
+                Ok(true)
+            }
+            PlantIntegrator::Dopri5(_) => {
+                if !self.integrate_held(plant, u, stop)? {
+                    return Ok(false);
+                }
+                observe(self.samples, &self.x);
+                Ok(true)
+            }
+        }
+    }
+
     /// The RK4 step (s) and the steps of a period, for a run integrated by
     /// RK4; `None` for Dopri5.
     pub fn rk4_steps(&self) -> Option<(T, usize)> {
@@ -514,12 +555,35 @@ pub fn rk4_period<T, P, S, const N: usize, const M: usize>(
     u: &[T; M],
     h: T,
     substeps: usize,
-    mut stop: S,
+    stop: S,
 ) -> Option<[T; N]>
 where
     T: Real,
     P: Dynamics<T, N, M> + ?Sized,
     S: FnMut() -> bool,
+{
+    rk4_period_observed(plant, t, x, u, h, substeps, stop, |_, _| {})
+}
+
+/// [`rk4_period`], handing `observe` the state after each step with the
+/// step's number in the period (from 1).
+#[inline]
+#[allow(clippy::too_many_arguments)] // rk4_period's, and the observer
+pub fn rk4_period_observed<T, P, S, O, const N: usize, const M: usize>(
+    plant: &P,
+    t: T,
+    x: &[T; N],
+    u: &[T; M],
+    h: T,
+    substeps: usize,
+    mut stop: S,
+    mut observe: O,
+) -> Option<[T; N]>
+where
+    T: Real,
+    P: Dynamics<T, N, M> + ?Sized,
+    S: FnMut() -> bool,
+    O: FnMut(usize, &[T; N]),
 {
     let mut x = *x;
     for i in 0..substeps {
@@ -527,6 +591,7 @@ where
             return None;
         }
         x = rk4_step(plant, t + T::from_count(i) * h, &x, u, h);
+        observe(i + 1, &x);
     }
     Some(x)
 }

@@ -131,7 +131,13 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
             format!("limits.torque = {}: expected a positive torque (N m)", Num(torque)),
         ));
     }
-    let motor = raw.motor.as_ref().map(|table| read_motor(table, &at)).transpose()?;
+    let (motor, counts_per_rev) = match raw.motor.as_ref() {
+        Some(table) => {
+            let (motor, counts) = read_motor(table, &at)?;
+            (Some(motor), counts)
+        }
+        None => (None, None),
+    };
     let robot = Robot {
         name: name.to_owned(),
         description: raw.description.get_ref().trim().to_owned(),
@@ -140,6 +146,7 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
         azimuths: azimuths_deg.iter().map(|d| d.to_radians()).collect(),
         torque_limit: torque,
         motor,
+        counts_per_rev,
     };
     robot.check().map_err(|e| {
         let spans = raw.wheels.azimuths_deg.get_ref();
@@ -169,20 +176,38 @@ pub fn parse(file: &str, text: &str, stem: Option<&str>) -> Result<Robot, RobotE
     Ok(robot)
 }
 
-/// The `[motor]` table: every key of [`DcMotor::NAMES`], validated; errors
-/// at the key or value at fault.
+/// The `[motor]` key of the encoder's counts per wheel turn (optional).
+pub const COUNTS_PER_REV: &str = "counts_per_rev";
+
+/// The `[motor]` table: every key of [`DcMotor::NAMES`], validated, and
+/// the optional [`COUNTS_PER_REV`]; errors at the key or value at fault.
 fn read_motor(
     table: &Spanned<BTreeMap<Spanned<String>, Spanned<f64>>>,
     at: &impl Fn(Option<Range<usize>>, String) -> RobotError,
-) -> Result<DcMotor<f64>, RobotError> {
+) -> Result<(DcMotor<f64>, Option<f64>), RobotError> {
     let names = DcMotor::<f64>::NAMES;
     let entries = table.get_ref();
-    if let Some(key) = entries.keys().find(|k| !names.contains(&k.get_ref().as_str())) {
+    let known = |k: &str| names.contains(&k) || k == COUNTS_PER_REV;
+    if let Some(key) = entries.keys().find(|k| !known(k.get_ref())) {
         return Err(at(
             Some(key.span()),
-            format!("unknown key `motor.{}`: expected one of {}", key.get_ref(), names.join(", ")),
+            format!(
+                "unknown key `motor.{}`: expected one of {}, {COUNTS_PER_REV}",
+                key.get_ref(),
+                names.join(", ")
+            ),
         ));
     }
+    let counts = match entries.iter().find(|(k, _)| k.get_ref() == COUNTS_PER_REV) {
+        Some((_, v)) if v.get_ref().is_finite() && *v.get_ref() > 0.0 => Some(*v.get_ref()),
+        Some((_, v)) => {
+            return Err(at(
+                Some(v.span()),
+                format!("motor.{COUNTS_PER_REV} = {}: must be positive and finite", Num(*v.get_ref())),
+            ))
+        }
+        None => None,
+    };
     let mut values = [0.0; DcMotor::<f64>::NAMES.len()];
     for (value, name) in values.iter_mut().zip(names) {
         *value = match entries.iter().find(|(k, _)| k.get_ref() == name) {
@@ -200,5 +225,5 @@ fn read_motor(
         let span = entries.iter().find(|(k, _)| k.get_ref() == e.field).map(|(_, v)| v.span());
         at(span, format!("motor.{} = {}: {}", e.field, Num(e.value), e.reason))
     })?;
-    Ok(motor)
+    Ok((motor, counts))
 }

@@ -32,6 +32,9 @@ pub struct Robot {
     /// The motor on every wheel, from the file's `[motor]` table, if it
     /// has one (validated): what `[actuators] kind = "dc_motor"` drives.
     pub motor: Option<DcMotor<f64>>,
+    /// Encoder counts per wheel turn, from `[motor] counts_per_rev` (the
+    /// motor's encoder through the gear), if the file gives it.
+    pub counts_per_rev: Option<f64>,
 }
 
 /// The index of `contact_zenith` in [`Robot::scalars`].

@@ -7,6 +7,7 @@ use std::fmt::Write as _;
 use ballbot_core::sim::actuators::DcMotor;
 use ballbot_core::BallbotParams;
 
+use crate::read::COUNTS_PER_REV;
 use crate::robot::{Robot, ZENITH};
 use crate::toml_text::{float, string};
 use crate::units;
@@ -34,6 +35,9 @@ impl Robot {
             let table = DcMotor::<f64>::NAMES.iter().zip(DcMotor::<f64>::UNITS).zip(motor.to_array());
             for ((name, unit), value) in table {
                 let _ = writeln!(s, "{name} = {}  # {unit}", float(value));
+            }
+            if let Some(counts) = self.counts_per_rev {
+                let _ = writeln!(s, "{COUNTS_PER_REV} = {}  # encoder counts per wheel turn", float(counts));
             }
         }
         s

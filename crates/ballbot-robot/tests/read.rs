@@ -263,6 +263,7 @@ fn varied_robots() -> Vec<Robot> {
             motor.voltage_limit = f64::INFINITY;
         }
         r.motor = Some(motor);
+        r.counts_per_rev = Some(4096.0 * (k + 1) as f64 / 3.0);
         if r.check().is_ok() {
             out.push(r);
         }
@@ -295,6 +296,7 @@ fn edited_robots_read_back_within_an_ulp_of_their_angles() {
             again.motor.map(|m| m.to_array().map(f64::to_bits)),
             robot.motor.map(|m| m.to_array().map(f64::to_bits))
         );
+        assert_eq!(again.counts_per_rev.map(f64::to_bits), robot.counts_per_rev.map(f64::to_bits));
         let zenith = BallbotParams::<f64>::NAMES.iter().position(|n| *n == ZENITH).unwrap();
         for (i, (a, b)) in again.scalars.iter().zip(robot.scalars).enumerate() {
             // An angle set in radians may have no exact degree form: the
@@ -372,6 +374,11 @@ fn a_motor_table_is_read_and_checked_number_by_number() {
     assert!(e.message.contains("missing key `motor.gear_ratio`"), "{e}");
     let e = motor_error("gear_ratio = 5.0", "gear_ratio = \"5\"");
     assert!(e.location.is_some(), "{e}");
+    let e = motor_error("friction_speed = 0.1", "friction_speed = 0.1\ncounts_per_rev = -4096.0");
+    assert!(e.message.contains("motor.counts_per_rev = -4096: must be positive and finite"), "{e}");
+    let counted = parse_text(&format!("{GOOD}{MOTOR}counts_per_rev = 4096.0\n")).unwrap();
+    assert_eq!(counted.counts_per_rev, Some(4096.0));
+    assert!(e.location.is_some(), "{e}");
 }
 
 #[test]
@@ -387,4 +394,6 @@ fn kugle_has_its_published_motor() {
     // the robot's torque limit.
     let robot = load("kugle", Path::new("/nonexistent")).unwrap();
     assert!((m.gear_ratio * m.torque_constant * m.current_limit - robot.torque_limit).abs() < 1e-12);
+    // "TicksPrRev = 4*4096 * i_gear;"
+    assert_eq!(robot.counts_per_rev, Some(4.0 * 4096.0 * 13.0 / 3.0));
 }
