@@ -40,6 +40,10 @@ MOMENT_OF = {(0, 0): model.n_w, (0, 1): r_c, (1, 0): r_s, (0, 2): model.n_w / 2 
 #: `sum_i e_r e_r^T = (n/2) I` (every equally spaced set of three or more).
 BALANCED = {r_c: 0, r_s: 0, d_cc: 0, r_sc: 0}
 _I_SZ, _I_CZ = 4, 5  # exponents of sin psi_z, cos psi_z in a state monomial
+#: The body's sensed quantities are also polynomial in the accelerations and
+#: the body point (`model.body_sensing`).
+SENSING_GENS = Generators(angles=ANGLES, linear=model.U + model.U_DOT + model.BODY_POINT,
+                          param_angles=GENS.param_angles)
 
 
 def heading_free(poly: TrigPoly) -> TrigPoly:
@@ -85,6 +89,13 @@ def specialise(polys, values):
     return [p.map_coefficients(lambda c: sp.sympify(c).subs(values)) for p in polys]
 
 
+def _sensing_arguments():
+    """`q_ddot` and the body point `r` of `specific_force`."""
+    qdd = Argument("q_ddot", f"[T; {DOF}]", [(a, i, "value") for i, a in enumerate(model.U_DOT)])
+    r = Argument("r", "[T; 3]", [(c, i, "value") for i, c in enumerate(model.BODY_POINT)])
+    return qdd, r
+
+
 def _arguments():
     (s_x, c_x, s_y, c_y, s_z, c_z) = GENS.sc
     q = Argument("q", f"[T; {DOF}]", [
@@ -100,6 +111,16 @@ def _check_no_translation(expr):
     bad = sp.sympify(expr).free_symbols & {model.Q[0], model.Q[1]}
     if bad:
         raise AssertionError(f"position appears in the dynamics: {bad}")
+
+
+def sensing_polynomials():
+    """`(angular_velocity, specific_force)` of `model.body_sensing` as canonical
+    polynomials (over `GENS` and `SENSING_GENS`): what is emitted."""
+    sensing = model.body_sensing()
+    for e in list(sensing.angular_velocity) + list(sensing.specific_force):
+        _check_no_translation(e)
+    return ([TrigPoly.from_expr(GENS, e) for e in sensing.angular_velocity],
+            [TrigPoly.from_expr(SENSING_GENS, e) for e in sensing.specific_force])
 
 
 class Model:
@@ -124,6 +145,7 @@ class Model:
         self.drive_rate = polys(eq.drive_rate)
         self.ball_angular_velocity = polys(eq.ball_angular_velocity)
         self.body_com_jacobian = polys(eq.body_com_jacobian)
+        self.body_angular_velocity, self.specific_force = sensing_polynomials()
 
 
 def _cached(cache: ParameterCache, poly: TrigPoly):
@@ -277,6 +299,16 @@ def functions(m: Model):
             "Angular velocity of the ball in the world frame (rad/s).",
             [qd], [Output("w_b", (3,), ex(m.ball_angular_velocity))],
         ),
+        Function(
+            "specific_force",
+            "Specific force (m/s^2, B components) at the point `r` (m, B components,\n"
+            "from the ball centre) fixed in the body, given the accelerations\n"
+            "`q_ddot`: `R^T (a_P - g_vec)` with `a_P` the point's world acceleration\n"
+            "and `g_vec = (0, 0, -g)`, what an ideal accelerometer there reads;\n"
+            "`(0, 0, g)` at rest upright. Linear in `q_ddot`.",
+            [q, qd, *_sensing_arguments()],
+            [Output("f", (3,), [cache.expr(p) for p in m.specific_force])],
+        ),
     ]
     trig = {}
     for s, c in zip(GENS.param_sc[0::2], GENS.param_sc[1::2]):
@@ -289,7 +321,19 @@ def functions(m: Model):
         f.args = [Argument("k", "[T; CACHE_LEN]", [(s, i, "value") for i, s in enumerate(cache.symbols)])] + f.args
         f.extra_names = names
         f.derived = rotated
-    return cache_fn, len(cache.symbols), fs + factors
+    # Kinematics with no parameter in it: no cache argument.
+    free = [
+        Function(
+            "body_angular_velocity",
+            "Angular velocity of the body in body axes (rad/s, B components): what\n"
+            "a gyro fixed on the body reads.",
+            [q, qd], [Output("w_r", (3,), [cache.expr(p) for p in m.body_angular_velocity])],
+        ),
+    ]
+    for f in free:
+        if any(sp.sympify(e).free_symbols & set(cache.symbols) for o in f.outputs for e in o.exprs):
+            raise AssertionError(f"{f.name} needs the parameter cache")
+    return cache_fn, len(cache.symbols), fs + free + factors
 
 
 HEADER = """\
@@ -302,7 +346,8 @@ HEADER = """\
 //! Coordinates `q = (x, y, psi_x, psi_y, psi_z)` (m, m, rad, rad, rad),
 //! speeds `q_dot`. The wheel set enters through its moments `m` (in the
 //! cache) and the torques through `w = sum_i tau_i a_i` (N m, B components).
-//! Every function takes the parameter cache `k` from [`cache`].
+//! Every function of the state takes the parameter cache `k` from [`cache`],
+//! except [`body_angular_velocity`], which has no parameter in it.
 """
 
 

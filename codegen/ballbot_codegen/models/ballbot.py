@@ -22,6 +22,10 @@ Two derivations share the kinematics:
   through `w = sum_i tau_i a_i` (`W_TORQUE`, B components), because the
   wheel speeds are linear in the axles: `Q_j = sum_i tau_i d(theta_i_dot)/du_j
   = (r_b / r_w) (d s / d u_j) . w` with `theta_i_dot = (r_b / r_w) a_i . s`.
+
+`body_sensing()` gives, from the same kinematics, what a gyro and an
+accelerometer fixed on the body read (body axes): the body's angular
+velocity and the specific force at a body point.
 """
 
 from __future__ import annotations
@@ -143,14 +147,18 @@ def kinematics(azimuths) -> Kinematics:
     return Kinematics(R, w_body, w_ball, drive_rate, axles, centres, speeds)
 
 
+def body_point_velocity(k: Kinematics, r_body: sp.Matrix) -> sp.Matrix:
+    """World velocity (W components) of the point fixed in B at `r_body`
+    (B components) from the ball centre C: `v_C + (R w_body) x (R r_body)`."""
+    v_c = sp.Matrix([U[0], U[1], 0])
+    return v_c + (k.R * k.w_body).cross(k.R * r_body)
+
+
 def bodies(k: Kinematics) -> list[Body]:
-    xd, yd = U[0], U[1]
-    v_c = sp.Matrix([xd, yd, 0])
-    w_body_world = k.R * k.w_body
+    v_c = sp.Matrix([U[0], U[1], 0])
 
     def point_velocity(r_body):
-        # velocity of a point fixed in B at r_body (B components) from C
-        return v_c + w_body_world.cross(k.R * r_body)
+        return body_point_velocity(k, r_body)
 
     zero3 = sp.zeros(3, 1)
     out = [
@@ -162,6 +170,37 @@ def bodies(k: Kinematics) -> list[Body]:
         inertia = J_wt * (sp.eye(3) - a * a.T) + J_ws * a * a.T
         out.append(Body(f"wheel_{i}", m_w, point_velocity(c), k.w_body + th * a, inertia, k.w_body))
     return out
+
+
+#: Generalised accelerations q_ddot (the time derivatives of `U`).
+U_DOT = sp.symbols("x_ddot y_ddot psi_x_ddot psi_y_ddot psi_z_ddot", real=True)
+#: A point fixed in the body: its position from the ball centre C (m, B components).
+BODY_POINT = sp.symbols("r_x r_y r_z", real=True)
+
+
+@dataclass
+class BodySensing:
+    """What inertial sensors fixed on the body read, from the model's kinematics."""
+
+    #: The body's angular velocity in B components (rad/s): a gyro's reading.
+    angular_velocity: sp.Matrix
+    #: The specific force at `BODY_POINT` in B components (m/s^2), linear in
+    #: `U_DOT`: an accelerometer's reading, `R^T (a_P + g e_z)`.
+    specific_force: sp.Matrix
+
+
+def body_sensing() -> BodySensing:
+    """Gyro and accelerometer readings of the body from the kinematics the
+    Kane derivation uses: `w_body` as it is, and the world acceleration of
+    the body point, `a_P = d/dt v_P` with `v_P` the velocity the bodies'
+    mass centres are written with (`body_point_velocity`), taken along the
+    motion (`q_dot = U`, `u_dot = U_DOT`). Gravity is `-g e_z`, so the
+    reading is `R^T (a_P - (-g e_z))`: `(0, 0, g)` at rest upright. No wheel
+    enters."""
+    k = kinematics([])
+    r = sp.Matrix(BODY_POINT)
+    a_p = time_derivative(body_point_velocity(k, r), u_dot=U_DOT)
+    return BodySensing(k.w_body, k.R.T * (a_p + g * sp.Matrix([0, 0, 1])))
 
 
 def potential_energy(k: Kinematics) -> sp.Expr:

@@ -7,7 +7,8 @@
 //! Coordinates `q = (x, y, psi_x, psi_y, psi_z)` (m, m, rad, rad, rad),
 //! speeds `q_dot`. The wheel set enters through its moments `m` (in the
 //! cache) and the torques through `w = sum_i tau_i a_i` (N m, B components).
-//! Every function takes the parameter cache `k` from [`cache`].
+//! Every function of the state takes the parameter cache `k` from [`cache`],
+//! except [`body_angular_velocity`], which has no parameter in it.
 
 use crate::real::Real;
 
@@ -19,7 +20,7 @@ pub const PARAM_LEN: usize = 14;
 pub const MOMENT_LEN: usize = 5;
 
 /// Length of the parameter cache.
-pub const CACHE_LEN: usize = 94;
+pub const CACHE_LEN: usize = 95;
 
 /// Parameter-only terms, computed once per parameter set (`BallbotParams::to_array` order).
 ///
@@ -173,7 +174,7 @@ pub fn cache<T: Real>(p: &[T; PARAM_LEN], m: &[T; MOMENT_LEN]) -> [T; CACHE_LEN]
     let t125 = t5 * (k_b * t121 + t105 + t121 + t14 + t51 - t123);
     let t126 = t107 + t109 + t110 + t112 + t115 + t65 + t67 + t69 - t55;
     let t127 = t5 / T::lit(4.0);
-    [m_cc - t0, m_sc, m_c, m_s, t8, t0 * t12, t0 * t11, t13, t8 * t9, t16, t18, t19, t22, T::lit(2.0) * t22, t23, t24, t11, t12, T::lit(4.0) * t11, t27, t16 * t9, t28, T::lit(4.0) * t22, T::lit(2.0) * t28, t24 * t9, t29, T::lit(2.0) * t27, t7 * (t32 + t33 - t30 - t31), g * t27, t34 * t8, t0 * t37, g * t28, t19 * t34, t18 * t34, t39, t40, t11 * t34, t77 / T::lit(2.0), T::lit(2.0) * t78, r_b * t13, t78, t77, t16 * t34, T::lit(4.0) * t78, -(t93 * (t80 + t83 + t92 - t82)), t21 * t35 * t5, T::lit(4.0) * t96, t23 * t34, t96, T::lit(2.0) * t96, t101, t102, T::lit(2.0) * t102, t24 * t34, t103, T::lit(2.0) * t103, T::lit(2.0) * t40, J_ws * t0 * t13 * t3, T::lit(2.0) * t39, t106 / T::lit(2.0), t106, t13 * t15, t93 * (t107 + t92 - t83), T::lit(2.0) * t101, T::lit(4.0) * t101, T::lit(4.0) * t39, t37 * t9, t12 * t30, t5 * (t113 + t81 - t42), T::lit(4.0) * t103, t29 * t9, t116, T::lit(2.0) * t118, T::lit(4.0) * t118, T::lit(2.0) * t119, t118, t119, t120, t124 * t93, -t125, t116 / T::lit(2.0), t126 * t93, t4 / t113, t120 / T::lit(2.0), t126 * t127, -(t125 / T::lit(2.0)), t124 * t127, t78 / T::lit(2.0), t116 / T::lit(4.0), t127 * t15, t119 / T::lit(2.0), t11 / T::lit(2.0), l, T::one() / r_b]
+    [m_cc - t0, m_sc, m_c, m_s, t8, t0 * t12, t0 * t11, t13, t8 * t9, t16, t18, t19, t22, T::lit(2.0) * t22, t23, t24, t11, t12, T::lit(4.0) * t11, t27, t16 * t9, t28, T::lit(4.0) * t22, T::lit(2.0) * t28, t24 * t9, t29, T::lit(2.0) * t27, t7 * (t32 + t33 - t30 - t31), g * t27, t34 * t8, t0 * t37, g * t28, t19 * t34, t18 * t34, t39, t40, t11 * t34, t77 / T::lit(2.0), T::lit(2.0) * t78, r_b * t13, t78, t77, t16 * t34, T::lit(4.0) * t78, -(t93 * (t80 + t83 + t92 - t82)), t21 * t35 * t5, T::lit(4.0) * t96, t23 * t34, t96, T::lit(2.0) * t96, t101, t102, T::lit(2.0) * t102, t24 * t34, t103, T::lit(2.0) * t103, T::lit(2.0) * t40, J_ws * t0 * t13 * t3, T::lit(2.0) * t39, t106 / T::lit(2.0), t106, t13 * t15, t93 * (t107 + t92 - t83), T::lit(2.0) * t101, T::lit(4.0) * t101, T::lit(4.0) * t39, t37 * t9, t12 * t30, t5 * (t113 + t81 - t42), T::lit(4.0) * t103, t29 * t9, t116, T::lit(2.0) * t118, T::lit(4.0) * t118, T::lit(2.0) * t119, t118, t119, t120, t124 * t93, -t125, t116 / T::lit(2.0), t126 * t93, t4 / t113, t120 / T::lit(2.0), t126 * t127, -(t125 / T::lit(2.0)), t124 * t127, t78 / T::lit(2.0), t116 / T::lit(4.0), t127 * t15, t119 / T::lit(2.0), t11 / T::lit(2.0), l, T::one() / r_b, g]
 }
 
 /// Generalised accelerations `q_ddot = M^-1 F` (SI units) for the summed
@@ -2079,6 +2080,82 @@ pub fn ball_angular_velocity<T: Real>(k: &[T; CACHE_LEN], q_dot: &[T; 5]) -> [T;
     let x_dot = q_dot[0];
     let y_dot = q_dot[1];
     [-(k_93 * y_dot), k_93 * x_dot, T::lit(0.0)]
+}
+
+/// Specific force (m/s^2, B components) at the point `r` (m, B components,
+/// from the ball centre) fixed in the body, given the accelerations
+/// `q_ddot`: `R^T (a_P - g_vec)` with `a_P` the point's world acceleration
+/// and `g_vec = (0, 0, -g)`, what an ideal accelerometer there reads;
+/// `(0, 0, g)` at rest upright. Linear in `q_ddot`.
+///
+/// Operations: 173 (34 intermediate terms).
+#[inline]
+pub fn specific_force<T: Real>(k: &[T; CACHE_LEN], q: &[T; 5], q_dot: &[T; 5], q_ddot: &[T; 5], r: &[T; 3]) -> [T; 3] {
+    let k_94 = k[94];
+    let (s_psi_x, c_psi_x) = q[2].sin_cos();
+    let (s_psi_y, c_psi_y) = q[3].sin_cos();
+    let (s_psi_z, c_psi_z) = q[4].sin_cos();
+    let psi_x_dot = q_dot[2];
+    let psi_y_dot = q_dot[3];
+    let psi_z_dot = q_dot[4];
+    let x_ddot = q_ddot[0];
+    let y_ddot = q_ddot[1];
+    let psi_x_ddot = q_ddot[2];
+    let psi_y_ddot = q_ddot[3];
+    let psi_z_ddot = q_ddot[4];
+    let r_x = r[0];
+    let r_y = r[1];
+    let r_z = r[2];
+    let t0 = c_psi_y * x_ddot;
+    let t1 = psi_y_ddot * r_z;
+    let t2 = s_psi_x * y_ddot;
+    let t3 = c_psi_z * s_psi_y;
+    let t4 = psi_x_dot * psi_x_dot;
+    let t5 = r_x * t4;
+    let t6 = psi_z_dot * psi_z_dot;
+    let t7 = c_psi_x * k_94;
+    let t8 = c_psi_y * psi_x_ddot;
+    let t9 = r_z * s_psi_z;
+    let t10 = T::lit(2.0) * psi_x_dot;
+    let t11 = r_y * t10;
+    let t12 = c_psi_y * psi_y_dot;
+    let t13 = t11 * t12;
+    let t14 = psi_z_dot * s_psi_y;
+    let t15 = psi_y_dot * psi_y_dot;
+    let t16 = r_y * t15;
+    let t17 = c_psi_z * s_psi_z;
+    let t18 = r_z * t4;
+    let t19 = c_psi_y * t18;
+    let t20 = c_psi_z * r_x;
+    let t21 = t10 * t20;
+    let t22 = c_psi_z * c_psi_z;
+    let t23 = c_psi_y * c_psi_y;
+    let t24 = t23 * t5;
+    let t25 = r_y * t4;
+    let t26 = t23 * t25;
+    let t27 = c_psi_z * t8;
+    let t28 = s_psi_y * s_psi_z;
+    let t29 = r_y * s_psi_z;
+    let t30 = t10 * t29;
+    let t31 = r_x * s_psi_z;
+    let t32 = T::lit(2.0) * psi_y_dot * psi_z_dot;
+    let t33 = c_psi_y * psi_z_dot;
+    [c_psi_x * s_psi_z * y_ddot + c_psi_z * t0 + c_psi_z * t1 + k_94 * s_psi_x * s_psi_z + psi_y_dot * s_psi_y * t10 * t9 + s_psi_z * t12 * t21 + t13 * t22 + t16 * t17 + t19 * t3 + t2 * t3 + t22 * t24 - psi_x_ddot * r_y * s_psi_y - psi_z_ddot * r_y - r_x * t10 * t14 - r_x * t15 * t22 - r_x * t6 - t13 - t17 * t26 - t3 * t7 - t5 - t8 * t9, c_psi_x * c_psi_z * y_ddot + c_psi_x * k_94 * s_psi_y * s_psi_z + T::lit(2.0) * c_psi_y * psi_x_dot * psi_y_dot * r_x * t22 + c_psi_z * k_94 * s_psi_x + T::lit(2.0) * c_psi_z * psi_x_dot * psi_y_dot * r_z * s_psi_y + c_psi_z * r_x * s_psi_z * t15 + psi_x_ddot * r_x * s_psi_y + psi_z_ddot * r_x + r_y * t15 * t22 + r_y * t23 * t4 - c_psi_z * t12 * t30 - r_y * t6 - r_z * t27 - s_psi_z * t0 - s_psi_z * t1 - t11 * t14 - t16 - t17 * t24 - t19 * t28 - t2 * t28 - t22 * t26 - t25, c_psi_y * t3 * t5 + c_psi_y * t7 + c_psi_z * r_y * t32 + psi_y_ddot * t29 + r_y * t27 + s_psi_y * x_ddot + t21 * t33 + t31 * t32 + t31 * t8 - c_psi_y * t2 - c_psi_y * t25 * t28 - psi_y_ddot * t20 - r_z * t15 - t18 * t23 - t30 * t33]
+}
+
+/// Angular velocity of the body in body axes (rad/s, B components): what
+/// a gyro fixed on the body reads.
+///
+/// Operations: 9 (1 intermediate terms).
+#[inline]
+pub fn body_angular_velocity<T: Real>(q: &[T; 5], q_dot: &[T; 5]) -> [T; 3] {
+    let (s_psi_y, c_psi_y) = q[3].sin_cos();
+    let (s_psi_z, c_psi_z) = q[4].sin_cos();
+    let psi_x_dot = q_dot[2];
+    let psi_y_dot = q_dot[3];
+    let psi_z_dot = q_dot[4];
+    let t0 = c_psi_y * psi_x_dot;
+    [c_psi_z * t0 + psi_y_dot * s_psi_z, c_psi_z * psi_y_dot - s_psi_z * t0, psi_x_dot * s_psi_y + psi_z_dot]
 }
 
 /// `M = L D L^T` of the mass matrix `M` of [`mass_matrix_and_forcing`], its rows

@@ -611,6 +611,23 @@ impl<T: Real, const W: usize> Ballbot<T, W> {
         gen::ball_angular_velocity(&self.cache, q_dot)
     }
 
+    /// Angular velocity of the body in body axes (rad/s): what a gyro fixed
+    /// on the body reads.
+    pub fn body_angular_velocity(&self, x: &[T; STATES]) -> [T; 3] {
+        let (q, q_dot) = split_state(x);
+        gen::body_angular_velocity(q, q_dot)
+    }
+
+    /// Specific force in body axes (m/s^2) at `position` (m, body axes, from
+    /// the ball centre) on the body, with the accelerations `q_ddot` (as
+    /// [`Self::accelerations`] returns them): `R^T (a - g_vec)`, `a` the
+    /// point's world acceleration and `g_vec = (0, 0, -g)`, what an ideal
+    /// accelerometer there reads; `(0, 0, g)` at rest upright.
+    pub fn specific_force(&self, x: &[T; STATES], q_ddot: &[T; DOF], position: &[T; 3]) -> [T; 3] {
+        let (q, q_dot) = split_state(x);
+        gen::specific_force(&self.cache, q, q_dot, q_ddot, position)
+    }
+
     /// The input matrix `B(q) = dF/dtau` (5 x W): the generalised force of
     /// unit wheel torques.
     pub fn input_matrix(&self, q: &[T; DOF]) -> [[T; W]; DOF] {
