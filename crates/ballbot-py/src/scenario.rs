@@ -5,14 +5,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::thread;
 
-use numpy::{PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{IntoPyDict, PyBool, PyDict, PyFloat, PyList, PyString, PyTuple};
 
-use crate::convert::{array1, fs_path};
+use crate::convert::{array1, array2, fs_path};
 use crate::errors::{scenario_error, unreadable};
 use crate::signals::{Signals, SigtermStops, POLL};
+use ballbot_core::sim::actuators::{DcMotor, DriveMode};
 use ballbot_scenario::Spec;
 
 /// Runs the scenario file ``path`` (or the shipped scenario of that name,
@@ -481,8 +482,14 @@ pub fn run_batch<'py>(py: Python<'py>, plans: &Bound<'py, PyAny>) -> PyResult<Bo
 /// states, named by ``state_names``; ``control_times`` (m,), ``commands``
 /// and ``applied`` (m, wheels) of the logged control samples (N m); and
 /// ``name``, ``model``, ``robot``, ``scenario`` (the file's text),
-/// ``overrides``, ``parameters`` (dict, SI and rad), ``wheel_azimuths_deg``.
-/// A missing file raises ``FileNotFoundError``, a file that is no such log
+/// ``overrides``, ``parameters`` (dict, SI and rad), ``wheel_azimuths_deg``;
+/// the stages between plant and controller: ``delay`` (control periods),
+/// ``motors`` (the motor's numbers and ``drive``, or ``None`` for ideal
+/// actuators) with ``motor_voltages``, ``motor_currents`` and
+/// ``motor_torques`` (m, wheels; empty without motors), ``seed``, and the
+/// sensors' readings ``imu_times`` (k,), ``gyro`` and ``accel`` (k, 3),
+/// ``encoder_times`` (j,) and ``counts`` (j, wheels; int64), each empty
+/// without the sensor. A missing file raises ``FileNotFoundError``, a file that is no such log
 /// ``ValueError`` saying why.
 #[pyfunction]
 pub fn read_log<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
@@ -510,5 +517,33 @@ pub fn read_log<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Boun
     d.set_item("overrides", &log.overrides)?;
     d.set_item("parameters", log.parameters.into_iter().collect::<Vec<_>>().into_py_dict(py)?)?;
     d.set_item("wheel_azimuths_deg", &log.wheel_azimuths_deg)?;
+    d.set_item("delay", log.delay)?;
+    let motors = match &log.motors {
+        Some(m) => {
+            let motor = PyDict::new(py);
+            for (name, value) in DcMotor::<f64>::NAMES.iter().zip(m.motor.to_array()) {
+                motor.set_item(*name, value)?;
+            }
+            let drive = match m.mode {
+                DriveMode::Current => "current",
+                DriveMode::Voltage => "voltage",
+            };
+            motor.set_item("drive", drive)?;
+            Some(motor)
+        }
+        None => None,
+    };
+    d.set_item("motors", motors)?;
+    d.set_item("motor_voltages", table(&log.motor_voltages, wheels)?)?;
+    d.set_item("motor_currents", table(&log.motor_currents, wheels)?)?;
+    d.set_item("motor_torques", table(&log.motor_torques, wheels)?)?;
+    d.set_item("seed", log.seed)?;
+    d.set_item("imu_times", array1(py, &log.imu_times))?;
+    d.set_item("gyro", array2(py, &log.gyro)?)?;
+    d.set_item("accel", array2(py, &log.accel)?)?;
+    d.set_item("encoder_times", array1(py, &log.encoder_times))?;
+    let flat: Vec<i64> = log.counts.iter().flatten().copied().collect();
+    let width = log.counts.first().map_or(wheels, Vec::len);
+    d.set_item("counts", PyArray1::from_vec(py, flat).reshape([log.counts.len(), width])?)?;
     Ok(d)
 }

@@ -121,7 +121,7 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Lane<N, M> for Scenar
         match self.run.begin() {
             Ok(Next::Period(sample, force)) => {
                 let period = match self.run.sim.rk4_steps() {
-                    Some((h, substeps)) if force == [0.0; 3] && self.run.holds_torques() => {
+                    Some((h, substeps)) if force == [0.0; 3] && self.run.integrates_plainly() => {
                         Period::Rk4 { t: sample.t, h, substeps, applied: sample.applied }
                     }
                     _ => Period::Alone,

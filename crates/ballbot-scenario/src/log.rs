@@ -52,6 +52,11 @@ pub enum Topic {
     /// `/ballbot/motor` (`ballbot.Motor`), `/cart/motor` for the cart: in
     /// the logs of runs whose wheels have motors.
     Motor,
+    /// `/ballbot/imu` (`ballbot.Imu`): in the logs of runs with an IMU.
+    Imu,
+    /// `/ballbot/encoders` (`ballbot.Encoders`), `/cart/encoders` for the
+    /// cart: in the logs of runs with wheel encoders.
+    Encoders,
 }
 
 impl Topic {
@@ -61,7 +66,7 @@ impl Topic {
 
     /// The topics a log has only when its run produces them, in channel
     /// order after [`Self::ALL`].
-    pub const OPTIONAL: [Topic; 1] = [Topic::Motor];
+    pub const OPTIONAL: [Topic; 3] = [Topic::Motor, Topic::Imu, Topic::Encoders];
 
     /// The index of the topic's channel in a log.
     fn index(self) -> usize {
@@ -93,6 +98,12 @@ impl Topic {
             Topic::Motor => {
                 (format!("{ns}/motor"), "ballbot.Motor", include_str!("../schemas/ballbot.Motor.json"))
             }
+            Topic::Imu => (format!("{ns}/imu"), "ballbot.Imu", include_str!("../schemas/ballbot.Imu.json")),
+            Topic::Encoders => (
+                format!("{ns}/encoders"),
+                "ballbot.Encoders",
+                include_str!("../schemas/ballbot.Encoders.json"),
+            ),
         })
     }
 }

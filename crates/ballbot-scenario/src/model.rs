@@ -5,6 +5,7 @@ use ballbot_core::angle;
 use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES, STATE_NAMES};
 use ballbot_core::models::cart::{self, Cart, CartState};
 use ballbot_core::sim::actuators::{DcMotors, Driven};
+use ballbot_core::sim::sensors::ImuKinematics;
 use ballbot_core::sim::{BodyTilt, Outcome, Simulation};
 use ballbot_core::system::WheelSpeeds;
 use ballbot_core::{Ballbot, Dynamics, ThesisBallbot};
@@ -49,40 +50,89 @@ pub trait LoggedModel<const N: usize, const M: usize>:
         false
     }
 
-    /// Integrates the coming period with `u` held: the wheel torques, or
-    /// the drive of `motors` when the wheels have them. `force` (N) pushes
-    /// the body's centre of mass; `stop` is looked at inside the period
-    /// ([`Simulation::integrate_held`]). The default, for models that take
-    /// no disturbances (see [`Self::apply_impulse`]), ignores the force.
+    /// Integrates the coming period under `period`, looking at `stop`
+    /// inside it ([`Simulation::integrate_held`]) and handing `observe` the
+    /// state after each plant step ([`Simulation::integrate_observed`]).
+    /// The default, for models that take no disturbances (see
+    /// [`Self::apply_impulse`]), ignores the push.
     fn integrate_period(
         &self,
         sim: &mut Simulation<f64, N, M>,
-        u: &[f64; M],
-        _force: [f64; 3],
-        motors: Option<&DcMotors<f64>>,
+        period: &PeriodInput<'_, M>,
         stop: &mut dyn FnMut() -> bool,
+        observe: Option<StepObserver<'_, N>>,
     ) -> Result<bool, Outcome<f64>>
     where
         Self: Sized,
     {
-        integrate_through(sim, self, u, motors, stop)
+        integrate_through(sim, self, period, stop, observe)
+    }
+
+    /// The state derivative at `x` under `period` (what an accelerometer
+    /// feels); the default ignores the push, as [`Self::integrate_period`].
+    fn period_derivative(&self, x: &[f64; N], period: &PeriodInput<'_, M>) -> [f64; N]
+    where
+        Self: Sized,
+    {
+        derivative_through(self, x, period)
+    }
+
+    /// What an IMU on the body reads of the model; `None` for a model with
+    /// no IMU kinematics.
+    fn imu(&self) -> Option<&dyn ImuKinematics<f64, N>> {
+        None
     }
 }
 
-/// [`LoggedModel::integrate_period`] of `plant`, through `motors` if any.
+/// What is handed each plant step's index and state as a period is
+/// integrated ([`Simulation::integrate_observed`]).
+pub type StepObserver<'a, const N: usize> = &'a mut dyn FnMut(usize, &[f64; N]);
+
+/// What acts on the plant over a control period.
+#[derive(Clone, Copy)]
+pub struct PeriodInput<'a, const M: usize> {
+    /// Held over the period: the wheel torques, or the motors' drive.
+    pub u: &'a [f64; M],
+    /// A push on the body's centre of mass (N, world frame).
+    pub force: [f64; 3],
+    /// The wheels' motors, if not ideal.
+    pub motors: Option<&'a DcMotors<f64>>,
+}
+
+/// [`LoggedModel::integrate_period`] of `plant`, through the motors if any.
 fn integrate_through<P, const N: usize, const M: usize>(
     sim: &mut Simulation<f64, N, M>,
     plant: &P,
-    u: &[f64; M],
-    motors: Option<&DcMotors<f64>>,
+    period: &PeriodInput<'_, M>,
     stop: &mut dyn FnMut() -> bool,
+    observe: Option<StepObserver<'_, N>>,
 ) -> Result<bool, Outcome<f64>>
 where
     P: Dynamics<f64, N, M> + WheelSpeeds<f64, N, M>,
 {
-    match motors {
-        None => sim.integrate_held(plant, u, stop),
-        Some(actuators) => sim.integrate_held(&Driven { plant, actuators }, u, stop),
+    let u = period.u;
+    match (period.motors, observe) {
+        (None, None) => sim.integrate_held(plant, u, stop),
+        (None, Some(observe)) => sim.integrate_observed(plant, u, stop, observe),
+        (Some(actuators), None) => sim.integrate_held(&Driven { plant, actuators }, u, stop),
+        (Some(actuators), Some(observe)) => {
+            sim.integrate_observed(&Driven { plant, actuators }, u, stop, observe)
+        }
+    }
+}
+
+/// [`LoggedModel::period_derivative`] of `plant`, through the motors if any.
+fn derivative_through<P, const N: usize, const M: usize>(
+    plant: &P,
+    x: &[f64; N],
+    period: &PeriodInput<'_, M>,
+) -> [f64; N]
+where
+    P: Dynamics<f64, N, M> + WheelSpeeds<f64, N, M>,
+{
+    match period.motors {
+        None => plant.derivative(0.0, x, period.u),
+        Some(actuators) => Driven { plant, actuators }.derivative(0.0, x, period.u),
     }
 }
 
@@ -206,16 +256,27 @@ impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
     fn integrate_period(
         &self,
         sim: &mut Simulation<f64, STATES, W>,
-        u: &[f64; W],
-        force: [f64; 3],
-        motors: Option<&DcMotors<f64>>,
+        period: &PeriodInput<'_, W>,
         stop: &mut dyn FnMut() -> bool,
+        observe: Option<StepObserver<'_, STATES>>,
     ) -> Result<bool, Outcome<f64>> {
-        if force == [0.0; 3] {
-            integrate_through(sim, self, u, motors, stop)
+        if period.force == [0.0; 3] {
+            integrate_through(sim, self, period, stop, observe)
         } else {
-            integrate_through(sim, &Pushed { model: self, force }, u, motors, stop)
+            integrate_through(sim, &Pushed { model: self, force: period.force }, period, stop, observe)
         }
+    }
+
+    fn period_derivative(&self, x: &[f64; STATES], period: &PeriodInput<'_, W>) -> [f64; STATES] {
+        if period.force == [0.0; 3] {
+            derivative_through(self, x, period)
+        } else {
+            derivative_through(&Pushed { model: self, force: period.force }, x, period)
+        }
+    }
+
+    fn imu(&self) -> Option<&dyn ImuKinematics<f64, STATES>> {
+        Some(self)
     }
 }
 

@@ -58,6 +58,25 @@ pub struct LogData {
     pub motor_currents: Vec<Vec<f64>>,
     /// The torques the motors put on the wheels (N m), one row per control sample.
     pub motor_torques: Vec<Vec<f64>>,
+    /// The seed of the sensors' noise (0 without sensors).
+    pub seed: u64,
+    /// The time each IMU reading was measured (s).
+    pub imu_times: Vec<f64>,
+    /// The gyro readings (rad/s, body axes), one row per IMU reading.
+    pub gyro: Vec<[f64; 3]>,
+    /// The accelerometer readings (m/s^2, body axes).
+    pub accel: Vec<[f64; 3]>,
+    /// The time each encoder reading was measured (s).
+    pub encoder_times: Vec<f64>,
+    /// The encoder counts, one row per reading, one count per wheel.
+    pub counts: Vec<Vec<i64>>,
+}
+
+/// `v[key]` as three numbers.
+fn three(v: &Value, key: &str, topic: &str) -> Result<[f64; 3], String> {
+    numbers(v, key, topic)?
+        .try_into()
+        .map_err(|_| format!("corrupt log: a {topic} message's `{key}` is not three numbers"))
 }
 
 /// The `actuators` metadata entry: the motors of a run.
@@ -147,6 +166,10 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         parameters,
         wheel_azimuths_deg,
         motors: meta.get("actuators").map(|a| motors_of(a)).transpose()?,
+        seed: match meta.get("seed") {
+            None => 0,
+            Some(s) => s.parse().map_err(|_| format!("corrupt log: seed `{s}` is no whole number"))?,
+        },
         delay: match meta.get("delay") {
             None => 0,
             Some(d) => d.parse().map_err(|_| format!("corrupt log: delay `{d}` is no whole number"))?,
@@ -164,13 +187,33 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         let topic = message.channel.topic.as_str();
         let is_state = topic == "/ballbot/state" || topic == "/cart/state";
         let is_motor = topic == "/ballbot/motor" || topic == "/cart/motor";
+        let is_imu = topic == "/ballbot/imu";
+        let is_encoders = topic == "/ballbot/encoders" || topic == "/cart/encoders";
         // A cart's control channel was under /ballbot before schema version 3.
-        if !is_state && !is_motor && topic != "/ballbot/control" && topic != "/cart/control" {
+        let is_control = topic == "/ballbot/control" || topic == "/cart/control";
+        if !(is_state || is_motor || is_imu || is_encoders || is_control) {
             continue;
         }
         let v: Value = serde_json::from_slice(&message.data)
             .map_err(|e| format!("corrupt log: a {topic} message is not JSON: {e}"))?;
-        if is_motor {
+        if is_imu {
+            log.imu_times.push(number(&v, "t", topic)?);
+            log.gyro.push(three(&v, "gyro", topic)?);
+            log.accel.push(three(&v, "accel", topic)?);
+        } else if is_encoders {
+            let counts: Option<Vec<i64>> =
+                v["counts"].as_array().and_then(|a| a.iter().map(Value::as_i64).collect());
+            let counts = counts
+                .ok_or_else(|| format!("corrupt log: a {topic} message has no list of whole counts"))?;
+            if counts.is_empty() || log.counts.first().is_some_and(|c| c.len() != counts.len()) {
+                return Err(format!(
+                    "corrupt log: a {topic} message has {} counts, not one per wheel",
+                    counts.len()
+                ));
+            }
+            log.encoder_times.push(number(&v, "t", topic)?);
+            log.counts.push(counts);
+        } else if is_motor {
             let rows = ["voltage", "current", "torque"].map(|key| numbers(&v, key, topic));
             let [voltage, current, torque] = rows;
             let (voltage, current, torque) = (voltage?, current?, torque?);

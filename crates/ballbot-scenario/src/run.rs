@@ -11,12 +11,13 @@ use ballbot_core::sim::{Divergence, Sample, Simulation};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
 use crate::error::RunError;
-use crate::model::LoggedModel;
+use crate::model::{LoggedModel, PeriodInput};
 use crate::plant::{each_ballbot, Plant};
 use crate::record::channels::LogRecorder;
 use crate::record::summary::SummaryRecorder;
 use crate::record::trace::{Observed, Observer};
 use crate::record::{stride, End, Progress, Record, Recorder, Step};
+use crate::sensing::Sensing;
 use crate::spec::{Disturbance, Scenario};
 
 pub use crate::model::SETTLED;
@@ -130,6 +131,8 @@ pub(crate) struct Run<'a, 'r, P, const N: usize, const M: usize> {
     drive: [f64; M],
     /// The motors' operating point at the sample begun.
     motor_states: Option<[MotorState<f64>; M]>,
+    /// The sensors, if the scenario has any.
+    sensing: Option<Sensing<N, M>>,
 }
 
 impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P, N, M> {
@@ -164,6 +167,7 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
                 .map_err(|e| RunError::Invalid(e.to_string()))?,
             drive: [0.0; M],
             motor_states: None,
+            sensing: Sensing::start(scenario, model, &x0)?,
         };
         run.emit(Record::Start { x0: &x0 })?;
         Ok(run)
@@ -251,9 +255,10 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
     }
 
     /// Whether the periods integrate the plant alone, with the applied
-    /// torques held (ideal actuators), as a batch's lanes can together.
-    pub(crate) fn holds_torques(&self) -> bool {
-        self.motors.is_none()
+    /// torques held (ideal actuators) and no sensor reading inside them, as
+    /// a batch's lanes can together.
+    pub(crate) fn integrates_plainly(&self) -> bool {
+        self.motors.is_none() && self.sensing.is_none()
     }
 
     /// Integrates the period of `sample` under `force` (N) here; how the
@@ -261,8 +266,19 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
     pub(crate) fn integrate(&mut self, sample: &Sample<f64, N, M>, force: [f64; 3]) -> Option<RunOutcome> {
         let cancel = self.cancel;
         let mut stop = || cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-        let motors = self.motors.as_ref();
-        match self.model.integrate_period(&mut self.sim, &self.drive, force, motors, &mut stop) {
+        let period = PeriodInput { u: &self.drive, force, motors: self.motors.as_ref() };
+        let model = self.model;
+        let integrated = match &mut self.sensing {
+            None => model.integrate_period(&mut self.sim, &period, &mut stop, None),
+            Some(sensing) => {
+                let mut observe = |step: usize, x: &[f64; N]| sensing.observe(model, step, x);
+                let integrated =
+                    model.integrate_period(&mut self.sim, &period, &mut stop, Some(&mut observe));
+                sensing.read_imu(model, &period);
+                integrated
+            }
+        };
+        match integrated {
             Ok(true) => None,
             Ok(false) => Some(RunOutcome::Interrupted { t: sample.t }),
             Err(outcome) => Some(outcome),
@@ -279,11 +295,27 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
         let (next, t_next, dt, k) = (*self.sim.state(), self.sim.t(), self.dt, self.k);
         // The recorders are fields beside the controller the record borrows.
         let motors = self.motor_states.as_ref();
-        let record =
-            Record::Sample(Step { k, sample, controller: &*self.ctrl, next: &next, t_next, dt, motors });
+        let (imu, encoders) = match &self.sensing {
+            Some(s) => (&s.imu_readings[..], &s.encoder_readings[..]),
+            None => (&[][..], &[][..]),
+        };
+        let record = Record::Sample(Step {
+            k,
+            sample,
+            controller: &*self.ctrl,
+            next: &next,
+            t_next,
+            dt,
+            motors,
+            imu,
+            encoders,
+        });
         self.log.record(&record)?;
         self.summary.record(&record)?;
         self.others.iter_mut().try_for_each(|r| r.record(&record))?;
+        if let Some(sensing) = &mut self.sensing {
+            sensing.recorded();
+        }
         self.k += 1;
         Ok(None)
     }

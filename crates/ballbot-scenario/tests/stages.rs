@@ -204,3 +204,22 @@ current_limit = 0.0
         "{e}"
     );
 }
+
+#[test]
+fn every_stage_and_sensor_message_matches_its_schema() {
+    // The shipped scenario with motors, a delay and both sensors, noisy.
+    let mut spec = shipped::find("robot-kugle-motors".as_ref()).unwrap().spec().unwrap();
+    spec.set("simulation.duration", 1.0).unwrap().set("sensors.imu.latency", 2).unwrap();
+    let plan = spec.resolve().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    run(&plan, RunOptions { log: Some(&path), ..Default::default() }).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let mut oracle = ballbot_testkit::fuzz::check::Oracle::new(dir.path().to_owned());
+    let count = oracle.validate_log(&bytes).unwrap_or_else(|f| panic!("{}", f.signature()));
+    let log = read_log(&bytes).unwrap();
+    // A motor message a control sample; 201 IMU readings at 200 Hz, less
+    // the 2 its latency holds back; 201 encoder readings.
+    assert_eq!((log.motor_torques.len(), log.gyro.len(), log.counts.len()), (1000, 199, 201));
+    assert!(count > 1000 + 199 + 201);
+}

@@ -11,8 +11,10 @@ use core::f64::consts::TAU;
 
 use super::delay::Delay;
 use super::noise::Noise;
+use crate::models::ballbot::{rate, DOF, STATES};
 use crate::models::ParamError;
 use crate::real::Real;
+use crate::Ballbot;
 
 /// What an IMU reads of a model: its body's angular velocity and the
 /// specific force at a point of it, both in body axes.
@@ -23,6 +25,17 @@ pub trait ImuKinematics<T: Real, const N: usize> {
     /// from the ball's centre) at `x` moving with `x_dot`: the point's
     /// acceleration less gravity, so that it reads `+g` up at rest.
     fn specific_force(&self, x: &[T; N], x_dot: &[T; N], position: &[T; 3]) -> [T; 3];
+}
+
+impl<T: Real, const W: usize> ImuKinematics<T, STATES> for Ballbot<T, W> {
+    fn body_angular_velocity(&self, x: &[T; STATES]) -> [T; 3] {
+        Ballbot::body_angular_velocity(self, x)
+    }
+
+    fn specific_force(&self, x: &[T; STATES], x_dot: &[T; STATES], position: &[T; 3]) -> [T; 3] {
+        let q_ddot: [T; DOF] = core::array::from_fn(|i| x_dot[rate(i)]);
+        Ballbot::specific_force(self, x, &q_ddot, position)
+    }
 }
 
 /// Farthest an IMU may sit from the ball's centre (m): a body point, not
@@ -72,8 +85,14 @@ impl<T: Real> ImuSpec<T> {
             None => Ok(()),
         };
         finite3("position", &self.position)?;
-        let [x, y, z] = self.position.map(|c| c.to_f64());
-        let distance = libm::sqrt(x * x + y * y + z * z);
+        // Scaled, so that a far point's distance does not overflow.
+        let p = self.position.map(|c| c.to_f64());
+        let scale = p.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+        let distance = if scale > 0.0 {
+            scale * libm::sqrt(p.iter().map(|c| (c / scale) * (c / scale)).sum::<f64>())
+        } else {
+            0.0
+        };
         if distance.is_nan() || distance > MAX_IMU_DISTANCE {
             return Err(ParamError::new(
                 "position",

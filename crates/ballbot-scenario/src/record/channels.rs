@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use ballbot_core::display::Num;
 use ballbot_core::sim::actuators::{DcMotor, DriveMode, MotorState};
+use ballbot_core::sim::PlantIntegrator;
 use serde_json::{json, Value};
 
 use super::{stride, Record, Recorder};
@@ -139,6 +140,26 @@ impl<const N: usize, const M: usize> Channel<N, M> for MotorChannel {
     }
 }
 
+/// `/ballbot/imu` and `/ballbot/encoders`: every reading delivered, at the
+/// sensors' own rates, in the logs of runs with the sensors.
+struct SensorChannel;
+
+impl<const N: usize, const M: usize> Channel<N, M> for SensorChannel {
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        let Record::Sample(step) = record else { return Ok(()) };
+        if !out.is_open() {
+            return Ok(());
+        }
+        for r in step.imu {
+            out.write(Topic::Imu, r.t, &json!({ "t": r.t, "gyro": r.gyro, "accel": r.accel }))?;
+        }
+        for r in step.encoders {
+            out.write(Topic::Encoders, r.t, &json!({ "t": r.t, "counts": &r.counts[..] }))?;
+        }
+        Ok(())
+    }
+}
+
 /// `/tf` and `/scene`: the model's 3-D view every `every` samples and at
 /// the end; the view's display-only angles advance at every sample.
 struct SceneChannel<'a, const N: usize> {
@@ -247,8 +268,16 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
         let log = match path {
             Some(path) => {
                 let (topic, name, schema) = model.state_channel();
-                let optional: &[Topic] = if scenario.motors.is_some() { &[Topic::Motor] } else { &[] };
-                Some(Log::create(path, (topic, name, &schema), optional, metadata(scenario), fail_after)?)
+                let sensors = &scenario.sensors;
+                let optional: Vec<Topic> = [
+                    (Topic::Motor, scenario.motors.is_some()),
+                    (Topic::Imu, sensors.imu.is_some()),
+                    (Topic::Encoders, sensors.encoders.is_some()),
+                ]
+                .into_iter()
+                .filter_map(|(topic, has)| has.then_some(topic))
+                .collect();
+                Some(Log::create(path, (topic, name, &schema), &optional, metadata(scenario), fail_after)?)
             }
             None => None,
         };
@@ -258,6 +287,7 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
             Box::new(StateChannel { model, every: state_every, logging: log.is_some(), admitted: None }),
             Box::new(ControlChannel { terms: None, logging: log.is_some() }),
             Box::new(MotorChannel),
+            Box::new(SensorChannel),
             Box::new(SceneChannel { scene: model.scene(), every: stride(scenario.output.scene_period, dt) }),
             Box::new(EventChannel {
                 start: format!("{}: {}", scenario.name, scenario.description),
@@ -331,6 +361,10 @@ fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
     if sc.delay > 0 {
         metadata.insert("delay".to_owned(), sc.delay.to_string());
     }
+    if !sc.sensors.is_empty() {
+        metadata.insert("sensors".to_owned(), sensors_json(sc).to_string());
+        metadata.insert("seed".to_owned(), sc.seed.to_string());
+    }
     if !sc.overrides.is_empty() {
         let lines: Vec<String> = sc.overrides.iter().map(|o| format!("{} = {}", o.path, o.value)).collect();
         metadata.insert("overrides".to_owned(), lines.join("\n"));
@@ -353,4 +387,37 @@ fn wheel_azimuths_deg(model: &ModelSpec) -> Value {
         ModelSpec::Thesis(_) => json!(ballbot_core::models::ballbot::THESIS_AZIMUTHS_DEG),
         ModelSpec::Cart(..) => json!([]),
     }
+}
+
+/// The sensors of a scenario as the log's metadata records them (SI units;
+/// rates in Hz, latencies in samples).
+fn sensors_json(sc: &Scenario) -> Value {
+    let h = match sc.integrator {
+        PlantIntegrator::Rk4 { substeps } => sc.control_period / substeps as f64,
+        PlantIntegrator::Dopri5(_) => sc.control_period,
+    };
+    let mut out = serde_json::Map::new();
+    if let Some(imu) = &sc.sensors.imu {
+        let s = &imu.spec;
+        out.insert(
+            "imu".to_owned(),
+            json!({
+                "rate": 1.0 / (imu.every as f64 * h),
+                "position": s.position,
+                "gyro_noise_density": s.gyro_noise_density,
+                "accel_noise_density": s.accel_noise_density,
+                "gyro_bias": s.gyro_bias,
+                "gyro_bias_walk": s.gyro_bias_walk,
+                "accel_bias": s.accel_bias,
+                "latency": imu.latency,
+            }),
+        );
+    }
+    if let Some(e) = &sc.sensors.encoders {
+        out.insert(
+            "encoders".to_owned(),
+            json!({ "rate": 1.0 / (e.every as f64 * h), "counts_per_rev": e.counts_per_rev, "latency": e.latency }),
+        );
+    }
+    Value::Object(out)
 }

@@ -15,6 +15,7 @@ pub mod summary;
 pub mod trace;
 
 use ballbot_core::sim::actuators::MotorState;
+use ballbot_core::sim::sensors::{EncoderReading, ImuReading};
 use ballbot_core::sim::Sample;
 
 use crate::controller::Logged;
@@ -46,6 +47,11 @@ pub struct Step<'a, const N: usize, const M: usize> {
     pub dt: f64,
     /// The motors' operating point at the sample, for wheels with motors.
     pub motors: Option<&'a [MotorState<f64>; M]>,
+    /// The IMU readings delivered over the period (at the start, too, for
+    /// the first sample), in time order.
+    pub imu: &'a [ImuReading<f64>],
+    /// The encoder readings delivered likewise.
+    pub encoders: &'a [EncoderReading<f64, M>],
 }
 
 /// How a run ended.

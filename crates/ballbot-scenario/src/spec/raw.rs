@@ -25,6 +25,36 @@ pub(super) struct RawScenario {
     pub(super) output: RawOutput,
     #[serde(default)]
     pub(super) actuators: Option<Spanned<BTreeMap<Spanned<String>, Spanned<Setting>>>>,
+    #[serde(default)]
+    pub(super) sensors: Option<Spanned<RawSensors>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSensors {
+    pub(super) imu: Option<Spanned<RawImu>>,
+    pub(super) encoders: Option<Spanned<RawEncoders>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawImu {
+    pub(super) rate: Option<Spanned<f64>>,
+    pub(super) position: Option<Spanned<Vec<f64>>>,
+    pub(super) gyro_noise_density: Option<Spanned<f64>>,
+    pub(super) accel_noise_density: Option<Spanned<f64>>,
+    pub(super) gyro_bias: Option<Spanned<Vec<f64>>>,
+    pub(super) gyro_bias_walk: Option<Spanned<f64>>,
+    pub(super) accel_bias: Option<Spanned<Vec<f64>>>,
+    pub(super) latency: Option<Spanned<i64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawEncoders {
+    pub(super) rate: Option<Spanned<f64>>,
+    pub(super) counts_per_rev: Option<Spanned<f64>>,
+    pub(super) latency: Option<Spanned<i64>>,
 }
 
 #[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
@@ -57,6 +87,7 @@ pub(super) struct RawSimulation {
     pub(super) duration: Spanned<f64>,
     pub(super) integrator: Spanned<AnyIntegrator>,
     pub(super) max_tilt_deg: Option<Spanned<f64>>,
+    pub(super) seed: Option<Spanned<i64>>,
 }
 
 #[derive(Clone, Copy, Deserialize, PartialEq, Eq)]

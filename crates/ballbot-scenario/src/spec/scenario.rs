@@ -6,6 +6,7 @@ use ballbot_core::control::{BallbotPid, Pid, PositionLoop, WheelMixer};
 use ballbot_core::models::ballbot::{q as coord, INPUTS, STATES};
 use ballbot_core::models::cart::{self, CartParams, ContactModel};
 use ballbot_core::sim::actuators::DcMotors;
+use ballbot_core::sim::sensors::ImuSpec;
 use ballbot_core::sim::{ClosedLoop, PlantIntegrator};
 use ballbot_core::{BallbotParams, ThesisParams};
 use serde::Deserialize;
@@ -185,6 +186,45 @@ pub enum Disturbance {
     },
 }
 
+/// A scenario's sensors; none by default.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SensorSpec {
+    /// The IMU on the body (`[sensors.imu]`).
+    pub imu: Option<ImuSetup>,
+    /// An encoder on each wheel (`[sensors.encoders]`).
+    pub encoders: Option<EncoderSetup>,
+}
+
+impl SensorSpec {
+    /// True without sensors.
+    pub fn is_empty(&self) -> bool {
+        self.imu.is_none() && self.encoders.is_none()
+    }
+}
+
+/// The IMU of a scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuSetup {
+    /// Placement and error model.
+    pub spec: ImuSpec<f64>,
+    /// Plant steps between two readings (RK4 steps, or control periods
+    /// under Dopri5).
+    pub every: usize,
+    /// Samples between a reading and its delivery.
+    pub latency: usize,
+}
+
+/// The wheel encoders of a scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncoderSetup {
+    /// Counts per wheel turn.
+    pub counts_per_rev: f64,
+    /// Plant steps between two readings.
+    pub every: usize,
+    /// Samples between a reading and its delivery.
+    pub latency: usize,
+}
+
 /// Where and how often to log.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OutputSpec {
@@ -236,6 +276,10 @@ pub struct Scenario {
     /// Control periods between a command and its application
     /// (`[controller] delay`).
     pub delay: usize,
+    /// The seed of the sensors' noise (`[simulation] seed`).
+    pub seed: u64,
+    /// The sensors (`[sensors]`).
+    pub sensors: SensorSpec,
     /// Logging.
     pub output: OutputSpec,
     /// What resolving chose that the file did not say (an LQR designed at

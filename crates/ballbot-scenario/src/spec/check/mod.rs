@@ -5,7 +5,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use ballbot_core::display::Num;
-use ballbot_core::sim::{ClosedLoop, SettingsError};
+use ballbot_core::sim::{ClosedLoop, PlantIntegrator, SettingsError};
 use toml::Spanned;
 
 use super::document::Spec;
@@ -18,6 +18,7 @@ mod controller;
 mod disturbance;
 mod limits;
 mod model;
+mod sensors;
 mod simulation;
 mod stages;
 
@@ -157,6 +158,18 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
     model::initial_tilt(&c, raw.initial.as_ref(), &plant, &x0, max_tilt_deg)?;
     let torques = TorqueBound { limit: torque_limit, traction: traction_torque(&model) };
     let motors = stages::actuators(&c, raw.actuators.as_ref(), &model)?;
+    let seed = sensors::seed(&c, sim.seed.as_ref())?;
+    let plant_step = match integrator {
+        PlantIntegrator::Rk4 { substeps } => control_period / substeps as f64,
+        PlantIntegrator::Dopri5(_) => control_period,
+    };
+    let sensors = sensors::sensors(&c, raw.sensors.as_ref(), &model, rate, plant_step)?;
+    if let (PlantIntegrator::Dopri5(_), Some(table)) = (integrator, raw.sensors.as_ref()) {
+        return Err(c.error(
+            table.span(),
+            "sensors read on the fixed steps of the \"rk4\" integrator: `dopri5` has none",
+        ));
+    }
     let delay = stages::delay(&c, raw_ctrl.and_then(|r| r.get_ref().delay.as_ref()))?;
     let controller = match raw_ctrl {
         Some(rc) => controller::controller(&c, rc, &model, &plant, control_period, duration, torques)?,
@@ -228,6 +241,8 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
         disturbances,
         motors,
         delay,
+        seed,
+        sensors,
         output,
         notes: c.notes.take(),
     })

@@ -1,0 +1,165 @@
+//! `[sensors]`: the IMU and the wheel encoders, each on the plant's step
+//! grid, and `[simulation] seed`, the seed of their noise.
+
+use std::ops::Range;
+
+use ballbot_core::display::Num;
+use ballbot_core::sim::sensors::{ImuSpec, MAX_LATENCY};
+use ballbot_core::BallbotParams;
+use toml::Spanned;
+
+use super::Checker;
+use crate::error::ScenarioError;
+use crate::spec::raw::{RawEncoders, RawImu, RawSensors};
+use crate::spec::{EncoderSetup, ImuSetup, ModelSpec, SensorSpec};
+
+/// `[simulation] seed`: a whole number from 0.
+pub(super) fn seed(c: &Checker<'_>, raw: Option<&Spanned<i64>>) -> Result<u64, ScenarioError> {
+    let Some(v) = raw else { return Ok(0) };
+    u64::try_from(*v.get_ref())
+        .map_err(|_| c.error(v.span(), format!("seed = {}: expected a whole number from 0", v.get_ref())))
+}
+
+/// The plant steps between two samples of a sensor at `rate` (Hz, default
+/// `default_hz`), for plant steps of `h` (s); an error at the rate, or at
+/// the sensor's `table` for the default.
+fn every(
+    c: &Checker<'_>,
+    rate: Option<&Spanned<f64>>,
+    what: &str,
+    (default_hz, h): (f64, f64),
+    table: Range<usize>,
+) -> Result<usize, ScenarioError> {
+    let hz = match rate {
+        Some(v) => c.positive(v, &format!("{what}.rate (Hz)"))?,
+        None => default_hz,
+    };
+    let period = 1.0 / hz;
+    let steps = (period / h).round();
+    if steps >= 1.0 && steps <= usize::MAX as f64 && (steps * h - period).abs() <= 1e-9 * period {
+        return Ok(steps as usize);
+    }
+    let message = format!(
+        "{what}.rate = {} Hz: its period 1/{} s must be a whole number of the plant's steps of {} s \
+         (the integrator's dt)",
+        Num(hz),
+        Num(hz),
+        Num(h)
+    );
+    Err(c.error(rate.map_or(table, Spanned::span), message))
+}
+
+/// A latency in samples, 0 to [`MAX_LATENCY`].
+fn latency(c: &Checker<'_>, raw: Option<&Spanned<i64>>, what: &str) -> Result<usize, ScenarioError> {
+    let Some(v) = raw else { return Ok(0) };
+    match usize::try_from(*v.get_ref()) {
+        Ok(n) if n <= MAX_LATENCY => Ok(n),
+        _ => Err(c.error(
+            v.span(),
+            format!(
+                "{what}.latency = {}: expected a whole number of samples from 0 to {MAX_LATENCY}",
+                v.get_ref()
+            ),
+        )),
+    }
+}
+
+/// Three numbers, finite.
+fn vector(
+    c: &Checker<'_>,
+    raw: Option<&Spanned<Vec<f64>>>,
+    what: &str,
+    default: [f64; 3],
+) -> Result<[f64; 3], ScenarioError> {
+    let Some(v) = raw else { return Ok(default) };
+    let values: [f64; 3] = v.get_ref().as_slice().try_into().map_err(|_| {
+        c.error(v.span(), format!("{what} has {} entries: expected 3 (body x, y, z)", v.get_ref().len()))
+    })?;
+    c.finite_all(&values, v.span(), what)?;
+    Ok(values)
+}
+
+/// A noise density or walk: finite and not negative (default 0).
+fn density(c: &Checker<'_>, raw: Option<&Spanned<f64>>, what: &str) -> Result<f64, ScenarioError> {
+    match raw {
+        Some(v) => c.number(v, what, |x| x >= 0.0, "a number >= 0"),
+        None => Ok(0.0),
+    }
+}
+
+fn imu(
+    c: &Checker<'_>,
+    raw: &Spanned<RawImu>,
+    model: &ModelSpec,
+    rate: f64,
+    h: f64,
+) -> Result<ImuSetup, ScenarioError> {
+    let ModelSpec::Ballbot(robot) = model else {
+        return Err(c.error(
+            raw.span(),
+            "sensors.imu: the IMU is modelled on the physical ballbot (model kind \"ballbot\")",
+        ));
+    };
+    let i = raw.get_ref();
+    let com = BallbotParams::<f64>::from_array(&robot.scalars).body_com_height;
+    let spec = ImuSpec {
+        position: vector(c, i.position.as_ref(), "sensors.imu.position", [0.0, 0.0, com])?,
+        gyro_noise_density: density(c, i.gyro_noise_density.as_ref(), "sensors.imu.gyro_noise_density")?,
+        accel_noise_density: density(c, i.accel_noise_density.as_ref(), "sensors.imu.accel_noise_density")?,
+        gyro_bias: vector(c, i.gyro_bias.as_ref(), "sensors.imu.gyro_bias", [0.0; 3])?,
+        gyro_bias_walk: density(c, i.gyro_bias_walk.as_ref(), "sensors.imu.gyro_bias_walk")?,
+        accel_bias: vector(c, i.accel_bias.as_ref(), "sensors.imu.accel_bias", [0.0; 3])?,
+    };
+    spec.validate().map_err(|e| {
+        let span = match e.field {
+            "position" => i.position.as_ref().map(Spanned::span),
+            _ => None,
+        };
+        c.error(
+            span.unwrap_or(raw.span()),
+            format!("sensors.imu.{} = {}: {}", e.field, Num(e.value), e.reason),
+        )
+    })?;
+    let every = every(c, i.rate.as_ref(), "sensors.imu", (rate, h), raw.span())?;
+    Ok(ImuSetup { spec, every, latency: latency(c, i.latency.as_ref(), "sensors.imu")? })
+}
+
+fn encoders(
+    c: &Checker<'_>,
+    raw: &Spanned<RawEncoders>,
+    model: &ModelSpec,
+    rate: f64,
+    h: f64,
+) -> Result<EncoderSetup, ScenarioError> {
+    let e = raw.get_ref();
+    let counts_per_rev = match (&e.counts_per_rev, model) {
+        (Some(v), _) => c.positive(v, "sensors.encoders.counts_per_rev")?,
+        (None, ModelSpec::Ballbot(robot)) if robot.counts_per_rev.is_some() => {
+            robot.counts_per_rev.unwrap_or(1.0)
+        }
+        (None, _) => {
+            return Err(c.error(
+                raw.span(),
+                "sensors.encoders: missing key `counts_per_rev`: the robot's [motor] table gives none",
+            ))
+        }
+    };
+    let every = every(c, e.rate.as_ref(), "sensors.encoders", (rate, h), raw.span())?;
+    Ok(EncoderSetup { counts_per_rev, every, latency: latency(c, e.latency.as_ref(), "sensors.encoders")? })
+}
+
+/// The sensors of the run, for `rate` (Hz) control and plant steps of `h` (s).
+pub(super) fn sensors(
+    c: &Checker<'_>,
+    raw: Option<&Spanned<RawSensors>>,
+    model: &ModelSpec,
+    rate: f64,
+    h: f64,
+) -> Result<SensorSpec, ScenarioError> {
+    let Some(raw) = raw else { return Ok(SensorSpec::default()) };
+    let s = raw.get_ref();
+    Ok(SensorSpec {
+        imu: s.imu.as_ref().map(|i| imu(c, i, model, rate, h)).transpose()?,
+        encoders: s.encoders.as_ref().map(|e| encoders(c, e, model, rate, h)).transpose()?,
+    })
+}

@@ -1,0 +1,183 @@
+//! Sensors in scenarios: the IMU reads gravity at rest and the body's
+//! motion otherwise, the encoders count the integrated wheel angles, the
+//! noise depends on the seed alone (in a batch too), and every bad sensor
+//! setting is an error at its place.
+
+use ballbot_batch::{Isa, Never};
+use ballbot_core::sim::sensors::ImuKinematics;
+use ballbot_scenario::plant::Plant;
+use ballbot_scenario::reader::{read_log, LogData};
+use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario, Spec};
+
+/// Kugle's LQR scenario for `seconds`, logging every sample, with `set`
+/// (as TOML text).
+fn kugle(seconds: f64, set: &[(&str, &str)]) -> Spec {
+    let mut spec = shipped::find("robot-kugle-lqr".as_ref()).unwrap().spec().unwrap();
+    spec.set("simulation.duration", seconds).unwrap().set("output.state_rate", "every").unwrap();
+    for (path, value) in set {
+        spec.set_toml(path, value).unwrap();
+    }
+    spec
+}
+
+fn logged(plan: &Scenario) -> LogData {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let summary = run(plan, RunOptions { log: Some(&path), ..Default::default() }).unwrap();
+    assert!(summary.outcome.is_completed(), "{}", summary.outcome);
+    read_log(&std::fs::read(&path).unwrap()).unwrap()
+}
+
+const IMU: &[(&str, &str)] =
+    &[("sensors.imu.rate", "1000.0"), ("sensors.imu.position", "[0.02, -0.01, 0.3]")];
+
+#[test]
+fn at_rest_upright_the_accelerometer_reads_g_up_and_the_gyro_nothing() {
+    for robot in ["kugle", "rezero", "thesis"] {
+        let text = format!(
+            "description = \"at rest\"\n[model]\nkind = \"ballbot\"\nrobot = \"{robot}\"\n\
+             [simulation]\nduration = 0.2\nintegrator = {{ kind = \"rk4\", dt = 0.0005 }}\n\
+             [sensors.imu]\nrate = 1000.0\nposition = [0.02, -0.01, 0.3]\n"
+        );
+        let plan = Scenario::parse("rest.toml", "rest", &text).unwrap();
+        let log = logged(&plan);
+        let g = log.parameters["gravity"];
+        assert_eq!(log.accel.len(), 201, "{robot}: a reading at the start and one a millisecond");
+        for (gyro, accel) in log.gyro.iter().zip(&log.accel) {
+            assert!(gyro.iter().all(|w| w.abs() < 1e-12), "{robot}: {gyro:?}");
+            assert!(
+                accel[0].abs() < 1e-9 && accel[1].abs() < 1e-9 && (accel[2] - g).abs() < 1e-9,
+                "{robot}: {accel:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn noise_free_readings_are_the_models_kinematics_at_the_logged_states() {
+    let plan = kugle(1.0, IMU).resolve().unwrap();
+    let log = logged(&plan);
+    let Plant::Ballbot3(model) = &plan.plant else { panic!("kugle has three wheels") };
+    // IMU and states both at every millisecond: reading k is at state k.
+    assert_eq!(log.imu_times, log.times[..log.imu_times.len()]);
+    let position = [0.02, -0.01, 0.3];
+    let mut worst = 0.0f64;
+    for k in 1..log.accel.len() {
+        let x: [f64; 10] = log.states[k].clone().try_into().unwrap();
+        // The accelerometer feels the torque of the period that ends here.
+        let tau: [f64; 3] = log.applied[k - 1].clone().try_into().unwrap();
+        let x_dot = ballbot_core::Dynamics::derivative(model, 0.0, &x, &tau);
+        let gyro = model.body_angular_velocity(&x);
+        let accel = ImuKinematics::specific_force(model, &x, &x_dot, &position);
+        for i in 0..3 {
+            worst = worst.max((log.gyro[k][i] - gyro[i]).abs()).max((log.accel[k][i] - accel[i]).abs());
+        }
+    }
+    assert!(worst == 0.0, "readings differ from the kinematics by {worst}");
+}
+
+#[test]
+fn encoders_count_the_integrated_wheel_angles() {
+    let plan = kugle(2.0, &[("sensors.encoders.rate", "1000.0")]).resolve().unwrap();
+    let log = logged(&plan);
+    let Plant::Ballbot3(model) = &plan.plant else { panic!("kugle has three wheels") };
+    let cpr = 4.0 * 4096.0 * 13.0 / 3.0;
+    assert_eq!(log.counts.len(), log.times.len(), "a reading at every state");
+    // Simpson's rule over the logged states' wheel speeds, pairs of
+    // milliseconds: an independent integral of the wheel angles.
+    let speeds: Vec<[f64; 3]> =
+        log.states.iter().map(|x| model.wheel_speeds(&x.clone().try_into().unwrap())).collect();
+    let h = log.times[1] - log.times[0];
+    let mut angle = [0.0f64; 3];
+    let mut worst = 0i64;
+    for k in (2..speeds.len()).step_by(2) {
+        for w in 0..3 {
+            angle[w] += h / 3.0 * (speeds[k - 2][w] + 4.0 * speeds[k - 1][w] + speeds[k][w]);
+            let count = (angle[w] * cpr / std::f64::consts::TAU).floor() as i64;
+            worst = worst.max((log.counts[k][w] - count).abs());
+        }
+    }
+    assert!(worst <= 1, "{worst} counts off");
+    assert!(log.counts.last().unwrap().iter().any(|c| c.abs() > 100), "the wheels turned");
+}
+
+#[test]
+fn noise_depends_on_the_seed_alone() {
+    let noisy: Vec<(&str, &str)> = [
+        IMU,
+        &[
+            ("sensors.imu.gyro_noise_density", "1.7e-4"),
+            ("sensors.imu.accel_noise_density", "2.0e-3"),
+            ("sensors.imu.gyro_bias_walk", "1e-4"),
+            ("sensors.encoders.rate", "500.0"),
+        ],
+    ]
+    .concat();
+    let with_seed = |seed: &str| {
+        let mut set = noisy.clone();
+        set.push(("simulation.seed", seed));
+        logged(&kugle(0.3, &set).resolve().unwrap())
+    };
+    let (a, b, c) = (with_seed("7"), with_seed("7"), with_seed("8"));
+    assert_eq!(a, b);
+    assert_ne!(a.gyro, c.gyro);
+    assert_eq!(a.seed, 7);
+    // The noise does not reach the true states (the controller reads those).
+    assert_eq!(a.states, c.states);
+    // In a batch, at any position, the same results as alone.
+    let plans: Vec<Scenario> = ["1", "7", "2"]
+        .iter()
+        .map(|seed| {
+            let mut set = noisy.clone();
+            set.push(("simulation.seed", seed));
+            kugle(0.3, &set).resolve().unwrap()
+        })
+        .collect();
+    let refs: Vec<&Scenario> = plans.iter().rev().collect();
+    for isa in Isa::detected() {
+        for (plan, result) in refs.iter().zip(run_batch(&refs, isa, &mut Never).unwrap()) {
+            let alone = run(plan, RunOptions::default()).unwrap();
+            assert_eq!(format!("{:?}", result.unwrap()), format!("{alone:?}"));
+        }
+    }
+}
+
+/// The error of Kugle's scenario with `set`.
+fn error(set: &[(&str, &str)]) -> String {
+    let mut spec = kugle(1.0, &[]);
+    for (path, value) in set {
+        spec.set_toml(path, value).unwrap();
+    }
+    spec.resolve().expect_err(&format!("{set:?} must be refused")).to_string()
+}
+
+#[test]
+fn bad_sensor_settings_are_errors_at_their_place() {
+    for (set, want) in [
+        (vec![("sensors.imu.rate", "0.0")], "sensors.imu.rate (Hz) = 0: expected a positive number"),
+        (vec![("sensors.imu.rate", "-1000.0")], "sensors.imu.rate (Hz) = -1000: expected a positive number"),
+        (vec![("sensors.imu.rate", "nan")], "sensors.imu.rate (Hz) = NaN"),
+        (vec![("sensors.imu.rate", "300.0")], "sensors.imu.rate = 300 Hz: its period 1/300 s must be a whole number of the plant's steps of 0.0005 s"),
+        (vec![("sensors.encoders.rate", "3000.0")], "sensors.encoders.rate = 3000 Hz"),
+        (vec![("sensors.imu.latency", "1000000000")], "sensors.imu.latency = 1000000000: expected a whole number of samples from 0 to 64"),
+        (vec![("sensors.encoders.latency", "-1")], "sensors.encoders.latency = -1"),
+        (vec![("sensors.imu.position", "[1e300, 0.0, 0.0]")], "sensors.imu.position = 1e300: must be within 10 m of the ball's centre"),
+        (vec![("sensors.imu.position", "[0.0, 0.3]")], "sensors.imu.position has 2 entries: expected 3"),
+        (vec![("sensors.imu.gyro_noise_density", "nan")], "sensors.imu.gyro_noise_density = NaN: expected a number >= 0"),
+        (vec![("sensors.imu.accel_noise_density", "-2e-3")], "sensors.imu.accel_noise_density = -0.002: expected a number >= 0"),
+        (vec![("sensors.imu.gyro_bias", "[0.0, inf, 0.0]")], "sensors.imu.gyro_bias contains inf"),
+        (vec![("sensors.imu.gyro_rate", "1.0")], "unknown field `gyro_rate`"),
+        (vec![("sensors.camera.rate", "1.0")], "unknown field `camera`"),
+        (vec![("simulation.seed", "-1")], "seed = -1: expected a whole number from 0"),
+        (vec![("sensors.encoders.counts_per_rev", "0.0")], "sensors.encoders.counts_per_rev = 0: expected a positive number"),
+        (vec![("model.robot", "\"rezero\""), ("sensors.encoders.rate", "1000.0")], "sensors.encoders: missing key `counts_per_rev`"),
+        (vec![("simulation.integrator", "\"dopri5\""), ("sensors.imu.rate", "1000.0")], "sensors read on the fixed steps of the \"rk4\" integrator"),
+    ] {
+        let e = error(&set);
+        assert!(e.contains(want), "{set:?}: {e}");
+    }
+    // On a model without an IMU's kinematics.
+    let cart = shipped::find("cart-arc".as_ref()).unwrap().spec().unwrap();
+    let e = cart.with_overrides([("sensors.imu.rate", 100.0)]).unwrap().resolve().unwrap_err().to_string();
+    assert!(e.contains("the IMU is modelled on the physical ballbot"), "{e}");
+}
