@@ -223,3 +223,49 @@ fn every_stage_and_sensor_message_matches_its_schema() {
     assert_eq!((log.motor_torques.len(), log.gyro.len(), log.counts.len()), (1000, 199, 201));
     assert!(count > 1000 + 199 + 201);
 }
+
+/// Whether each plan runs its whole duration without falling.
+fn balance(plans: &[Scenario]) -> Vec<bool> {
+    let refs: Vec<&Scenario> = plans.iter().collect();
+    run_batch(&refs, Isa::widest(), &mut Never)
+        .unwrap()
+        .into_iter()
+        .map(|r| r.unwrap().outcome.is_completed())
+        .collect()
+}
+
+#[test]
+fn the_delay_each_robot_balances_through_is_measured() {
+    // For every shipped robot's LQR (ideal actuators, 1 kHz), the longest
+    // delay (whole control periods) it still balances through for its 10 s,
+    // found by bisection: it balances there and falls one period later.
+    let robots = ballbot_robot::shipped_names();
+    let plan = |robot: &str, delay: usize| {
+        let mut spec = shipped::find(format!("robot-{robot}-lqr").as_ref()).unwrap().spec().unwrap();
+        spec.set("controller.delay", delay as i64).unwrap();
+        spec.resolve().unwrap()
+    };
+    let max = ballbot_core::sim::delay::MAX_DELAY;
+    let (mut good, mut bad): (Vec<usize>, Vec<usize>) = (vec![0; robots.len()], vec![max; robots.len()]);
+    assert!(balance(&robots.iter().map(|r| plan(r, 0)).collect::<Vec<_>>()).iter().all(|b| *b));
+    assert!(balance(&robots.iter().map(|r| plan(r, max)).collect::<Vec<_>>()).iter().all(|b| !b));
+    while good.iter().zip(&bad).any(|(g, b)| b - g > 1) {
+        let mid: Vec<usize> = good.iter().zip(&bad).map(|(g, b)| (g + b) / 2).collect();
+        let plans: Vec<Scenario> = robots.iter().zip(&mid).map(|(r, d)| plan(r, *d)).collect();
+        for (i, ok) in balance(&plans).into_iter().enumerate() {
+            if bad[i] - good[i] > 1 {
+                *(if ok { &mut good[i] } else { &mut bad[i] }) = mid[i];
+            }
+        }
+    }
+    for (robot, margin) in robots.iter().zip(&good) {
+        let ms = plan(robot, 0).control_period * 1e3;
+        eprintln!(
+            "robot-{robot}-lqr balances through a delay of {margin} periods ({} ms) and falls at {}",
+            *margin as f64 * ms,
+            margin + 1
+        );
+        // Far beyond the one period of the sim2real scenarios.
+        assert!(*margin >= 10, "{robot}: {margin} periods");
+    }
+}
