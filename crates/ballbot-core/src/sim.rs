@@ -14,6 +14,7 @@ pub use step::{Rk4Step, StepError};
 
 pub mod actuators;
 pub mod delay;
+pub mod estimators;
 pub mod noise;
 pub mod sensors;
 mod step;

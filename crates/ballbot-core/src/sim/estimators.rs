@@ -1,0 +1,166 @@
+//! The estimator stage: the state a controller reads, made from the
+//! sensors' readings as a robot's firmware makes it. [`Complementary`]
+//! estimates the ballbot's tilts with a complementary filter (the gyro
+//! integrated, pulled towards the accelerometer's gravity direction with a
+//! time constant), its heading and body rates from the gyro, and the ball's
+//! velocity from the wheel encoders through the wheel kinematics, its
+//! position integrated from that.
+
+use core::cmp::Ordering;
+
+use super::sensors::{EncoderReading, ImuReading};
+use crate::linalg::lu_solve;
+use crate::models::ballbot::{q, rate, STATES};
+use crate::real::Real;
+use crate::Ballbot;
+
+/// An estimator for a model of `N` states and `M` wheels.
+pub trait Estimator<T: Real, const N: usize, const M: usize> {
+    /// Takes an IMU reading (in time order).
+    fn imu(&mut self, reading: &ImuReading<T>);
+    /// Takes an encoder reading (in time order).
+    fn encoders(&mut self, reading: &EncoderReading<T, M>);
+    /// The state estimate.
+    fn state(&self) -> [T; N];
+}
+
+/// `atan2(y, x)` (rad) from the square root and the arc cosine.
+fn atan2<T: Real>(y: T, x: T) -> T {
+    let r = (x * x + y * y).sqrt();
+    if r == T::zero() {
+        return T::zero();
+    }
+    let angle = (x / r).max(-T::one()).min(T::one()).acos();
+    if y < T::zero() {
+        -angle
+    } else {
+        angle
+    }
+}
+
+/// The complementary estimator of a ballbot on `W` wheels.
+#[derive(Clone, Debug)]
+pub struct Complementary<T, const W: usize> {
+    model: Ballbot<T, W>,
+    /// The filter's time constant (s): the accelerometer corrects the tilt
+    /// over about this long; the gyro rules faster changes.
+    time_constant: T,
+    counts_per_rev: T,
+    x: [T; STATES],
+    /// The time of the last IMU reading (s), none before the first.
+    imu_t: Option<T>,
+    /// The last encoder reading.
+    last_counts: Option<EncoderReading<T, W>>,
+}
+
+impl<T: Real, const W: usize> Complementary<T, W> {
+    /// An estimator for `model`, its tilt filter of `time_constant` (s),
+    /// the encoders of `counts_per_rev`, starting from the position and
+    /// heading of `start` (the firmware's frame is where the robot starts;
+    /// its tilts and rates come from the first readings).
+    pub fn new(model: Ballbot<T, W>, time_constant: T, counts_per_rev: T, start: &[T; STATES]) -> Self {
+        let mut x = [T::zero(); STATES];
+        for i in [q::X, q::Y, q::PSI_Z] {
+            x[i] = start[i];
+        }
+        Self { model, time_constant, counts_per_rev, x, imu_t: None, last_counts: None }
+    }
+
+    /// The body rates `psi_dot` (rad/s) whose angular velocity in body axes
+    /// is `gyro` at the estimated angles: the inverse of the model's
+    /// (linear in the rates) kinematics.
+    fn angle_rates(&self, gyro: &[T; 3]) -> [T; 3] {
+        let mut e = [[T::zero(); 3]; 3];
+        for (j, &p) in q::ANGLES.iter().enumerate() {
+            let mut x = self.x;
+            x[rate(0)..].iter_mut().for_each(|v| *v = T::zero());
+            x[rate(p)] = T::one();
+            let column = self.model.body_angular_velocity(&x);
+            for i in 0..3 {
+                e[i][j] = column[i];
+            }
+        }
+        lu_solve(&e, &gyro.map(|g| [g])).map_or([T::zero(); 3], |s| s.map(|r| r[0]))
+    }
+
+    /// The tilts `(psi_x, psi_y)` (rad) that put gravity along `accel` (body
+    /// axes) at the estimated heading.
+    fn gravity_tilts(&self, accel: &[T; 3]) -> (T, T) {
+        // Undo the heading: v = R_z(psi_z) f.
+        let (s, c) = self.x[q::PSI_Z].sin_cos();
+        let v = [c * accel[0] - s * accel[1], s * accel[0] + c * accel[1], accel[2]];
+        let psi_x = atan2(v[1], (v[0] * v[0] + v[2] * v[2]).sqrt());
+        let psi_y = atan2(-v[0], v[2]);
+        (psi_x, psi_y)
+    }
+}
+
+impl<T: Real, const W: usize> Estimator<T, STATES, W> for Complementary<T, W> {
+    fn imu(&mut self, r: &ImuReading<T>) {
+        let (tilt_x, tilt_y) = self.gravity_tilts(&r.accel);
+        if self.imu_t.is_none() {
+            // The first reading: the tilts are the accelerometer's.
+            self.x[q::PSI_X] = tilt_x;
+            self.x[q::PSI_Y] = tilt_y;
+        }
+        let rates = self.angle_rates(&r.gyro);
+        if let Some(t0) = self.imu_t {
+            let dt = r.t - t0;
+            let keep = self.time_constant / (self.time_constant + dt);
+            let blend = |gyro: T, accel: T| keep * gyro + (T::one() - keep) * accel;
+            self.x[q::PSI_X] = blend(self.x[q::PSI_X] + rates[0] * dt, tilt_x);
+            self.x[q::PSI_Y] = blend(self.x[q::PSI_Y] + rates[1] * dt, tilt_y);
+            self.x[q::PSI_Z] += rates[2] * dt;
+        }
+        for (k, p) in q::ANGLES.into_iter().enumerate() {
+            self.x[rate(p)] = rates[k];
+        }
+        self.imu_t = Some(r.t);
+    }
+
+    fn encoders(&mut self, r: &EncoderReading<T, W>) {
+        let Some(last) = self.last_counts.replace(*r) else { return };
+        let dt = r.t - last.t;
+        // Not after the last reading (or NaN): no speed to take.
+        if dt.partial_cmp(&T::zero()) != Some(Ordering::Greater) {
+            return;
+        }
+        let per_count = T::lit(core::f64::consts::TAU) / self.counts_per_rev;
+        let speeds: [T; W] =
+            core::array::from_fn(|i| T::lit((r.counts[i] - last.counts[i]) as f64) * per_count / dt);
+        // Wheel speeds are linear in the rates: J_xy (x_dot, y_dot) +
+        // J_psi psi_dot. With psi_dot from the gyro, (x_dot, y_dot) by least
+        // squares over the wheels.
+        let column = |k: usize| {
+            let mut x = self.x;
+            x[rate(0)..].iter_mut().for_each(|v| *v = T::zero());
+            x[rate(k)] = T::one();
+            self.model.wheel_speeds(&x)
+        };
+        let mut rest = self.x;
+        rest[rate(q::X)] = T::zero();
+        rest[rate(q::Y)] = T::zero();
+        let from_body = self.model.wheel_speeds(&rest);
+        let (jx, jy) = (column(q::X), column(q::Y));
+        let mut n = [[T::zero(); 2]; 2];
+        let mut b = [[T::zero(); 1]; 2];
+        for i in 0..W {
+            let residual = speeds[i] - from_body[i];
+            n[0][0] += jx[i] * jx[i];
+            n[0][1] += jx[i] * jy[i];
+            n[1][1] += jy[i] * jy[i];
+            b[0][0] += jx[i] * residual;
+            b[1][0] += jy[i] * residual;
+        }
+        n[1][0] = n[0][1];
+        let Some(v) = lu_solve(&n, &b) else { return };
+        self.x[rate(q::X)] = v[0][0];
+        self.x[rate(q::Y)] = v[1][0];
+        self.x[q::X] += v[0][0] * dt;
+        self.x[q::Y] += v[1][0] * dt;
+    }
+
+    fn state(&self) -> [T; STATES] {
+        self.x
+    }
+}
