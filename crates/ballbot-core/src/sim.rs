@@ -395,6 +395,23 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         P: BodyTilt<T, N>,
         C: Controller<T, N, M> + ?Sized,
     {
+        let x = self.x;
+        self.sample_estimated(plant, controller, &x)
+    }
+
+    /// [`Self::sample`] with the controller reading `estimate` (an
+    /// estimator's state) in place of the true state, which the checks and
+    /// the sample keep.
+    pub fn sample_estimated<P, C>(
+        &mut self,
+        plant: &P,
+        controller: &mut C,
+        estimate: &[T; N],
+    ) -> Result<Sample<T, N, M>, Outcome<T>>
+    where
+        P: BodyTilt<T, N>,
+        C: Controller<T, N, M> + ?Sized,
+    {
         let t = self.t();
         if !self.x.iter().all(|v| v.is_finite()) {
             return Err(Outcome::Diverged { t, cause: Divergence::NonFinite });
@@ -405,7 +422,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         if self.samples >= self.total {
             return Err(Outcome::Completed);
         }
-        let command = controller.update(t, self.settings.control_period, &self.x);
+        let command = controller.update(t, self.settings.control_period, estimate);
         if !command.iter().all(|v| v.is_finite()) {
             return Err(Outcome::Diverged { t, cause: Divergence::NonFinite });
         }

@@ -57,6 +57,9 @@ pub enum Topic {
     /// `/ballbot/encoders` (`ballbot.Encoders`), `/cart/encoders` for the
     /// cart: in the logs of runs with wheel encoders.
     Encoders,
+    /// `/ballbot/estimate` (`ballbot.Estimate`): in the logs of runs whose
+    /// controller reads an estimator.
+    Estimate,
 }
 
 impl Topic {
@@ -66,7 +69,7 @@ impl Topic {
 
     /// The topics a log has only when its run produces them, in channel
     /// order after [`Self::ALL`].
-    pub const OPTIONAL: [Topic; 3] = [Topic::Motor, Topic::Imu, Topic::Encoders];
+    pub const OPTIONAL: [Topic; 4] = [Topic::Motor, Topic::Imu, Topic::Encoders, Topic::Estimate];
 
     /// The index of the topic's channel in a log.
     fn index(self) -> usize {
@@ -99,6 +102,11 @@ impl Topic {
                 (format!("{ns}/motor"), "ballbot.Motor", include_str!("../schemas/ballbot.Motor.json"))
             }
             Topic::Imu => (format!("{ns}/imu"), "ballbot.Imu", include_str!("../schemas/ballbot.Imu.json")),
+            Topic::Estimate => (
+                format!("{ns}/estimate"),
+                "ballbot.Estimate",
+                include_str!("../schemas/ballbot.Estimate.json"),
+            ),
             Topic::Encoders => (
                 format!("{ns}/encoders"),
                 "ballbot.Encoders",

@@ -5,6 +5,7 @@ use ballbot_core::angle;
 use ballbot_core::models::ballbot::{q, rate, Pushed, DOF, INPUTS, STATES, STATE_NAMES};
 use ballbot_core::models::cart::{self, Cart, CartState};
 use ballbot_core::sim::actuators::{DcMotors, Driven};
+use ballbot_core::sim::estimators::{Complementary, Estimator};
 use ballbot_core::sim::sensors::ImuKinematics;
 use ballbot_core::sim::{BodyTilt, Outcome, Simulation};
 use ballbot_core::system::WheelSpeeds;
@@ -13,6 +14,7 @@ use serde_json::{json, Value};
 
 use crate::log::finite_json;
 use crate::scene::{BallbotGeometry, BallbotScene, CartScene, Scene};
+use crate::spec::{EstimatorSpec, SensorSpec};
 
 /// Angle error (rad) below which a balancing robot counts as settled: both
 /// tilts and the heading's distance from the controller's heading target.
@@ -80,6 +82,18 @@ pub trait LoggedModel<const N: usize, const M: usize>:
     /// What an IMU on the body reads of the model; `None` for a model with
     /// no IMU kinematics.
     fn imu(&self) -> Option<&dyn ImuKinematics<f64, N>> {
+        None
+    }
+
+    /// The estimator `spec` asks for on this model with `sensors`, starting
+    /// at `x0`; `None` for the true state (and for a model or sensors
+    /// without it, which validation refuses).
+    fn estimator(
+        &self,
+        _spec: &EstimatorSpec,
+        _sensors: &SensorSpec,
+        _x0: &[f64; N],
+    ) -> Option<Box<dyn Estimator<f64, N, M>>> {
         None
     }
 }
@@ -277,6 +291,25 @@ impl<const W: usize> LoggedModel<STATES, W> for Ballbot<f64, W> {
 
     fn imu(&self) -> Option<&dyn ImuKinematics<f64, STATES>> {
         Some(self)
+    }
+
+    fn estimator(
+        &self,
+        spec: &EstimatorSpec,
+        sensors: &SensorSpec,
+        x0: &[f64; STATES],
+    ) -> Option<Box<dyn Estimator<f64, STATES, W>>> {
+        let (imu, encoders) = (sensors.imu.as_ref()?, sensors.encoders.as_ref()?);
+        match *spec {
+            EstimatorSpec::True => None,
+            EstimatorSpec::Complementary { time_constant } => Some(Box::new(Complementary::new(
+                self.clone(),
+                imu.spec.position,
+                time_constant,
+                encoders.counts_per_rev,
+                x0,
+            ))),
+        }
     }
 }
 

@@ -70,6 +70,9 @@ pub struct LogData {
     pub encoder_times: Vec<f64>,
     /// The encoder counts, one row per reading, one count per wheel.
     pub counts: Vec<Vec<i64>>,
+    /// The estimates the controller read, `(q, q_dot)`, one row per control
+    /// sample (none when it read the true state).
+    pub estimates: Vec<Vec<f64>>,
 }
 
 /// `v[key]` as three numbers.
@@ -189,14 +192,25 @@ pub fn read_log(bytes: &[u8]) -> Result<LogData, String> {
         let is_motor = topic == "/ballbot/motor" || topic == "/cart/motor";
         let is_imu = topic == "/ballbot/imu";
         let is_encoders = topic == "/ballbot/encoders" || topic == "/cart/encoders";
+        let is_estimate = topic == "/ballbot/estimate";
         // A cart's control channel was under /ballbot before schema version 3.
         let is_control = topic == "/ballbot/control" || topic == "/cart/control";
-        if !(is_state || is_motor || is_imu || is_encoders || is_control) {
+        if !(is_state || is_motor || is_imu || is_encoders || is_estimate || is_control) {
             continue;
         }
         let v: Value = serde_json::from_slice(&message.data)
             .map_err(|e| format!("corrupt log: a {topic} message is not JSON: {e}"))?;
-        if is_imu {
+        if is_estimate {
+            let mut row = numbers(&v, "q", topic)?;
+            row.extend(numbers(&v, "q_dot", topic)?);
+            if row.len() != coordinates.len() * 2 {
+                return Err(format!(
+                    "corrupt log: a {topic} message has {} numbers, not a state's",
+                    row.len()
+                ));
+            }
+            log.estimates.push(row);
+        } else if is_imu {
             log.imu_times.push(number(&v, "t", topic)?);
             log.gyro.push(three(&v, "gyro", topic)?);
             log.accel.push(three(&v, "accel", topic)?);

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use ballbot_core::models::cart;
 use ballbot_core::sim::actuators::{Actuators, DcMotors, MotorState};
 use ballbot_core::sim::delay::Delay;
+use ballbot_core::sim::estimators::Estimator;
 use ballbot_core::sim::{Divergence, Sample, Simulation};
 
 use crate::controller::{ballbot_controller, open_loop, Logged};
@@ -133,6 +134,10 @@ pub(crate) struct Run<'a, 'r, P, const N: usize, const M: usize> {
     motor_states: Option<[MotorState<f64>; M]>,
     /// The sensors, if the scenario has any.
     sensing: Option<Sensing<N, M>>,
+    /// What the controller reads, if not the true state.
+    estimator: Option<Box<dyn Estimator<f64, N, M>>>,
+    /// The estimate the controller read at the sample begun.
+    estimate: Option<[f64; N]>,
 }
 
 impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P, N, M> {
@@ -168,7 +173,13 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             drive: [0.0; M],
             motor_states: None,
             sensing: Sensing::start(scenario, model, &x0)?,
+            estimator: None,
+            estimate: None,
         };
+        run.estimator = model.estimator(&scenario.estimator, &scenario.sensors, &x0);
+        if let (Some(sensing), Some(estimator)) = (&mut run.sensing, &mut run.estimator) {
+            sensing.feed(&mut **estimator);
+        }
         run.emit(Record::Start { x0: &x0 })?;
         Ok(run)
     }
@@ -235,11 +246,20 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             return Ok(Next::Ended(RunOutcome::Interrupted { t }));
         }
         let force = self.disturb(t)?;
-        let mut sample = match self.sim.sample(self.model, &mut *self.ctrl) {
+        self.estimate = self.estimator.as_ref().map(|e| e.state());
+        let sampled = match &self.estimate {
+            Some(estimate) => self.sim.sample_estimated(self.model, &mut *self.ctrl, estimate),
+            None => self.sim.sample(self.model, &mut *self.ctrl),
+        };
+        let mut sample = match sampled {
             Ok(sample) => sample,
             Err(outcome) => return Ok(Next::Ended(outcome)),
         };
         (sample.applied, sample.saturated) = self.delay.pass((sample.applied, sample.saturated));
+        if let Some(estimator) = &mut self.estimator {
+            // The firmware knows what it sent.
+            estimator.input(&sample.applied);
+        }
         self.drive = sample.applied;
         if let Some(motors) = &mut self.motors {
             let speeds = self.model.wheel_speeds(&sample.x);
@@ -275,6 +295,9 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
                 let integrated =
                     model.integrate_period(&mut self.sim, &period, &mut stop, Some(&mut observe));
                 sensing.read_imu(model, &period);
+                if let Some(estimator) = &mut self.estimator {
+                    sensing.feed(&mut **estimator);
+                }
                 integrated
             }
         };
@@ -299,6 +322,7 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             Some(s) => (&s.imu_readings[..], &s.encoder_readings[..]),
             None => (&[][..], &[][..]),
         };
+        let estimate = self.estimate.as_ref();
         let record = Record::Sample(Step {
             k,
             sample,
@@ -309,6 +333,7 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             motors,
             imu,
             encoders,
+            estimate,
         });
         self.log.record(&record)?;
         self.summary.record(&record)?;

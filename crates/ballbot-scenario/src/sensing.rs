@@ -1,6 +1,7 @@
 //! A run's sensors: the IMU and the wheel encoders of its scenario, read on
 //! the plant's step grid as the run integrates, with the run's noise.
 
+use ballbot_core::sim::estimators::Estimator;
 use ballbot_core::sim::noise::Noise;
 use ballbot_core::sim::sensors::{EncoderReading, Encoders, Imu, ImuReading};
 
@@ -24,6 +25,8 @@ pub(crate) struct Sensing<const N: usize, const M: usize> {
     pub(crate) imu_readings: Vec<ImuReading<f64>>,
     /// The encoder readings delivered since the last record.
     pub(crate) encoder_readings: Vec<EncoderReading<f64, M>>,
+    /// How many of each an estimator has been given.
+    fed: (usize, usize),
 }
 
 impl<const N: usize, const M: usize> Sensing<N, M> {
@@ -66,6 +69,7 @@ impl<const N: usize, const M: usize> Sensing<N, M> {
             imu_due: Vec::new(),
             imu_readings: Vec::new(),
             encoder_readings: Vec::new(),
+            fed: (0, 0),
         };
         if sensing.imu.is_some() {
             sensing.imu_due.push((0, *x0));
@@ -114,9 +118,32 @@ impl<const N: usize, const M: usize> Sensing<N, M> {
         }
     }
 
+    /// Gives `estimator` the readings delivered since it was last given
+    /// any, in time order (an IMU reading before an encoder reading of the
+    /// same time).
+    pub(crate) fn feed(&mut self, estimator: &mut dyn Estimator<f64, N, M>) {
+        let (mut i, mut e) = self.fed;
+        while i < self.imu_readings.len() || e < self.encoder_readings.len() {
+            let imu_next = match (self.imu_readings.get(i), self.encoder_readings.get(e)) {
+                (Some(a), Some(b)) => a.t <= b.t,
+                (Some(_), None) => true,
+                _ => false,
+            };
+            if imu_next {
+                estimator.imu(&self.imu_readings[i]);
+                i += 1;
+            } else {
+                estimator.encoders(&self.encoder_readings[e]);
+                e += 1;
+            }
+        }
+        self.fed = (i, e);
+    }
+
     /// Forgets the readings handed to the recorders.
     pub(crate) fn recorded(&mut self) {
         self.imu_readings.clear();
         self.encoder_readings.clear();
+        self.fed = (0, 0);
     }
 }

@@ -181,3 +181,79 @@ fn bad_sensor_settings_are_errors_at_their_place() {
     let e = cart.with_overrides([("sensors.imu.rate", 100.0)]).unwrap().resolve().unwrap_err().to_string();
     assert!(e.contains("the IMU is modelled on the physical ballbot"), "{e}");
 }
+
+#[test]
+fn the_controller_balances_on_the_complementary_estimate() {
+    // Every shipped robot's LQR on the estimate from a noisy IMU and
+    // encoders at 1 kHz: it balances, and the estimate it read stays close
+    // to the true state.
+    for robot in ballbot_robot::shipped_names() {
+        let mut spec = shipped::find(format!("robot-{robot}-lqr").as_ref()).unwrap().spec().unwrap();
+        for (path, value) in [
+            ("simulation.duration", "3.0"),
+            ("output.state_rate", "\"every\""),
+            ("sensors.imu.rate", "1000.0"),
+            ("sensors.imu.gyro_noise_density", "1.961e-4"),
+            ("sensors.imu.accel_noise_density", "8.337e-4"),
+            ("sensors.encoders.rate", "1000.0"),
+            ("sensors.encoders.counts_per_rev", "70997.33"),
+            ("estimator.kind", "\"complementary\""),
+        ] {
+            spec.set_toml(path, value).unwrap();
+        }
+        let log = logged(&spec.resolve().unwrap());
+        assert_eq!(log.estimates.len(), log.applied.len(), "{robot}: an estimate every sample");
+        let worst_tilt = log
+            .estimates
+            .iter()
+            .zip(&log.states)
+            .map(|(e, x)| (e[2] - x[2]).abs().max((e[3] - x[3]).abs()))
+            .fold(0.0f64, f64::max);
+        eprintln!("robot-{robot}-lqr on the estimate: worst tilt error {worst_tilt:.2e} rad");
+        // Measured 2.3e-3 (kugle), 1.6e-3 (rezero), 8.2e-3 rad (thesis: the
+        // fastest fall, its first moments read hardest).
+        assert!(worst_tilt < 0.01, "{robot}: {worst_tilt} rad");
+        // The controller read the estimate: the applied torque is the LQR
+        // of the estimate, not of the true state.
+        assert_ne!(log.estimates[10], log.states[10]);
+    }
+}
+
+#[test]
+fn bad_estimator_settings_are_errors_at_their_place() {
+    let both = [("sensors.imu.rate", "1000.0"), ("sensors.encoders.rate", "1000.0")];
+    for (set, want) in [
+        (
+            vec![("estimator.kind", "\"complementary\"")],
+            "estimator kind `complementary` reads an IMU ([sensors.imu])",
+        ),
+        (vec![("estimator.kind", "\"complementary\""), both[0]], "reads wheel encoders ([sensors.encoders])"),
+        (
+            vec![("estimator.kind", "\"kalmann\"")],
+            "unknown variant `kalmann`, expected `true` or `complementary`",
+        ),
+        (
+            [&both[..], &[("estimator.kind", "\"complementary\""), ("estimator.time_constant", "-1.0")]]
+                .concat(),
+            "estimator.time_constant (s) = -1: expected a positive number",
+        ),
+        (
+            vec![("estimator.kind", "\"true\""), ("estimator.time_constant", "1.0")],
+            "`time_constant` is not used by estimator kind `true`",
+        ),
+    ] {
+        let e = error(&set);
+        assert!(e.contains(want), "{set:?}: {e}");
+    }
+    let cart = shipped::find("cart-arc".as_ref()).unwrap().spec().unwrap();
+    let e = cart
+        .with_overrides([
+            ("sensors.encoders.counts_per_rev", toml::Value::from(4096.0)),
+            ("estimator.kind", "complementary".into()),
+        ])
+        .unwrap()
+        .resolve()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("reads the physical ballbot's IMU"), "{e}");
+}

@@ -210,6 +210,7 @@ fn every_stage_and_sensor_message_matches_its_schema() {
     // The shipped scenario with motors, a delay and both sensors, noisy.
     let mut spec = shipped::find("robot-kugle-motors".as_ref()).unwrap().spec().unwrap();
     spec.set("simulation.duration", 1.0).unwrap().set("sensors.imu.latency", 2).unwrap();
+    assert!(spec.text.contains("kind = \"complementary\""), "the estimate is logged too");
     let plan = spec.resolve().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.mcap");
@@ -221,6 +222,7 @@ fn every_stage_and_sensor_message_matches_its_schema() {
     // A motor message a control sample; 201 IMU readings at 200 Hz, less
     // the 2 its latency holds back; 201 encoder readings.
     assert_eq!((log.motor_torques.len(), log.gyro.len(), log.counts.len()), (1000, 199, 201));
+    assert_eq!(log.estimates.len(), 1000);
     assert!(count > 1000 + 199 + 201);
 }
 

@@ -2,7 +2,9 @@
 //! sensors' readings as a robot's firmware makes it. [`Complementary`]
 //! estimates the ballbot's tilts with a complementary filter (the gyro
 //! integrated, pulled towards the accelerometer's gravity direction with a
-//! time constant), its heading and body rates from the gyro, and the ball's
+//! time constant; the accelerometer corrected by the body's acceleration
+//! the model predicts under the commanded torques), its heading and body
+//! rates from the gyro, and the ball's
 //! velocity from the wheel encoders through the wheel kinematics, its
 //! position integrated from that.
 
@@ -10,7 +12,7 @@ use core::cmp::Ordering;
 
 use super::sensors::{EncoderReading, ImuReading};
 use crate::linalg::lu_solve;
-use crate::models::ballbot::{q, rate, STATES};
+use crate::models::ballbot::{q, rate, split_state, DOF, STATES};
 use crate::real::Real;
 use crate::Ballbot;
 
@@ -20,9 +22,15 @@ pub trait Estimator<T: Real, const N: usize, const M: usize> {
     fn imu(&mut self, reading: &ImuReading<T>);
     /// Takes an encoder reading (in time order).
     fn encoders(&mut self, reading: &EncoderReading<T, M>);
+    /// Takes the wheel torques (N m) commanded from now on (what the
+    /// firmware sent): the readings that follow are under them.
+    fn input(&mut self, torques: &[T; M]);
     /// The state estimate.
     fn state(&self) -> [T; N];
 }
+
+/// Rounds of the first reading's tilt (see [`Complementary::imu`]).
+const FIRST_ROUNDS: usize = 60;
 
 /// `atan2(y, x)` (rad) from the square root and the arc cosine.
 fn atan2<T: Real>(y: T, x: T) -> T {
@@ -46,6 +54,10 @@ pub struct Complementary<T, const W: usize> {
     /// over about this long; the gyro rules faster changes.
     time_constant: T,
     counts_per_rev: T,
+    /// Where the IMU sits (m, body axes, from the ball's centre).
+    imu_position: [T; 3],
+    /// The wheel torques commanded (N m).
+    torques: [T; W],
     x: [T; STATES],
     /// The time of the last IMU reading (s), none before the first.
     imu_t: Option<T>,
@@ -54,16 +66,48 @@ pub struct Complementary<T, const W: usize> {
 }
 
 impl<T: Real, const W: usize> Complementary<T, W> {
-    /// An estimator for `model`, its tilt filter of `time_constant` (s),
-    /// the encoders of `counts_per_rev`, starting from the position and
-    /// heading of `start` (the firmware's frame is where the robot starts;
-    /// its tilts and rates come from the first readings).
-    pub fn new(model: Ballbot<T, W>, time_constant: T, counts_per_rev: T, start: &[T; STATES]) -> Self {
+    /// An estimator for `model` with its IMU at `imu_position` (m, body
+    /// axes from the ball's centre), its tilt filter of `time_constant`
+    /// (s), the encoders of `counts_per_rev`, starting from the position
+    /// and heading of `start` (the firmware's frame is where the robot
+    /// starts; its tilts and rates come from the first readings).
+    pub fn new(
+        model: Ballbot<T, W>,
+        imu_position: [T; 3],
+        time_constant: T,
+        counts_per_rev: T,
+        start: &[T; STATES],
+    ) -> Self {
         let mut x = [T::zero(); STATES];
         for i in [q::X, q::Y, q::PSI_Z] {
             x[i] = start[i];
         }
-        Self { model, time_constant, counts_per_rev, x, imu_t: None, last_counts: None }
+        let torques = [T::zero(); W];
+        Self {
+            model,
+            time_constant,
+            counts_per_rev,
+            imu_position,
+            torques,
+            x,
+            imu_t: None,
+            last_counts: None,
+        }
+    }
+
+    /// The specific force the IMU feels beyond gravity at the estimate
+    /// under the commanded torques (m/s^2, body axes): the body point's own
+    /// acceleration, from the model, which the accelerometer's gravity
+    /// direction is corrected by (a falling or accelerating body tilts the
+    /// plain reading away from gravity).
+    fn motion_force(&self) -> [T; 3] {
+        let (q, q_dot) = split_state(&self.x);
+        let q_ddot = self.model.accelerations(q, q_dot, &self.torques);
+        let moving = self.model.specific_force(&self.x, &q_ddot, &self.imu_position);
+        let mut still = self.x;
+        still[rate(0)..].iter_mut().for_each(|v| *v = T::zero());
+        let gravity = self.model.specific_force(&still, &[T::zero(); DOF], &self.imu_position);
+        core::array::from_fn(|i| moving[i] - gravity[i])
     }
 
     /// The body rates `psi_dot` (rad/s) whose angular velocity in body axes
@@ -97,21 +141,36 @@ impl<T: Real, const W: usize> Complementary<T, W> {
 
 impl<T: Real, const W: usize> Estimator<T, STATES, W> for Complementary<T, W> {
     fn imu(&mut self, r: &ImuReading<T>) {
-        let (tilt_x, tilt_y) = self.gravity_tilts(&r.accel);
         if self.imu_t.is_none() {
-            // The first reading: the tilts are the accelerometer's.
-            self.x[q::PSI_X] = tilt_x;
-            self.x[q::PSI_Y] = tilt_y;
+            // The first reading: the tilts are the accelerometer's, at which
+            // the model's motion is what the reading holds beyond gravity.
+            // A fixed point, approached by halves: the motion's pull on the
+            // reading is about as strong as gravity's (it falls as fast as
+            // it tilts), which a plain iteration would overshoot.
+            let half = T::lit(0.5);
+            for _ in 0..FIRST_ROUNDS {
+                let motion = self.motion_force();
+                let (tilt_x, tilt_y) = self.gravity_tilts(&core::array::from_fn(|i| r.accel[i] - motion[i]));
+                self.x[q::PSI_X] += half * (tilt_x - self.x[q::PSI_X]);
+                self.x[q::PSI_Y] += half * (tilt_y - self.x[q::PSI_Y]);
+            }
         }
+        let motion = self.motion_force();
+        let (tilt_x, tilt_y) = self.gravity_tilts(&core::array::from_fn(|i| r.accel[i] - motion[i]));
         let rates = self.angle_rates(&r.gyro);
         if let Some(t0) = self.imu_t {
             let dt = r.t - t0;
             let keep = self.time_constant / (self.time_constant + dt);
             let blend = |gyro: T, accel: T| keep * gyro + (T::one() - keep) * accel;
-            self.x[q::PSI_X] = blend(self.x[q::PSI_X] + rates[0] * dt, tilt_x);
-            self.x[q::PSI_Y] = blend(self.x[q::PSI_Y] + rates[1] * dt, tilt_y);
-            self.x[q::PSI_Z] += rates[2] * dt;
+            // The gyro integrated by the trapezoid rule from the last rates.
+            let before = self.x;
+            let turned = |k: usize| (before[rate(q::ANGLES[k])] + rates[k]) * T::lit(0.5) * dt;
+            self.x[q::PSI_X] = blend(self.x[q::PSI_X] + turned(0), tilt_x);
+            self.x[q::PSI_Y] = blend(self.x[q::PSI_Y] + turned(1), tilt_y);
+            self.x[q::PSI_Z] += turned(2);
         }
+        // The rates at the angles now estimated.
+        let rates = self.angle_rates(&r.gyro);
         for (k, p) in q::ANGLES.into_iter().enumerate() {
             self.x[rate(p)] = rates[k];
         }
@@ -158,6 +217,10 @@ impl<T: Real, const W: usize> Estimator<T, STATES, W> for Complementary<T, W> {
         self.x[rate(q::Y)] = v[1][0];
         self.x[q::X] += v[0][0] * dt;
         self.x[q::Y] += v[1][0] * dt;
+    }
+
+    fn input(&mut self, torques: &[T; W]) {
+        self.torques = *torques;
     }
 
     fn state(&self) -> [T; STATES] {

@@ -18,7 +18,7 @@ use crate::error::RunError;
 use crate::log::{finite_json, Log, Topic};
 use crate::model::LoggedModel;
 use crate::scene::Scene;
-use crate::spec::{ModelSpec, Scenario};
+use crate::spec::{EstimatorSpec, ModelSpec, Scenario};
 
 /// The log a channel writes to: none for a run without a log, whose
 /// channels still check what they would write.
@@ -115,7 +115,12 @@ impl<const N: usize, const M: usize> Channel<N, M> for ControlChannel {
             return Ok(());
         }
         let s = step.sample;
-        let terms = self.terms.take().unwrap_or_else(|| step.controller.terms(&s.x));
+        let admitted = self.terms.take();
+        // The terms of what the controller read: the estimate, if any.
+        let terms = match step.estimate {
+            Some(estimate) => step.controller.terms(estimate),
+            None => admitted.unwrap_or_else(|| step.controller.terms(&s.x)),
+        };
         let control = json!({ "t": s.t, "command": &s.command[..], "applied": &s.applied[..], "saturated": &s.saturated[..], "terms": terms });
         out.write(Topic::Control, s.t, &control)
     }
@@ -157,6 +162,22 @@ impl<const N: usize, const M: usize> Channel<N, M> for SensorChannel {
             out.write(Topic::Encoders, r.t, &json!({ "t": r.t, "counts": &r.counts[..] }))?;
         }
         Ok(())
+    }
+}
+
+/// `/ballbot/estimate`: the estimate the controller read at every control
+/// sample and its error, in the logs of runs whose controller reads one.
+struct EstimateChannel;
+
+impl<const N: usize, const M: usize> Channel<N, M> for EstimateChannel {
+    fn record(&mut self, record: &Record<'_, N, M>, out: &mut Out<'_>) -> Result<(), RunError> {
+        let Record::Sample(step) = record else { return Ok(()) };
+        let Some(estimate) = step.estimate.filter(|_| out.is_open()) else { return Ok(()) };
+        let error: Vec<f64> = estimate.iter().zip(&step.sample.x).map(|(e, x)| e - x).collect();
+        let half = N / 2;
+        let message =
+            json!({ "t": step.sample.t, "q": &estimate[..half], "q_dot": &estimate[half..], "error": error });
+        out.write(Topic::Estimate, step.sample.t, &message)
     }
 }
 
@@ -273,6 +294,7 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
                     (Topic::Motor, scenario.motors.is_some()),
                     (Topic::Imu, sensors.imu.is_some()),
                     (Topic::Encoders, sensors.encoders.is_some()),
+                    (Topic::Estimate, scenario.estimator != EstimatorSpec::True),
                 ]
                 .into_iter()
                 .filter_map(|(topic, has)| has.then_some(topic))
@@ -288,6 +310,7 @@ impl<'a, const N: usize, const M: usize> LogRecorder<'a, N, M> {
             Box::new(ControlChannel { terms: None, logging: log.is_some() }),
             Box::new(MotorChannel),
             Box::new(SensorChannel),
+            Box::new(EstimateChannel),
             Box::new(SceneChannel { scene: model.scene(), every: stride(scenario.output.scene_period, dt) }),
             Box::new(EventChannel {
                 start: format!("{}: {}", scenario.name, scenario.description),
@@ -364,6 +387,10 @@ fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
     if !sc.sensors.is_empty() {
         metadata.insert("sensors".to_owned(), sensors_json(sc).to_string());
         metadata.insert("seed".to_owned(), sc.seed.to_string());
+    }
+    if let EstimatorSpec::Complementary { time_constant } = sc.estimator {
+        let estimator = json!({ "kind": "complementary", "time_constant": time_constant });
+        metadata.insert("estimator".to_owned(), estimator.to_string());
     }
     if !sc.overrides.is_empty() {
         let lines: Vec<String> = sc.overrides.iter().map(|o| format!("{} = {}", o.path, o.value)).collect();

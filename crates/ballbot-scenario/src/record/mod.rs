@@ -52,6 +52,8 @@ pub struct Step<'a, const N: usize, const M: usize> {
     pub imu: &'a [ImuReading<f64>],
     /// The encoder readings delivered likewise.
     pub encoders: &'a [EncoderReading<f64, M>],
+    /// The estimate the controller read at the sample, if not the true state.
+    pub estimate: Option<&'a [f64; N]>,
 }
 
 /// How a run ended.

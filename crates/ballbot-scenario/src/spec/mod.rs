@@ -17,6 +17,6 @@ pub use check::{traction_torque, MAX_FRICTION_COEFFICIENT};
 pub use document::{Override, Spec};
 pub use lqr::{design_lqr, DesignError, LqrStates, OperatingPoint, Weights, TILT_HEADING};
 pub use scenario::{
-    ControllerKind, ControllerSpec, Disturbance, EncoderSetup, ImuSetup, ModelKind, ModelSpec, OutputSpec,
-    PidSpec, Scenario, SensorSpec,
+    ControllerKind, ControllerSpec, Disturbance, EncoderSetup, EstimatorSpec, ImuSetup, ModelKind, ModelSpec,
+    OutputSpec, PidSpec, Scenario, SensorSpec,
 };

@@ -27,6 +27,22 @@ pub(super) struct RawScenario {
     pub(super) actuators: Option<Spanned<BTreeMap<Spanned<String>, Spanned<Setting>>>>,
     #[serde(default)]
     pub(super) sensors: Option<Spanned<RawSensors>>,
+    #[serde(default)]
+    pub(super) estimator: Option<Spanned<RawEstimator>>,
+}
+
+#[derive(Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum EstimatorKind {
+    True,
+    Complementary,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawEstimator {
+    pub(super) kind: Spanned<EstimatorKind>,
+    pub(super) time_constant: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]

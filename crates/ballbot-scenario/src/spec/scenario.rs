@@ -186,6 +186,19 @@ pub enum Disturbance {
     },
 }
 
+/// What a scenario's controller reads.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum EstimatorSpec {
+    /// The true state (the default).
+    #[default]
+    True,
+    /// The ballbot's complementary estimator on the IMU and the encoders.
+    Complementary {
+        /// The tilt filter's time constant (s).
+        time_constant: f64,
+    },
+}
+
 /// A scenario's sensors; none by default.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SensorSpec {
@@ -280,6 +293,8 @@ pub struct Scenario {
     pub seed: u64,
     /// The sensors (`[sensors]`).
     pub sensors: SensorSpec,
+    /// What the controller reads (`[estimator]`).
+    pub estimator: EstimatorSpec,
     /// Logging.
     pub output: OutputSpec,
     /// What resolving chose that the file did not say (an LQR designed at

@@ -164,6 +164,7 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
         PlantIntegrator::Dopri5(_) => control_period,
     };
     let sensors = sensors::sensors(&c, raw.sensors.as_ref(), &model, rate, plant_step)?;
+    let estimator = sensors::estimator(&c, raw.estimator.as_ref(), &model, &sensors)?;
     if let (PlantIntegrator::Dopri5(_), Some(table)) = (integrator, raw.sensors.as_ref()) {
         return Err(c.error(
             table.span(),
@@ -243,6 +244,7 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
         delay,
         seed,
         sensors,
+        estimator,
         output,
         notes: c.notes.take(),
     })

@@ -10,8 +10,8 @@ use toml::Spanned;
 
 use super::Checker;
 use crate::error::ScenarioError;
-use crate::spec::raw::{RawEncoders, RawImu, RawSensors};
-use crate::spec::{EncoderSetup, ImuSetup, ModelSpec, SensorSpec};
+use crate::spec::raw::{EstimatorKind, RawEncoders, RawEstimator, RawImu, RawSensors};
+use crate::spec::{EncoderSetup, EstimatorSpec, ImuSetup, ModelSpec, SensorSpec};
 
 /// `[simulation] seed`: a whole number from 0.
 pub(super) fn seed(c: &Checker<'_>, raw: Option<&Spanned<i64>>) -> Result<u64, ScenarioError> {
@@ -146,6 +146,51 @@ fn encoders(
     };
     let every = every(c, e.rate.as_ref(), "sensors.encoders", (rate, h), raw.span())?;
     Ok(EncoderSetup { counts_per_rev, every, latency: latency(c, e.latency.as_ref(), "sensors.encoders")? })
+}
+
+/// Default time constant of the complementary filter (s).
+pub const TIME_CONSTANT: f64 = 0.5;
+
+/// `[estimator]`: what the controller reads; the complementary estimator
+/// needs the physical ballbot's IMU and encoders.
+pub(super) fn estimator(
+    c: &Checker<'_>,
+    raw: Option<&Spanned<RawEstimator>>,
+    model: &ModelSpec,
+    sensors: &SensorSpec,
+) -> Result<EstimatorSpec, ScenarioError> {
+    let Some(raw) = raw else { return Ok(EstimatorSpec::True) };
+    let e = raw.get_ref();
+    match e.kind.get_ref() {
+        EstimatorKind::True => {
+            if let Some(v) = &e.time_constant {
+                return Err(c.error(v.span(), "`time_constant` is not used by estimator kind `true`"));
+            }
+            Ok(EstimatorSpec::True)
+        }
+        EstimatorKind::Complementary => {
+            let time_constant = match &e.time_constant {
+                Some(v) => c.positive(v, "estimator.time_constant (s)")?,
+                None => TIME_CONSTANT,
+            };
+            let needs = |what: &str| {
+                c.error(
+                    e.kind.span(),
+                    format!("estimator kind `complementary` reads {what}, which the scenario does not have"),
+                )
+            };
+            if !matches!(model, ModelSpec::Ballbot(_)) {
+                return Err(needs("the physical ballbot's IMU (model kind \"ballbot\")"));
+            }
+            if sensors.imu.is_none() {
+                return Err(needs("an IMU ([sensors.imu])"));
+            }
+            if sensors.encoders.is_none() {
+                return Err(needs("wheel encoders ([sensors.encoders])"));
+            }
+            Ok(EstimatorSpec::Complementary { time_constant })
+        }
+    }
 }
 
 /// The sensors of the run, for `rate` (Hz) control and plant steps of `h` (s).
