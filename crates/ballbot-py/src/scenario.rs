@@ -489,7 +489,9 @@ pub fn run_batch<'py>(py: Python<'py>, plans: &Bound<'py, PyAny>) -> PyResult<Bo
 /// ``motor_torques`` (m, wheels; empty without motors), ``seed``, and the
 /// sensors' readings ``imu_times`` (k,), ``gyro`` and ``accel`` (k, 3),
 /// ``encoder_times`` (j,) and ``counts`` (j, wheels; int64), each empty
-/// without the sensor. A missing file raises ``FileNotFoundError``, a file that is no such log
+/// without the sensor; ``estimates`` (m, state size), the state the
+/// controller read at each control sample when it read an estimator (empty
+/// when it read the true state). A missing file raises ``FileNotFoundError``, a file that is no such log
 /// ``ValueError`` saying why.
 #[pyfunction]
 pub fn read_log<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
@@ -545,5 +547,6 @@ pub fn read_log<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Boun
     let flat: Vec<i64> = log.counts.iter().flatten().copied().collect();
     let width = log.counts.first().map_or(wheels, Vec::len);
     d.set_item("counts", PyArray1::from_vec(py, flat).reshape([log.counts.len(), width])?)?;
+    d.set_item("estimates", table(&log.estimates, log.state_names.len())?)?;
     Ok(d)
 }

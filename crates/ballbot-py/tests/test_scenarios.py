@@ -107,7 +107,7 @@ def test_a_log_reads_back_as_arrays_exactly(tmp_path: Path) -> None:
 def test_a_log_gives_back_the_stages_and_the_sensor_readings(tmp_path: Path) -> None:
     log = tmp_path / "motors.mcap"
     scenario = ballbot.Scenario.load("robot-kugle-motors").with_overrides({
-        "simulation.duration": 0.2, "simulation.seed": 3,
+        "simulation.duration": 0.2, "simulation.seed": 3, "output.state_rate": "every",
         "sensors.imu.rate": 500.0, "sensors.imu.gyro_noise_density": 1.7e-4,
         "sensors.encoders.rate": 1000.0, "actuators.current_limit": 12.0})
     summary = scenario.run(log=log)
@@ -121,12 +121,16 @@ def test_a_log_gives_back_the_stages_and_the_sensor_readings(tmp_path: Path) -> 
     assert data["imu_times"][:3].tolist() == pytest.approx([0.0, 0.002, 0.004], abs=1e-15)
     assert data["counts"].shape == (201, 3) and data["counts"].dtype == np.int64
     assert data["counts"][0].tolist() == [0, 0, 0]
+    # The controller read the complementary estimate, close to the truth.
+    assert data["estimates"].shape == (summary["samples"], 10)
+    assert np.max(np.abs(data["estimates"][:, 2] - data["states"][:-1, 2])) < 0.01
     # Without stages or sensors the same keys, empty.
     plain = tmp_path / "plain.mcap"
     ballbot.Scenario.load("robot-kugle-lqr").with_overrides({"simulation.duration": 0.1}).run(log=plain)
     empty = ballbot.read_log(plain)
     assert empty["motors"] is None and empty["delay"] == 0
     assert empty["gyro"].shape == (0, 3) and empty["counts"].shape == (0, 3)
+    assert empty["estimates"].shape == (0, 10)
 
 
 def test_paths_are_taken_as_os_fspath_takes_them(tmp_path: Path) -> None:
