@@ -3,22 +3,14 @@
 //! noise depends on the seed alone (in a batch too), and every bad sensor
 //! setting is an error at its place.
 
+mod common;
+
 use ballbot_batch::{Isa, Never};
 use ballbot_core::sim::sensors::ImuKinematics;
 use ballbot_scenario::plant::Plant;
 use ballbot_scenario::reader::{read_log, LogData};
-use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario, Spec};
-
-/// Kugle's LQR scenario for `seconds`, logging every sample, with `set`
-/// (as TOML text).
-fn kugle(seconds: f64, set: &[(&str, &str)]) -> Spec {
-    let mut spec = shipped::find("robot-kugle-lqr".as_ref()).unwrap().spec().unwrap();
-    spec.set("simulation.duration", seconds).unwrap().set("output.state_rate", "every").unwrap();
-    for (path, value) in set {
-        spec.set_toml(path, value).unwrap();
-    }
-    spec
-}
+use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario};
+use common::{error, kugle};
 
 fn logged(plan: &Scenario) -> LogData {
     let dir = tempfile::tempdir().unwrap();
@@ -140,15 +132,6 @@ fn noise_depends_on_the_seed_alone() {
             assert_eq!(format!("{:?}", result.unwrap()), format!("{alone:?}"));
         }
     }
-}
-
-/// The error of Kugle's scenario with `set`.
-fn error(set: &[(&str, &str)]) -> String {
-    let mut spec = kugle(1.0, &[]);
-    for (path, value) in set {
-        spec.set_toml(path, value).unwrap();
-    }
-    spec.resolve().expect_err(&format!("{set:?} must be refused")).to_string()
 }
 
 #[test]

@@ -3,21 +3,14 @@
 //! say, the log carries them, and every bad setting is an error at its
 //! place.
 
+mod common;
+
 use ballbot_batch::{Isa, Never};
 use ballbot_core::sim::actuators::{Actuators, DcMotors, DriveMode};
 use ballbot_scenario::plant::Plant;
 use ballbot_scenario::reader::{read_log, LogData};
-use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario, Spec};
-
-/// Kugle's LQR scenario for `seconds`, logging every sample, with `set`.
-fn kugle(seconds: f64, set: &[(&str, toml::Value)]) -> Spec {
-    let mut spec = shipped::find("robot-kugle-lqr".as_ref()).unwrap().spec().unwrap();
-    spec.set("simulation.duration", seconds).unwrap().set("output.state_rate", "every").unwrap();
-    for (path, value) in set {
-        spec.set(path, value.clone()).unwrap();
-    }
-    spec
-}
+use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario};
+use common::{error, kugle};
 
 fn logged(plan: &Scenario) -> (ballbot_scenario::RunSummary, LogData) {
     let dir = tempfile::tempdir().unwrap();
@@ -33,8 +26,7 @@ fn bits(rows: &[Vec<f64>]) -> Vec<u64> {
 #[test]
 fn ideal_stages_said_out_loud_change_no_bit() {
     let plain = kugle(1.0, &[]).resolve().unwrap();
-    let said =
-        kugle(1.0, &[("actuators.kind", "ideal".into()), ("controller.delay", 0.into())]).resolve().unwrap();
+    let said = kugle(1.0, &[("actuators.kind", "\"ideal\""), ("controller.delay", "0")]).resolve().unwrap();
     assert_eq!((said.motors, said.delay), (None, 0));
     let ((a, la), (b, lb)) = (logged(&plain), logged(&said));
     assert_eq!(bits(&la.states), bits(&lb.states));
@@ -46,9 +38,10 @@ fn ideal_stages_said_out_loud_change_no_bit() {
 #[test]
 fn kugle_balances_on_its_motors_and_the_log_shows_them() {
     for drive in ["current", "voltage"] {
-        let plan = kugle(3.0, &[("actuators.kind", "dc_motor".into()), ("actuators.drive", drive.into())])
-            .resolve()
-            .unwrap();
+        let plan =
+            kugle(3.0, &[("actuators.kind", "\"dc_motor\""), ("actuators.drive", &format!("\"{drive}\""))])
+                .resolve()
+                .unwrap();
         let motors = plan.motors.expect("dc motors");
         let (summary, log) = logged(&plan);
         assert!(summary.outcome.is_completed(), "{drive}: {}", summary.outcome);
@@ -94,7 +87,7 @@ fn kugle_balances_on_its_motors_and_the_log_shows_them() {
 #[test]
 fn a_delay_applies_each_command_its_periods_late() {
     for periods in [1usize, 4] {
-        let plan = kugle(0.5, &[("controller.delay", (periods as i64).into())]).resolve().unwrap();
+        let plan = kugle(0.5, &[("controller.delay", &periods.to_string())]).resolve().unwrap();
         assert_eq!(plan.delay, periods);
         let (summary, log) = logged(&plan);
         assert!(summary.outcome.is_completed());
@@ -112,13 +105,13 @@ fn a_delay_applies_each_command_its_periods_late() {
 #[test]
 fn batches_with_motors_and_delays_equal_single_runs() {
     let plans: Vec<Scenario> = [
-        vec![("actuators.kind", "dc_motor".into())],
+        vec![("actuators.kind", "\"dc_motor\"")],
         vec![
-            ("actuators.kind", "dc_motor".into()),
-            ("actuators.drive", "voltage".into()),
-            ("controller.delay", 2.into()),
+            ("actuators.kind", "\"dc_motor\""),
+            ("actuators.drive", "\"voltage\""),
+            ("controller.delay", "2"),
         ],
-        vec![("controller.delay", 1.into())],
+        vec![("controller.delay", "1")],
         vec![],
     ]
     .iter()
@@ -133,15 +126,6 @@ fn batches_with_motors_and_delays_equal_single_runs() {
             assert_eq!(format!("{:?}", batch), format!("{alone:?}"), "{isa:?}");
         }
     }
-}
-
-/// The error of Kugle's scenario with `set`, as text.
-fn error(set: &[(&str, &str)]) -> String {
-    let mut spec = kugle(1.0, &[]);
-    for (path, value) in set {
-        spec.set_toml(path, value).unwrap();
-    }
-    spec.resolve().expect_err(&format!("{set:?} must be refused")).to_string()
 }
 
 #[test]

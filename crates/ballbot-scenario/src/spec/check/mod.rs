@@ -53,6 +53,23 @@ impl Checker<'_> {
         }
     }
 
+    /// A whole number from 0 to `max`, counting `unit`s.
+    pub(super) fn count(
+        &self,
+        v: &Spanned<i64>,
+        what: &str,
+        unit: &str,
+        max: usize,
+    ) -> Result<usize, ScenarioError> {
+        match usize::try_from(*v.get_ref()) {
+            Ok(n) if n <= max => Ok(n),
+            _ => Err(self.error(
+                v.span(),
+                format!("{what} = {}: expected a whole number of {unit} from 0 to {max}", v.get_ref()),
+            )),
+        }
+    }
+
     pub(super) fn positive(&self, v: &Spanned<f64>, what: &str) -> Result<f64, ScenarioError> {
         self.number(v, what, |x| x > 0.0, "a positive number")
     }

@@ -51,17 +51,7 @@ fn every(
 
 /// A latency in samples, 0 to [`MAX_LATENCY`].
 fn latency(c: &Checker<'_>, raw: Option<&Spanned<i64>>, what: &str) -> Result<usize, ScenarioError> {
-    let Some(v) = raw else { return Ok(0) };
-    match usize::try_from(*v.get_ref()) {
-        Ok(n) if n <= MAX_LATENCY => Ok(n),
-        _ => Err(c.error(
-            v.span(),
-            format!(
-                "{what}.latency = {}: expected a whole number of samples from 0 to {MAX_LATENCY}",
-                v.get_ref()
-            ),
-        )),
-    }
+    raw.map_or(Ok(0), |v| c.count(v, &format!("{what}.latency"), "samples", MAX_LATENCY))
 }
 
 /// Three numbers, finite.

@@ -139,15 +139,5 @@ pub(super) fn actuators(
 
 /// `[controller] delay`: whole control periods, 0 to [`MAX_DELAY`].
 pub(super) fn delay(c: &Checker<'_>, raw: Option<&Spanned<i64>>) -> Result<usize, ScenarioError> {
-    let Some(v) = raw else { return Ok(0) };
-    match usize::try_from(*v.get_ref()) {
-        Ok(d) if d <= MAX_DELAY => Ok(d),
-        _ => Err(c.error(
-            v.span(),
-            format!(
-                "delay = {}: expected a whole number of control periods from 0 to {MAX_DELAY}",
-                v.get_ref()
-            ),
-        )),
-    }
+    raw.map_or(Ok(0), |v| c.count(v, "delay", "control periods", MAX_DELAY))
 }
