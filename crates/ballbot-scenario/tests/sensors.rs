@@ -240,3 +240,64 @@ fn bad_estimator_settings_are_errors_at_their_place() {
         .to_string();
     assert!(e.contains("reads the physical ballbot's IMU"), "{e}");
 }
+
+#[test]
+fn the_noise_each_robot_balances_through_is_measured() {
+    // Every shipped robot's LQR on the complementary estimate (1 kHz IMU
+    // and encoders of 70997 counts), the IMU's noise densities a multiple
+    // of the Xsens MTi-200's Kugle measured: the largest multiple (to a
+    // sixteenth of an octave) it still balances through for 3 s, found by
+    // bisection on the closed-loop batch.
+    let (gyro, accel) = (1.961e-4, 8.337e-4);
+    let plan = |robot: &str, octaves: f64| {
+        let k = 2f64.powf(octaves);
+        let mut spec = shipped::find(format!("robot-{robot}-lqr").as_ref()).unwrap().spec().unwrap();
+        for (path, value) in [
+            ("simulation.duration", "3.0".to_owned()),
+            ("simulation.seed", "5".to_owned()),
+            ("sensors.imu.rate", "1000.0".to_owned()),
+            ("sensors.imu.gyro_noise_density", format!("{:e}", gyro * k)),
+            ("sensors.imu.accel_noise_density", format!("{:e}", accel * k)),
+            ("sensors.encoders.rate", "1000.0".to_owned()),
+            ("sensors.encoders.counts_per_rev", "70997.33".to_owned()),
+            ("estimator.kind", "\"complementary\"".to_owned()),
+        ] {
+            spec.set_toml(path, &value).unwrap();
+        }
+        spec.resolve().unwrap()
+    };
+    let balances = |plans: Vec<Scenario>| -> Vec<bool> {
+        let refs: Vec<&Scenario> = plans.iter().collect();
+        run_batch(&refs, Isa::widest(), &mut Never)
+            .unwrap()
+            .into_iter()
+            .map(|r| r.unwrap().outcome.is_completed())
+            .collect()
+    };
+    let robots = ballbot_robot::shipped_names();
+    let (mut good, mut bad) = (vec![0.0; robots.len()], vec![16.0; robots.len()]);
+    assert!(
+        balances(robots.iter().map(|r| plan(r, 0.0)).collect()).iter().all(|b| *b),
+        "at the measured noise"
+    );
+    assert!(balances(robots.iter().map(|r| plan(r, 16.0)).collect()).iter().all(|b| !b), "at 65536 times it");
+    for _ in 0..8 {
+        let mid: Vec<f64> = good.iter().zip(&bad).map(|(g, b)| (g + b) / 2.0).collect();
+        for (i, ok) in
+            balances(robots.iter().zip(&mid).map(|(r, m)| plan(r, *m)).collect()).into_iter().enumerate()
+        {
+            *(if ok { &mut good[i] } else { &mut bad[i] }) = mid[i];
+        }
+    }
+    for (robot, octaves) in robots.iter().zip(&good) {
+        let k = 2f64.powf(*octaves);
+        eprintln!(
+            "robot-{robot}-lqr balances through {k:.0} times the MTi-200's noise ({:.2e} rad/s/sqrt(Hz), {:.2e} m/s^2/sqrt(Hz)), falls by {:.0} times",
+            gyro * k,
+            accel * k,
+            2f64.powf(octaves + 1.0 / 16.0)
+        );
+        // A real IMU's noise is far inside every robot's margin.
+        assert!(k >= 10.0, "{robot}: {k}");
+    }
+}
