@@ -105,7 +105,8 @@ const CART_PANELS: CoordinatePanels =
     [("axle centre position", "m", &["x", "y"]), ("heading", "rad", &["alpha"])];
 
 /// Reads a log with the typed reader: the panels of the model's
-/// coordinates, then one of wheel torques.
+/// coordinates, then one of wheel torques, then, for a controller that read
+/// an estimate, one of the tilts true and estimated.
 fn read(log: &Path) -> Result<Vec<Panel>, PlotError> {
     let unreadable =
         |e: std::io::Error| PlotError::Io(format!("cannot read {}: {}", log.display(), io_message(&e)));
@@ -141,6 +142,27 @@ fn read(log: &Path) -> Result<Vec<Panel>, PlotError> {
         })
         .collect();
     panels.push(torques);
+    // What the controller read, when it read an estimate: the tilts, true
+    // and estimated.
+    if !data.estimates.is_empty() {
+        let mut tilts = Panel::new("tilts, true and estimated", "rad", &[]);
+        for name in ["psi_x", "psi_y"] {
+            let i = data
+                .state_names
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| bad(format!("corrupt log: its {} states have no `{name}`", data.model)))?;
+            tilts.series.push(Series {
+                label: name.to_owned(),
+                points: data.times.iter().zip(&data.states).map(|(t, x)| (*t, x[i])).collect(),
+            });
+            tilts.series.push(Series {
+                label: format!("{name} estimated"),
+                points: data.control_times.iter().zip(&data.estimates).map(|(t, x)| (*t, x[i])).collect(),
+            });
+        }
+        panels.push(tilts);
+    }
     for panel in &mut panels {
         panel.fit_axes().ok_or_else(|| {
             bad(format!("cannot plot: the {} span more than an axis can hold", panel.title))

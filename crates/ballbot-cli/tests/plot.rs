@@ -60,6 +60,12 @@ fn every_shipped_scenario_logs_a_plot_of_its_models_coordinates_and_torques() {
             assert!(texts.contains(&format!("tau_{i}").as_str()), "{stem}: no tau_{i}");
         }
         assert!(!texts.contains(&format!("tau_{}", wheels + 1).as_str()), "{stem}: too many torques");
+        // A controller that read an estimate: its tilts beside the true ones.
+        let estimated = texts.contains(&"psi_x estimated") && texts.contains(&"psi_y estimated");
+        let has_estimate = mcap::MessageStream::new(&std::fs::read(&log).unwrap())
+            .unwrap()
+            .any(|m| m.unwrap().channel.topic == "/ballbot/estimate");
+        assert_eq!(estimated, has_estimate, "{stem}: the estimate's panel");
         let signed: Vec<&&str> = texts.iter().filter(|t| negative_zero(t)).collect();
         assert!(signed.is_empty(), "{stem}: tick labels {signed:?}");
     }
