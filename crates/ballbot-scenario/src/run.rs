@@ -245,8 +245,14 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
         if self.cancelled() {
             return Ok(Next::Ended(RunOutcome::Interrupted { t }));
         }
+        if self.sensing.as_ref().is_some_and(|s| s.non_finite) {
+            return Ok(Next::Ended(RunOutcome::Diverged { t, cause: Divergence::NonFinite }));
+        }
         let force = self.disturb(t)?;
         self.estimate = self.estimator.as_ref().map(|e| e.state());
+        if self.estimate.is_some_and(|e| !e.iter().all(|v| v.is_finite())) {
+            return Ok(Next::Ended(RunOutcome::Diverged { t, cause: Divergence::NonFinite }));
+        }
         let sampled = match &self.estimate {
             Some(estimate) => self.sim.sample_estimated(self.model, &mut *self.ctrl, estimate),
             None => self.sim.sample(self.model, &mut *self.ctrl),

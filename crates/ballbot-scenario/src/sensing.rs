@@ -27,6 +27,9 @@ pub(crate) struct Sensing<const N: usize, const M: usize> {
     pub(crate) encoder_readings: Vec<EncoderReading<f64, M>>,
     /// How many of each an estimator has been given.
     fed: (usize, usize),
+    /// Whether a reading stopped being finite (it was dropped, and the
+    /// run ends as diverged at its next sample).
+    pub(crate) non_finite: bool,
 }
 
 impl<const N: usize, const M: usize> Sensing<N, M> {
@@ -70,6 +73,7 @@ impl<const N: usize, const M: usize> Sensing<N, M> {
             imu_readings: Vec::new(),
             encoder_readings: Vec::new(),
             fed: (0, 0),
+            non_finite: false,
         };
         if sensing.imu.is_some() {
             sensing.imu_due.push((0, *x0));
@@ -114,7 +118,11 @@ impl<const N: usize, const M: usize> Sensing<N, M> {
             let gyro = kinematics.body_angular_velocity(&x);
             let accel = kinematics.specific_force(&x, &x_dot, &position);
             let k = (step / *every) as u64;
-            self.imu_readings.extend(imu.read(&mut self.noise, k, step as f64 * self.h, gyro, accel));
+            let reading = imu.read(&mut self.noise, k, step as f64 * self.h, gyro, accel);
+            match reading {
+                Some(r) if !r.gyro.iter().chain(&r.accel).all(|v| v.is_finite()) => self.non_finite = true,
+                _ => self.imu_readings.extend(reading),
+            }
         }
     }
 

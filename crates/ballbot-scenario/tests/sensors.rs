@@ -301,3 +301,24 @@ fn the_noise_each_robot_balances_through_is_measured() {
         assert!(k >= 10.0, "{robot}: {k}");
     }
 }
+
+#[test]
+fn readings_that_overflow_end_the_run_as_diverged_and_the_log_stays_valid() {
+    // Biases at the edge of the f64 range: the accelerometer's sum
+    // overflows at its first reading, the gyro's walk after a while.
+    for set in [
+        vec![("sensors.imu.accel_bias", "[1.7e308, 0.0, 0.0]"), ("sensors.imu.accel_noise_density", "1e307")],
+        vec![("sensors.imu.gyro_bias", "[1.7e308, 0.0, 0.0]"), ("sensors.imu.gyro_bias_walk", "1e308")],
+    ] {
+        let mut set = set.clone();
+        set.push(("sensors.imu.rate", "1000.0"));
+        let plan = kugle(0.5, &set).resolve().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.mcap");
+        let summary = run(&plan, RunOptions { log: Some(&path), ..Default::default() }).unwrap();
+        assert_eq!(summary.outcome.name(), "diverged", "{set:?}");
+        let bytes = std::fs::read(&path).unwrap();
+        let mut oracle = ballbot_testkit::fuzz::check::Oracle::new(dir.path().to_owned());
+        oracle.validate_log(&bytes).unwrap_or_else(|f| panic!("{set:?}: {}", f.signature()));
+    }
+}
