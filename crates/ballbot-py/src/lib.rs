@@ -26,6 +26,7 @@ pub mod scenario;
 pub mod signals;
 pub mod sim;
 pub mod simd;
+pub mod stages;
 pub mod thesis;
 pub mod wrapped;
 
@@ -64,6 +65,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<control::BallbotPid>()?;
     control::set_models(design_pid_on);
     m.add_class::<errors::Outcome>()?;
+    m.add_class::<stages::PyDcMotor>()?;
     m.add("IntegrationError", m.py().get_type::<errors::IntegrationError>())?;
     m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
     m.add_function(wrap_pyfunction!(control::lqr, m)?)?;

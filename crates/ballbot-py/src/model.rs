@@ -526,6 +526,13 @@ macro_rules! model_class {
             /// (``ValueError`` beyond), ``MemoryError`` if the process cannot
             /// get it. Ctrl-C stops the run within milliseconds and raises
             /// ``KeyboardInterrupt``.
+            ///
+            /// ``motor`` (a ``DcMotor``) drives every wheel through that motor
+            /// and its driver, whose torque then follows the wheel's speed
+            /// within each period; ``delay`` applies each command that many
+            /// control periods late (zero torque before the first arrives).
+            /// The torques returned are those asked of the wheels after the
+            /// delay and the limit.
             #[pyo3(signature = (
                 x0,
                 t_final,
@@ -538,6 +545,8 @@ macro_rules! model_class {
                 max_tilt = None,
                 rtol = 1e-6,
                 atol = 1e-9,
+                motor = None,
+                delay = 0,
             ))]
             #[allow(clippy::too_many_arguments)]
             fn simulate<'py>(
@@ -553,6 +562,8 @@ macro_rules! model_class {
                 max_tilt: Option<f64>,
                 rtol: f64,
                 atol: f64,
+                motor: Option<pyo3::PyRef<'py, $crate::stages::PyDcMotor>>,
+                delay: i64,
             ) -> PyResult<Bound<'py, pyo3::types::PyTuple>> {
                 let options = $crate::sim::RunOptions {
                     t_final,
@@ -563,6 +574,8 @@ macro_rules! model_class {
                     max_tilt,
                     rtol,
                     atol,
+                    motor: motor.map(|m| m.motors),
+                    delay,
                 };
                 $crate::model::ModelClass::methods(self).simulate(py, x0, controller, options)
             }

@@ -2,6 +2,8 @@
 //! controller given as a native object or a Python callable.
 
 use ballbot_core::control::Controller;
+use ballbot_core::sim::actuators::{Actuators, DcMotors, Driven};
+use ballbot_core::sim::delay::{Delay, MAX_DELAY};
 use ballbot_core::sim::{
     ClosedLoop, Outcome as CoreOutcome, PlantIntegrator, Rk4Step, Sample, Simulation, STOP_STRIDE,
 };
@@ -46,6 +48,10 @@ pub struct RunOptions<'a, 'py> {
     pub rtol: f64,
     /// Absolute tolerance of `"rk45"`.
     pub atol: f64,
+    /// The motors on the wheels; `None` for ideal actuators.
+    pub motor: Option<DcMotors<f64>>,
+    /// Control periods between a command and its application.
+    pub delay: i64,
 }
 
 impl RunOptions<'_, '_> {
@@ -115,6 +121,27 @@ impl RunOptions<'_, '_> {
     }
 }
 
+/// The stages between the controller and the plant of a run.
+struct Stages<const M: usize> {
+    motors: Option<DcMotors<f64>>,
+    delay: Delay<([f64; M], [bool; M])>,
+}
+
+impl RunOptions<'_, '_> {
+    /// The run's stages, `delay` checked.
+    fn stages<const M: usize>(&self) -> PyResult<Stages<M>> {
+        let bad = || {
+            PyValueError::new_err(format!(
+                "delay must be a whole number of control periods from 0 to {MAX_DELAY}, got {}",
+                self.delay
+            ))
+        };
+        let periods = usize::try_from(self.delay).map_err(|_| bad())?;
+        let delay = Delay::new(periods, ([0.0; M], [false; M])).map_err(|_| bad())?;
+        Ok(Stages { motors: self.motor, delay })
+    }
+}
+
 /// One limit for every input, or one each; each positive (infinite for none).
 fn torque_limits<const M: usize>(limit: &Bound<'_, PyAny>) -> PyResult<[f64; M]> {
     let given = real_array(limit, "torque_limit")?;
@@ -172,6 +199,7 @@ fn run<S, C, const N: usize, const M: usize>(
     sim: &mut Simulation<f64, N, M>,
     model: &S,
     controller: &mut C,
+    stages: &mut Stages<M>,
     record: &mut Record<N, M>,
     signals: &mut Signals,
     work: usize,
@@ -181,9 +209,22 @@ where
     C: Controller<f64, N, M> + ?Sized,
 {
     loop {
-        match sim.step_or_stop(model, controller, || signals.poll(work)) {
-            Ok(Some(sample)) => record.push(&sample),
-            Ok(None) => return None,
+        let mut sample = match sim.sample(model, controller) {
+            Ok(sample) => sample,
+            Err(outcome) => return Some(outcome),
+        };
+        (sample.applied, sample.saturated) = stages.delay.pass((sample.applied, sample.saturated));
+        let stop = || signals.poll(work);
+        let integrated = match &mut stages.motors {
+            None => sim.integrate_held(model, &sample.applied, stop),
+            Some(actuators) => {
+                let drive = actuators.drive(&sample.applied, || model.wheel_speeds(&sample.x));
+                sim.integrate_held(&Driven { plant: model, actuators: &*actuators }, &drive, stop)
+            }
+        };
+        match integrated {
+            Ok(true) => record.push(&sample),
+            Ok(false) => return None,
             Err(outcome) => return Some(outcome),
         }
     }
@@ -245,15 +286,16 @@ pub fn simulate<'py, S: Model<N, M>, const N: usize, const M: usize>(
     // One more than the periods, for the core's rounding of their count.
     let samples = (settings.duration / period).round() as usize + 1;
     let mut record = Record::<N, M>::with_capacity(samples)?;
+    let mut stages = options.stages::<M>()?;
     let mut sim = Simulation::new(settings, x0).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let mut signals = Signals::new();
     let outcome = match controller_arg::<N, M>(controller)? {
         Control::Native(mut c) => {
-            py.detach(|| run(&mut sim, model, c.as_mut(), &mut record, &mut signals, work))
+            py.detach(|| run(&mut sim, model, c.as_mut(), &mut stages, &mut record, &mut signals, work))
         }
         Control::Callable(function) => {
             let mut callback = Callback::<N, M> { function, error: None };
-            let run = run(&mut sim, model, &mut callback, &mut record, &mut signals, work);
+            let run = run(&mut sim, model, &mut callback, &mut stages, &mut record, &mut signals, work);
             if let Some(e) = callback.error {
                 return Err(e);
             }

@@ -6,10 +6,11 @@
 use ballbot_batch::Vectorised;
 use ballbot_core::control::Linearize;
 use ballbot_core::sim::BodyTilt;
+use ballbot_core::system::WheelSpeeds;
 
 /// A core model the Python classes can wrap.
 pub trait Model<const N: usize, const M: usize>:
-    Vectorised<N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + Sync
+    Vectorised<N, M> + Linearize<f64, N, M> + BodyTilt<f64, N> + WheelSpeeds<f64, N, M> + Sync
 {
     /// The state zero torques hold where the origin may not be one (a
     /// ballbot's trim at heading 0); `None` for a model without one.

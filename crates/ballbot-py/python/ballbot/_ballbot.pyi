@@ -45,6 +45,7 @@ __all__ = [
     "Ballbot",
     "BallbotPid",
     "Cart",
+    "DcMotor",
     "IntegrationError",
     "ScenarioError",
     "Outcome",
@@ -75,6 +76,33 @@ class ScenarioError(ValueError):
     line: int | None
     column: int | None
     message: str
+
+@final
+class DcMotor:
+    """A geared DC motor behind its driver on every wheel (a robot file's ``[motor]``)."""
+
+    def __new__(
+        cls,
+        *,
+        torque_constant: float,
+        resistance: float,
+        gear_ratio: float,
+        gear_efficiency: float = 1.0,
+        current_limit: float = ...,
+        voltage_limit: float = ...,
+        viscous_friction: float = 0.0,
+        coulomb_friction: float = 0.0,
+        friction_speed: float = 0.1,
+        drive: Literal["current", "voltage"] = "current",
+    ) -> DcMotor: ...
+    @staticmethod
+    def from_robot(name_or_path: _Path, drive: Literal["current", "voltage"] = "current") -> DcMotor: ...
+    def to_dict(self) -> dict[str, float | str]: ...
+    @property
+    def drive(self) -> Literal["current", "voltage"]: ...
+    @property
+    def stall_torque(self) -> float: ...
+    def __eq__(self, other: object) -> bool: ...
 
 @final
 class Outcome:
@@ -145,6 +173,8 @@ class _Model:
         max_tilt: float | None = None,
         rtol: float = 1e-6,
         atol: float = 1e-9,
+        motor: DcMotor | None = None,
+        delay: int = 0,
     ) -> tuple[_FloatArray, _FloatArray, _FloatArray, Outcome]: ...
     def wheel_speeds(self, x: npt.ArrayLike) -> _FloatArray: ...
 
