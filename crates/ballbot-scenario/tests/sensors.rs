@@ -10,7 +10,7 @@ use ballbot_core::sim::sensors::ImuKinematics;
 use ballbot_scenario::plant::Plant;
 use ballbot_scenario::reader::{read_log, LogData};
 use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario};
-use common::{error, kugle};
+use common::{batch_equals_alone, error, kugle};
 
 fn logged(plan: &Scenario) -> LogData {
     let dir = tempfile::tempdir().unwrap();
@@ -125,13 +125,7 @@ fn noise_depends_on_the_seed_alone() {
             kugle(0.3, &set).resolve().unwrap()
         })
         .collect();
-    let refs: Vec<&Scenario> = plans.iter().rev().collect();
-    for isa in Isa::detected() {
-        for (plan, result) in refs.iter().zip(run_batch(&refs, isa, &mut Never).unwrap()) {
-            let alone = run(plan, RunOptions::default()).unwrap();
-            assert_eq!(format!("{:?}", result.unwrap()), format!("{alone:?}"));
-        }
-    }
+    batch_equals_alone(&plans.iter().rev().collect::<Vec<_>>());
 }
 
 #[test]

@@ -10,7 +10,7 @@ use ballbot_core::sim::actuators::{Actuators, DcMotors, DriveMode};
 use ballbot_scenario::plant::Plant;
 use ballbot_scenario::reader::{read_log, LogData};
 use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario};
-use common::{error, kugle};
+use common::{batch_equals_alone, error, kugle};
 
 fn logged(plan: &Scenario) -> (ballbot_scenario::RunSummary, LogData) {
     let dir = tempfile::tempdir().unwrap();
@@ -117,15 +117,7 @@ fn batches_with_motors_and_delays_equal_single_runs() {
     .iter()
     .map(|set| kugle(0.5, set).resolve().unwrap())
     .collect();
-    let refs: Vec<&Scenario> = plans.iter().collect();
-    for isa in Isa::detected() {
-        let results = run_batch(&refs, isa, &mut Never).unwrap();
-        for (plan, result) in plans.iter().zip(results) {
-            let alone = run(plan, RunOptions::default()).unwrap();
-            let batch = result.unwrap();
-            assert_eq!(format!("{:?}", batch), format!("{alone:?}"), "{isa:?}");
-        }
-    }
+    batch_equals_alone(&plans.iter().collect::<Vec<_>>());
 }
 
 #[test]

@@ -1,8 +1,10 @@
 //! What the stage and sensor tests share: Kugle's shipped LQR scenario with
-//! overrides, and the error of one that must be refused.
+//! overrides, the error of one that must be refused, and the check that a
+//! batch gives each plan the summary it has alone.
 #![allow(dead_code)] // each test binary uses its own subset
 
-use ballbot_scenario::{shipped, Spec};
+use ballbot_batch::{Isa, Never};
+use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario, Spec};
 
 /// Kugle's LQR scenario (`robot-kugle-lqr`) for `seconds`, logging every
 /// sample, with the overrides `set` (values as TOML text).
@@ -18,4 +20,16 @@ pub fn kugle(seconds: f64, set: &[(&str, &str)]) -> Spec {
 /// The error of Kugle's scenario with `set`, as text.
 pub fn error(set: &[(&str, &str)]) -> String {
     kugle(1.0, set).resolve().expect_err(&format!("{set:?} must be refused")).to_string()
+}
+
+/// That the closed-loop batch of `plans`, in every instruction set of this
+/// CPU, gives each the summary of running it alone, to the bit (every
+/// number in its exact `Debug` form).
+pub fn batch_equals_alone(plans: &[&Scenario]) {
+    for isa in Isa::detected() {
+        for (plan, result) in plans.iter().zip(run_batch(plans, isa, &mut Never).unwrap()) {
+            let alone = run(plan, RunOptions::default()).unwrap();
+            assert_eq!(format!("{:?}", result.unwrap()), format!("{alone:?}"), "{isa:?}");
+        }
+    }
 }
