@@ -395,8 +395,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         P: BodyTilt<T, N>,
         C: Controller<T, N, M> + ?Sized,
     {
-        let x = self.x;
-        self.sample_estimated(plant, controller, &x)
+        self.sample_reading(plant, controller, None)
     }
 
     /// [`Self::sample`] with the controller reading `estimate` (an
@@ -412,6 +411,21 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         P: BodyTilt<T, N>,
         C: Controller<T, N, M> + ?Sized,
     {
+        self.sample_reading(plant, controller, Some(estimate))
+    }
+
+    /// [`Self::sample`], the controller reading `estimate` if given, else
+    /// the true state.
+    fn sample_reading<P, C>(
+        &mut self,
+        plant: &P,
+        controller: &mut C,
+        estimate: Option<&[T; N]>,
+    ) -> Result<Sample<T, N, M>, Outcome<T>>
+    where
+        P: BodyTilt<T, N>,
+        C: Controller<T, N, M> + ?Sized,
+    {
         let t = self.t();
         if !self.x.iter().all(|v| v.is_finite()) {
             return Err(Outcome::Diverged { t, cause: Divergence::NonFinite });
@@ -422,7 +436,7 @@ impl<T: Real, const N: usize, const M: usize> Simulation<T, N, M> {
         if self.samples >= self.total {
             return Err(Outcome::Completed);
         }
-        let command = controller.update(t, self.settings.control_period, estimate);
+        let command = controller.update(t, self.settings.control_period, estimate.unwrap_or(&self.x));
         if !command.iter().all(|v| v.is_finite()) {
             return Err(Outcome::Diverged { t, cause: Divergence::NonFinite });
         }

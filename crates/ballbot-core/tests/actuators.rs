@@ -155,7 +155,7 @@ fn a_slow_frictionless_motor_within_its_limits_gives_the_torque_asked() {
         let request = [0.5, -1.0, 0.0, 1.5];
         let speeds = [0.0, 3.0, -2.0, 10.0];
         let drive = stage.drive(&request, || speeds);
-        let got = Actuators::<f64, 4>::torque(&stage, &drive, || speeds);
+        let got = Actuators::<f64, INPUTS>::torque(&stage, &drive, || speeds);
         for (g, r) in got.iter().zip(&request) {
             assert!((g - r).abs() < 1e-12, "{mode:?}: {got:?} for {request:?}");
         }

@@ -2,7 +2,7 @@
 //! tilt, its tilt error at rest within the bound its time constant and the
 //! sensors' noise densities give, the ball's velocity from the encoders.
 
-use ballbot_core::models::ballbot::{q, rate, split_state, BallbotState, STATES};
+use ballbot_core::models::ballbot::{q, rate, split_state, BallbotState, DOF, INPUTS, STATES};
 use ballbot_core::sim::estimators::{Complementary, Estimator};
 use ballbot_core::sim::noise::Noise;
 use ballbot_core::sim::sensors::{EncoderReading, Encoders, Imu, ImuKinematics, ImuReading, ImuSpec};
@@ -19,7 +19,7 @@ const POSITION: [f64; 3] = [0.01, -0.02, 0.35];
 fn reading(model: &Ballbot<f64>, x: &[f64; STATES], t: f64, position: [f64; 3]) -> ImuReading<f64> {
     let mut imu = Imu::new(ImuSpec::ideal(position), 1e-3, 0).unwrap();
     let gyro = model.body_angular_velocity(x);
-    let x_dot = model.derivative(0.0, x, &[0.0; 4]);
+    let x_dot = model.derivative(0.0, x, &[0.0; INPUTS]);
     let accel = ImuKinematics::specific_force(model, x, &x_dot, &position);
     imu.read(&mut Noise::new(0), 0, t, gyro, accel).unwrap()
 }
@@ -48,7 +48,7 @@ fn noise_free_readings_of_a_motion_are_tracked() {
     let (dt, cpr) = (1e-3, 1e7);
     let mut x = BallbotState::tilted(0.05, -0.03).to_array();
     let mut est = Complementary::new(model.clone(), POSITION, 0.5, cpr, &x);
-    let mut enc = Encoders::<f64, 4>::new(cpr, model.wheel_speeds(&x), 0).unwrap();
+    let mut enc = Encoders::<f64, INPUTS>::new(cpr, model.wheel_speeds(&x), 0).unwrap();
     let (mut tilt_error, mut rate_error) = (0.0f64, 0.0f64);
     for k in 0..300 {
         let t = k as f64 * dt;
@@ -59,7 +59,7 @@ fn noise_free_readings_of_a_motion_are_tracked() {
         for p in q::ANGLES {
             rate_error = rate_error.max((e[rate(p)] - x[rate(p)]).abs());
         }
-        x = ballbot_core::integrate::rk4_step(&model, t, &x, &[0.0; 4], dt);
+        x = ballbot_core::integrate::rk4_step(&model, t, &x, &[0.0; INPUTS], dt);
         enc.advance(model.wheel_speeds(&x), dt);
     }
     eprintln!("tracking a fall: tilt error {tilt_error:.2e} rad, rate error {rate_error:.2e} rad/s");
@@ -87,9 +87,9 @@ fn at_rest_the_tilt_error_is_within_the_filters_designed_bound() {
     let tilt = 1e-6;
     let tilted = BallbotState::tilted(tilt, 0.0).to_array();
     let (q_, q_dot) = split_state(&tilted);
-    let q_ddot = model.accelerations(q_, q_dot, &[0.0; 4]);
+    let q_ddot = model.accelerations(q_, q_dot, &[0.0; INPUTS]);
     let motion = model.specific_force(&tilted, &q_ddot, &POSITION)[1]
-        - model.specific_force(&tilted, &[0.0; 5], &POSITION)[1];
+        - model.specific_force(&tilted, &[0.0; DOF], &POSITION)[1];
     // The reading gains g psi_x along body y; the motion taken out, c g psi_x.
     let c = motion / (g * tilt);
     let bound = (((d_a / g).powi(2) / (tau * tau) + d_g * d_g) * tau / (2.0 * (1.0 + c))).sqrt();

@@ -114,23 +114,25 @@ def test_a_log_gives_back_the_stages_and_the_sensor_readings(tmp_path: Path) -> 
     data = ballbot.read_log(log)
     assert data["delay"] == 1 and data["seed"] == 3
     assert data["motors"]["current_limit"] == 12.0 and data["motors"]["drive"] == "current"
-    assert data["motor_torques"].shape == (summary["samples"], 3)
+    wheels, states = len(data["wheel_azimuths_deg"]), len(data["state_names"])
+    assert data["motor_torques"].shape == (summary["samples"], wheels)
     assert np.all(np.abs(data["motor_currents"]) <= 12.0)
     # A reading at the start, then every 2 ms (IMU) and every 1 ms (encoders).
     assert data["gyro"].shape == (101, 3) and data["accel"].shape == (101, 3)
     assert data["imu_times"][:3].tolist() == pytest.approx([0.0, 0.002, 0.004], abs=1e-15)
-    assert data["counts"].shape == (201, 3) and data["counts"].dtype == np.int64
-    assert data["counts"][0].tolist() == [0, 0, 0]
+    assert data["counts"].shape == (201, wheels) and data["counts"].dtype == np.int64
+    assert np.all(data["counts"][0] == 0)
     # The controller read the complementary estimate, close to the truth.
-    assert data["estimates"].shape == (summary["samples"], 10)
-    assert np.max(np.abs(data["estimates"][:, 2] - data["states"][:-1, 2])) < 0.01
+    assert data["estimates"].shape == (summary["samples"], states)
+    psi_x = data["state_names"].index("psi_x")
+    assert np.max(np.abs(data["estimates"][:, psi_x] - data["states"][:-1, psi_x])) < 0.01
     # Without stages or sensors the same keys, empty.
     plain = tmp_path / "plain.mcap"
     ballbot.Scenario.load("robot-kugle-lqr").with_overrides({"simulation.duration": 0.1}).run(log=plain)
     empty = ballbot.read_log(plain)
     assert empty["motors"] is None and empty["delay"] == 0
-    assert empty["gyro"].shape == (0, 3) and empty["counts"].shape == (0, 3)
-    assert empty["estimates"].shape == (0, 10)
+    assert empty["gyro"].shape == (0, 3) and empty["counts"].shape == (0, len(empty["wheel_azimuths_deg"]))
+    assert empty["estimates"].shape == (0, len(empty["state_names"]))
 
 
 def test_paths_are_taken_as_os_fspath_takes_them(tmp_path: Path) -> None:

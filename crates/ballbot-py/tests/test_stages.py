@@ -11,9 +11,10 @@ import ballbot
 
 def kugle_run(**stages):
     robot = ballbot.Ballbot.from_robot("kugle")
-    x0 = np.zeros(10)
+    n, m = robot.STATE_SIZE, robot.INPUT_SIZE
+    x0 = np.zeros(n)
     x0[robot.STATE_NAMES.index("psi_x")] = 0.1
-    k, _ = ballbot.lqr(*robot.linearize(np.zeros(10), np.zeros(3))[:2], np.eye(10), np.eye(3))
+    k, _ = ballbot.lqr(*robot.linearize(np.zeros(n), np.zeros(m))[:2], np.eye(n), np.eye(m))
     return robot.simulate(x0, 2.0, ballbot.StateFeedback(k), dt=5e-4,
                           torque_limit=ballbot.robot("kugle")["torque_limit"], **stages)
 

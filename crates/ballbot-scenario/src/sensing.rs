@@ -44,10 +44,7 @@ impl<const N: usize, const M: usize> Sensing<N, M> {
         if spec.is_empty() {
             return Ok(None);
         }
-        let h = match scenario.integrator {
-            ballbot_core::sim::PlantIntegrator::Rk4 { substeps } => scenario.control_period / substeps as f64,
-            ballbot_core::sim::PlantIntegrator::Dopri5(_) => scenario.control_period,
-        };
+        let h = scenario.plant_step();
         let invalid = |e: &dyn std::fmt::Display| RunError::Invalid(e.to_string());
         let imu = match &spec.imu {
             Some(setup) => Some((

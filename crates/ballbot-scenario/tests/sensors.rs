@@ -5,12 +5,12 @@
 
 mod common;
 
-use ballbot_batch::{Isa, Never};
+use ballbot_core::models::ballbot::q;
 use ballbot_core::sim::sensors::ImuKinematics;
 use ballbot_scenario::plant::Plant;
 use ballbot_scenario::reader::{read_log, LogData};
-use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario};
-use common::{batch_equals_alone, error, kugle};
+use ballbot_scenario::{run, shipped, RunOptions, Scenario};
+use common::{balances, batch_equals_alone, error, kugle, row};
 
 fn logged(plan: &Scenario) -> LogData {
     let dir = tempfile::tempdir().unwrap();
@@ -55,9 +55,9 @@ fn noise_free_readings_are_the_models_kinematics_at_the_logged_states() {
     let position = [0.02, -0.01, 0.3];
     let mut worst = 0.0f64;
     for k in 1..log.accel.len() {
-        let x: [f64; 10] = log.states[k].clone().try_into().unwrap();
+        let x = row(&log.states[k]);
         // The accelerometer feels the torque of the period that ends here.
-        let tau: [f64; 3] = log.applied[k - 1].clone().try_into().unwrap();
+        let tau = row(&log.applied[k - 1]);
         let x_dot = ballbot_core::Dynamics::derivative(model, 0.0, &x, &tau);
         let gyro = model.body_angular_velocity(&x);
         let accel = ImuKinematics::specific_force(model, &x, &x_dot, &position);
@@ -77,13 +77,12 @@ fn encoders_count_the_integrated_wheel_angles() {
     assert_eq!(log.counts.len(), log.times.len(), "a reading at every state");
     // Simpson's rule over the logged states' wheel speeds, pairs of
     // milliseconds: an independent integral of the wheel angles.
-    let speeds: Vec<[f64; 3]> =
-        log.states.iter().map(|x| model.wheel_speeds(&x.clone().try_into().unwrap())).collect();
+    let speeds: Vec<_> = log.states.iter().map(|x| model.wheel_speeds(&row(x))).collect();
     let h = log.times[1] - log.times[0];
-    let mut angle = [0.0f64; 3];
+    let mut angle = vec![0.0f64; speeds[0].len()];
     let mut worst = 0i64;
     for k in (2..speeds.len()).step_by(2) {
-        for w in 0..3 {
+        for w in 0..angle.len() {
             angle[w] += h / 3.0 * (speeds[k - 2][w] + 4.0 * speeds[k - 1][w] + speeds[k][w]);
             let count = (angle[w] * cpr / std::f64::consts::TAU).floor() as i64;
             worst = worst.max((log.counts[k][w] - count).abs());
@@ -184,7 +183,7 @@ fn the_controller_balances_on_the_complementary_estimate() {
             .estimates
             .iter()
             .zip(&log.states)
-            .map(|(e, x)| (e[2] - x[2]).abs().max((e[3] - x[3]).abs()))
+            .map(|(e, x)| (e[q::PSI_X] - x[q::PSI_X]).abs().max((e[q::PSI_Y] - x[q::PSI_Y]).abs()))
             .fold(0.0f64, f64::max);
         eprintln!("robot-{robot}-lqr on the estimate: worst tilt error {worst_tilt:.2e} rad");
         // Measured 2.3e-3 (kugle), 1.6e-3 (rezero), 8.2e-3 rad (thesis: the
@@ -260,25 +259,21 @@ fn the_noise_each_robot_balances_through_is_measured() {
         }
         spec.resolve().unwrap()
     };
-    let balances = |plans: Vec<Scenario>| -> Vec<bool> {
-        let refs: Vec<&Scenario> = plans.iter().collect();
-        run_batch(&refs, Isa::widest(), &mut Never)
-            .unwrap()
-            .into_iter()
-            .map(|r| r.unwrap().outcome.is_completed())
-            .collect()
-    };
     let robots = ballbot_robot::shipped_names();
     let (mut good, mut bad) = (vec![0.0; robots.len()], vec![16.0; robots.len()]);
     assert!(
-        balances(robots.iter().map(|r| plan(r, 0.0)).collect()).iter().all(|b| *b),
+        balances(&robots.iter().map(|r| plan(r, 0.0)).collect::<Vec<_>>()).iter().all(|b| *b),
         "at the measured noise"
     );
-    assert!(balances(robots.iter().map(|r| plan(r, 16.0)).collect()).iter().all(|b| !b), "at 65536 times it");
+    assert!(
+        balances(&robots.iter().map(|r| plan(r, 16.0)).collect::<Vec<_>>()).iter().all(|b| !b),
+        "at 65536 times it"
+    );
     for _ in 0..8 {
         let mid: Vec<f64> = good.iter().zip(&bad).map(|(g, b)| (g + b) / 2.0).collect();
-        for (i, ok) in
-            balances(robots.iter().zip(&mid).map(|(r, m)| plan(r, *m)).collect()).into_iter().enumerate()
+        for (i, ok) in balances(&robots.iter().zip(&mid).map(|(r, m)| plan(r, *m)).collect::<Vec<_>>())
+            .into_iter()
+            .enumerate()
         {
             *(if ok { &mut good[i] } else { &mut bad[i] }) = mid[i];
         }

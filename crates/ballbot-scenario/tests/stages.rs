@@ -5,12 +5,11 @@
 
 mod common;
 
-use ballbot_batch::{Isa, Never};
 use ballbot_core::sim::actuators::{Actuators, DcMotors, DriveMode};
 use ballbot_scenario::plant::Plant;
 use ballbot_scenario::reader::{read_log, LogData};
-use ballbot_scenario::{run, run_batch, shipped, RunOptions, Scenario};
-use common::{batch_equals_alone, error, kugle};
+use ballbot_scenario::{run, shipped, RunOptions, Scenario};
+use common::{balances, batch_equals_alone, error, kugle, row};
 
 fn logged(plan: &Scenario) -> (ballbot_scenario::RunSummary, LogData) {
     let dir = tempfile::tempdir().unwrap();
@@ -51,8 +50,8 @@ fn kugle_balances_on_its_motors_and_the_log_shows_them() {
         for (k, ((v, i), tau)) in
             log.motor_voltages.iter().zip(&log.motor_currents).zip(&log.motor_torques).enumerate()
         {
-            assert_eq!(tau.len(), 3);
-            for w in 0..3 {
+            assert_eq!(tau.len(), log.wheel_azimuths_deg.len());
+            for w in 0..tau.len() {
                 assert!(
                     i[w].abs() <= m.current_limit && v[w].abs() <= m.voltage_limit,
                     "sample {k}: {v:?} V {i:?} A"
@@ -67,8 +66,7 @@ fn kugle_balances_on_its_motors_and_the_log_shows_them() {
             mode: if drive == "voltage" { DriveMode::Voltage } else { DriveMode::Current },
         };
         for k in [0, 1, 100, summary.samples - 1] {
-            let x: [f64; 10] = log.states[k].clone().try_into().unwrap();
-            let applied: [f64; 3] = log.applied[k].clone().try_into().unwrap();
+            let (x, applied) = (row(&log.states[k]), row(&log.applied[k]));
             let speeds = model.wheel_speeds(&x);
             let drive = stage.drive(&applied, || speeds);
             let want = Actuators::<f64, 3>::torque(&stage, &drive, || speeds);
@@ -202,16 +200,6 @@ fn every_stage_and_sensor_message_matches_its_schema() {
     assert!(count > 1000 + 199 + 201);
 }
 
-/// Whether each plan runs its whole duration without falling.
-fn balance(plans: &[Scenario]) -> Vec<bool> {
-    let refs: Vec<&Scenario> = plans.iter().collect();
-    run_batch(&refs, Isa::widest(), &mut Never)
-        .unwrap()
-        .into_iter()
-        .map(|r| r.unwrap().outcome.is_completed())
-        .collect()
-}
-
 #[test]
 fn the_delay_each_robot_balances_through_is_measured() {
     // For every shipped robot's LQR (ideal actuators, 1 kHz), the longest
@@ -225,12 +213,12 @@ fn the_delay_each_robot_balances_through_is_measured() {
     };
     let max = ballbot_core::sim::delay::MAX_DELAY;
     let (mut good, mut bad): (Vec<usize>, Vec<usize>) = (vec![0; robots.len()], vec![max; robots.len()]);
-    assert!(balance(&robots.iter().map(|r| plan(r, 0)).collect::<Vec<_>>()).iter().all(|b| *b));
-    assert!(balance(&robots.iter().map(|r| plan(r, max)).collect::<Vec<_>>()).iter().all(|b| !b));
+    assert!(balances(&robots.iter().map(|r| plan(r, 0)).collect::<Vec<_>>()).iter().all(|b| *b));
+    assert!(balances(&robots.iter().map(|r| plan(r, max)).collect::<Vec<_>>()).iter().all(|b| !b));
     while good.iter().zip(&bad).any(|(g, b)| b - g > 1) {
         let mid: Vec<usize> = good.iter().zip(&bad).map(|(g, b)| (g + b) / 2).collect();
         let plans: Vec<Scenario> = robots.iter().zip(&mid).map(|(r, d)| plan(r, *d)).collect();
-        for (i, ok) in balance(&plans).into_iter().enumerate() {
+        for (i, ok) in balances(&plans).into_iter().enumerate() {
             if bad[i] - good[i] > 1 {
                 *(if ok { &mut good[i] } else { &mut bad[i] }) = mid[i];
             }

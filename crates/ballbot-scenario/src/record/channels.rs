@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 
 use ballbot_core::display::Num;
 use ballbot_core::sim::actuators::{DcMotor, DriveMode, MotorState};
-use ballbot_core::sim::PlantIntegrator;
 use serde_json::{json, Value};
 
 use super::{stride, Record, Recorder};
@@ -419,10 +418,7 @@ fn wheel_azimuths_deg(model: &ModelSpec) -> Value {
 /// The sensors of a scenario as the log's metadata records them (SI units;
 /// rates in Hz, latencies in samples).
 fn sensors_json(sc: &Scenario) -> Value {
-    let h = match sc.integrator {
-        PlantIntegrator::Rk4 { substeps } => sc.control_period / substeps as f64,
-        PlantIntegrator::Dopri5(_) => sc.control_period,
-    };
+    let h = sc.plant_step();
     let mut out = serde_json::Map::new();
     if let Some(imu) = &sc.sensors.imu {
         let s = &imu.spec;

@@ -303,7 +303,22 @@ pub struct Scenario {
     pub notes: Vec<String>,
 }
 
+/// The plant's step (s): an RK4 step of `integrator` over a control
+/// period of `control_period` (s), or the period itself under Dopri5, whose
+/// steps are its own. Sensors read on this grid.
+pub fn plant_step(control_period: f64, integrator: &PlantIntegrator<f64>) -> f64 {
+    match *integrator {
+        PlantIntegrator::Rk4 { substeps } => control_period / substeps as f64,
+        PlantIntegrator::Dopri5(_) => control_period,
+    }
+}
+
 impl Scenario {
+    /// The plant's step (s) ([`plant_step`]).
+    pub fn plant_step(&self) -> f64 {
+        plant_step(self.control_period, &self.integrator)
+    }
+
     /// The closed-loop settings of the run, for a model with `M` inputs.
     pub fn closed_loop<const M: usize>(&self) -> ClosedLoop<f64, M> {
         ClosedLoop {

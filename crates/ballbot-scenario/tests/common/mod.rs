@@ -1,6 +1,7 @@
 //! What the stage and sensor tests share: Kugle's shipped LQR scenario with
-//! overrides, the error of one that must be refused, and the check that a
-//! batch gives each plan the summary it has alone.
+//! overrides, the error of one that must be refused, the check that a
+//! batch gives each plan the summary it has alone, whether plans balance,
+//! and logged rows as model arrays.
 #![allow(dead_code)] // each test binary uses its own subset
 
 use ballbot_batch::{Isa, Never};
@@ -32,4 +33,20 @@ pub fn batch_equals_alone(plans: &[&Scenario]) {
             assert_eq!(format!("{:?}", result.unwrap()), format!("{alone:?}"), "{isa:?}");
         }
     }
+}
+
+/// Whether each plan runs its whole duration without falling, run as one
+/// closed-loop batch.
+pub fn balances(plans: &[Scenario]) -> Vec<bool> {
+    let refs: Vec<&Scenario> = plans.iter().collect();
+    run_batch(&refs, Isa::widest(), &mut Never)
+        .unwrap()
+        .into_iter()
+        .map(|r| r.unwrap().outcome.is_completed())
+        .collect()
+}
+
+/// A logged row as the array a model takes (its length from the use).
+pub fn row<const K: usize>(v: &[f64]) -> [f64; K] {
+    v.try_into().unwrap_or_else(|_| panic!("a row of {} numbers, expected {K}", v.len()))
 }

@@ -176,11 +176,8 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
     let torques = TorqueBound { limit: torque_limit, traction: traction_torque(&model) };
     let motors = stages::actuators(&c, raw.actuators.as_ref(), &model)?;
     let seed = sensors::seed(&c, sim.seed.as_ref())?;
-    let plant_step = match integrator {
-        PlantIntegrator::Rk4 { substeps } => control_period / substeps as f64,
-        PlantIntegrator::Dopri5(_) => control_period,
-    };
-    let sensors = sensors::sensors(&c, raw.sensors.as_ref(), &model, rate, plant_step)?;
+    let step = super::scenario::plant_step(control_period, &integrator);
+    let sensors = sensors::sensors(&c, raw.sensors.as_ref(), &model, rate, step)?;
     let estimator = sensors::estimator(&c, raw.estimator.as_ref(), &model, &sensors)?;
     if let (PlantIntegrator::Dopri5(_), Some(table)) = (integrator, raw.sensors.as_ref()) {
         return Err(c.error(
