@@ -31,6 +31,9 @@ macro_rules! out {
     }};
 }
 
+// After the macros, which it uses.
+mod sweep;
+
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -70,6 +73,15 @@ Exit codes:
 `ballbot batch` exits with its runs' worst: 3 if one diverged, else 1 if
 one fell, else 0; interrupted, it keeps no summary.";
 
+const SWEEP_EXIT_CODES: &str = "\
+Exit codes:
+  0    every case ran (a case that fell or diverged is a result, not a failure)
+  2    bad input: the sweep file or its base scenario, or a results path
+       that must not be replaced; nothing was run
+  4    a file or its folder could not be made or written
+  129, 130, 143  interrupted by SIGHUP, SIGINT, SIGTERM: the cases done are
+       kept in RESULTS.partial, and the same command resumes from them";
+
 /// Simulate omniwheel ballbots (the robots of `ballbot robots`, or your own
 /// robot file) from scenario files.
 ///
@@ -99,6 +111,20 @@ enum Command {
         /// Print the summaries as JSON, one line each, in order.
         #[arg(long)]
         json: bool,
+    },
+    /// Run every case of a sweep file (a grid over a scenario's numbers,
+    /// Monte Carlo draws of them) on every core, writing one row per case
+    /// to a Parquet (or CSV) file; an interrupted sweep resumes.
+    #[command(after_help = SWEEP_EXIT_CODES)]
+    Sweep {
+        /// The sweep file (TOML; docs/sweeps.md).
+        sweep: PathBuf,
+        /// Results file: .parquet or .csv; missing folders are created.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Cases run together and journalled at a time.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        chunk: Option<u64>,
     },
     /// List the shipped scenarios with their descriptions.
     List {
@@ -303,6 +329,7 @@ fn main() -> ExitCode {
         }
         Some(Command::Run(args)) => run_command(args),
         Some(Command::Batch { scenarios, set, json }) => batch_command(&scenarios, &set, json),
+        Some(Command::Sweep { sweep, output, chunk }) => sweep::command(&sweep, &output, chunk),
         Some(Command::List { dir }) => list(dir.as_deref()),
         Some(Command::Check { files, set }) => check(&files, &set),
         Some(Command::Lqr(args)) => lqr_command(&args),

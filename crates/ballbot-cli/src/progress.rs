@@ -1,4 +1,4 @@
-//! The progress bar of a run on a terminal.
+//! The progress bar of a run or a sweep on a terminal.
 
 use std::io;
 
@@ -7,9 +7,15 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle, TermLike};
 
 /// A bar for a run of `duration` (s), hidden until [`show`]n.
 pub fn bar(duration: f64) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(Some((duration * 1000.0) as u64), ProgressDrawTarget::hidden());
+    counter((duration * 1000.0) as u64, "ms simulated")
+}
+
+/// A bar counting to `len` things named `unit`, hidden until [`show`]n.
+pub fn counter(len: u64, unit: &str) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden());
+    let template = format!("{{spinner}} [{{bar:40}}] {{pos}}/{{len}} {unit} ({{elapsed}}, eta {{eta}})");
     bar.set_style(
-        ProgressStyle::with_template("{spinner} [{bar:40}] {pos}/{len} ms simulated ({elapsed}, eta {eta})")
+        ProgressStyle::with_template(&template)
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );

@@ -29,6 +29,9 @@ fn negative_zero(label: &str) -> bool {
     label.strip_prefix('-').is_some_and(|rest| rest.chars().all(|c| c == '0' || c == '.'))
 }
 
+/// Simulated time of each shipped scenario's plotted run, at most (s).
+const PLOTTED: f64 = 10.0;
+
 #[test]
 fn every_shipped_scenario_logs_a_plot_of_its_models_coordinates_and_torques() {
     let dir = tempfile::tempdir().unwrap();
@@ -42,7 +45,16 @@ fn every_shipped_scenario_logs_a_plot_of_its_models_coordinates_and_torques() {
     for file in &files {
         let stem = file.file_stem().unwrap().to_string_lossy();
         let log = dir.path().join(format!("{stem}.mcap"));
-        let out = bin().arg("run").arg(file).arg("-o").arg(&log).output().unwrap();
+        // What is plotted depends on the channels, not on how long they
+        // run: the longer scenarios are cut to their first seconds.
+        let text: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
+        let duration = text["simulation"]["duration"].as_float().unwrap();
+        let mut run = bin();
+        run.arg("run").arg(file).arg("-o").arg(&log);
+        if duration > PLOTTED {
+            run.arg("--set").arg(format!("simulation.duration={PLOTTED}"));
+        }
+        let out = run.output().unwrap();
         assert!(matches!(out.status.code(), Some(0 | 1)), "{stem}: {}", stderr(&out));
         let image = dir.path().join(format!("{stem}.svg"));
         let out = bin().arg("plot").arg(&log).arg("-o").arg(&image).output().unwrap();

@@ -28,7 +28,9 @@ use ballbot_scenario::Spec;
 /// None), ``peak_tilt_deg`` (None for the cart, which has no body angles),
 /// ``peak_torque`` (N m), ``final_position`` (m),
 /// ``tracking_error_rms`` and ``tracking_error_peak`` (m from the
-/// ``[reference]``, None without one), ``final_state``, ``samples``,
+/// ``[reference]``, None without one), ``final_position_error`` (m from
+/// the reference's last position or the position the controller holds,
+/// None for a controller that holds none), ``final_state``, ``samples``,
 /// ``log``, ``log_bytes``. A missing scenario raises
 /// ``FileNotFoundError`` (a folder ``IsADirectoryError``); a malformed one
 /// ``ScenarioError`` (a ``ValueError``) with its ``path``, ``line``,

@@ -46,6 +46,46 @@ def test_references_keep_their_limits_along_the_whole_trajectory() -> None:
     assert "figure8" in repr(eight)
 
 
+def test_a_velocity_callback_gives_the_commands_of_its_changes() -> None:
+    calls: list[float] = []
+
+    def stick(t: float) -> tuple[float, float, float]:
+        calls.append(t)
+        return (0.3, 0.0, 0.0) if t < 2.0 else (0.0, 0.2, 0.5)
+
+    live = ballbot.Reference.velocity(stick, 1.0, 1.0, period=0.5, duration=6.0)
+    assert calls == [0.5 * k for k in range(13)]
+    rows = ballbot.Reference.velocity([[0.0, 0.3, 0.0, 0.0], [2.0, 0.0, 0.2, 0.5]], 1.0, 1.0)
+    for t in np.linspace(0.0, 10.0, 101):
+        a, b = live.at(float(t)), rows.at(float(t))
+        assert np.array_equal(a["position"], b["position"]) and a["heading"] == b["heading"]
+    assert "2 callback" in repr(live)
+
+
+def test_a_velocity_callback_that_fails_or_answers_badly_raises() -> None:
+    def broken(t: float) -> tuple[float, float, float]:
+        raise RuntimeError(f"stick unplugged at {t}")
+
+    with pytest.raises(RuntimeError, match="stick unplugged at 0.0"):
+        ballbot.Reference.velocity(broken, 1.0, 1.0, period=0.1, duration=1.0)
+    with pytest.raises(ValueError, match="answer at t = 0.2"):
+        ballbot.Reference.velocity(lambda t: [0.1, 0.0] if t > 0.15 else [0.0, 0.0, 0.0], 1.0, 1.0,
+                                   period=0.1, duration=1.0)
+    with pytest.raises(ValueError, match="speed within max_speed"):
+        ballbot.Reference.velocity(lambda t: (2.0, 0.0, 0.0), 1.0, 1.0, period=0.1, duration=1.0)
+    with pytest.raises(ValueError, match="more than 256 times"):
+        ballbot.Reference.velocity(lambda t: (t / 100, 0.0, 0.0), 1.0, 1.0, period=0.01, duration=10.0)
+    with pytest.raises(ValueError, match="calls of the callback"):
+        ballbot.Reference.velocity(lambda t: (0, 0, 0), 1.0, 1.0, period=1e-9, duration=10.0)
+    for period, duration in [(0.0, 1.0), (float("nan"), 1.0), (0.1, -1.0), (0.1, float("inf"))]:
+        with pytest.raises(ValueError, match="period|duration"):
+            ballbot.Reference.velocity(lambda t: (0, 0, 0), 1.0, 1.0, period=period, duration=duration)
+    with pytest.raises(TypeError, match="needs period= and duration="):
+        ballbot.Reference.velocity(lambda t: (0, 0, 0), 1.0, 1.0, period=0.1)
+    with pytest.raises(TypeError, match="carry their times"):
+        ballbot.Reference.velocity([[0.0, 0.0, 0.0, 0.0]], 1.0, 1.0, period=0.1, duration=1.0)
+
+
 @pytest.mark.parametrize(
     ("make", "match"),
     [

@@ -30,6 +30,7 @@ pub mod sensing;
 pub mod shipped;
 pub mod spec;
 pub mod stability;
+pub mod sweep;
 
 pub use ballbot_core::sim::Divergence;
 pub use batch::{run_batch, BatchResult};

@@ -164,7 +164,12 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             dt: scenario.control_period,
             disturbances: scenario.disturbances.iter().map(|d| (*d, Phase::Pending)).collect(),
             log: LogRecorder::new(model, scenario, log.path, log.fail_after)?,
-            summary: SummaryRecorder::new(model, &scenario.name, scenario.controller.angle_targets()),
+            summary: SummaryRecorder::new(
+                model,
+                &scenario.name,
+                scenario.controller.angle_targets(),
+                scenario.controller.position_target(),
+            ),
             others,
             cancel,
             k: 0,

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use ballbot_core::models::ballbot::q;
 use ballbot_scenario::log::Messages;
-use ballbot_scenario::{run, RunOptions, RunOutcome, RunSummary, Scenario};
+use ballbot_scenario::{run, RunOptions, RunOutcome, RunSummary, Scenario, Spec};
 
 fn scenario(name: &str) -> Scenario {
     let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name);
@@ -74,6 +74,25 @@ fn a_model_without_body_angles_has_no_tilt_or_settling() {
 }
 
 #[test]
+fn the_final_position_error_is_the_distance_from_the_held_target_or_the_reference() {
+    // The LQR holds its target: the error is the final position's distance
+    // from it.
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/lqr.toml");
+    let spec = Spec::from_path(&file).unwrap();
+    let moved = spec.with_overrides([("controller.target.x", 0.3)]).unwrap().resolve().unwrap();
+    let s = unlogged(&moved);
+    let want = (s.final_position[0] - 0.3).hypot(s.final_position[1]);
+    assert_eq!(s.final_position_error, Some(want));
+    assert!(want < 0.05, "{s:?}");
+    // Following a reference: the distance from it at the last sample.
+    let s = unlogged(&scenario("track-figure8-lqr-kugle.toml"));
+    let error = s.final_position_error.unwrap();
+    assert!(error > 0.0 && error <= s.tracking_error_peak.unwrap(), "{s:?}");
+    // Open-loop torques hold no position.
+    assert_eq!(unlogged(&scenario("torque-wheels-1-2.toml")).final_position_error, None);
+}
+
+#[test]
 fn the_summary_serialises_to_the_documented_keys() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("cart.mcap");
@@ -85,6 +104,7 @@ fn the_summary_serialises_to_the_documented_keys() {
     let documented = [
         "detail",
         "final_position",
+        "final_position_error",
         "final_state",
         "log",
         "log_bytes",

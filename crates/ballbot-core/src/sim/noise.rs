@@ -49,6 +49,14 @@ impl Noise {
         out
     }
 
+    /// A random 64-bit word of `stream` at `sample`, by the same addressing
+    /// as [`Self::normals`] (a sweep's case seeds).
+    pub fn word(&mut self, stream: u64, sample: u64) -> u64 {
+        self.rng.set_stream(stream);
+        self.rng.set_word_pos(u128::from(sample) * WORDS_PER_SAMPLE);
+        self.rng.next_u64()
+    }
+
     /// A uniform draw in (0, 1] with 53 random bits.
     fn uniform(&mut self) -> f64 {
         ((self.rng.next_u64() >> 11) + 1) as f64 * (1.0 / (1u64 << 53) as f64)
@@ -74,6 +82,18 @@ mod tests {
         assert_ne!(Noise::new(8).normals::<6>(1, 40), first);
         assert_ne!(b.normals::<6>(2, 40), first);
         assert_ne!(b.normals::<6>(1, 39), first);
+    }
+
+    #[test]
+    fn words_depend_on_seed_stream_and_sample_only() {
+        let mut a = Noise::new(3);
+        let w = a.word(5, 9);
+        let _: [f64; 4] = a.normals(5, 10);
+        assert_eq!(a.word(5, 9), w);
+        assert_eq!(Noise::new(3).word(5, 9), w);
+        assert_ne!(a.word(5, 10), w);
+        assert_ne!(a.word(6, 9), w);
+        assert_ne!(Noise::new(4).word(5, 9), w);
     }
 
     #[test]

@@ -523,12 +523,14 @@ class Reference:
     ) -> Reference: ...
     @staticmethod
     def velocity(
-        commands: npt.ArrayLike,
+        commands: npt.ArrayLike | Callable[[float], npt.ArrayLike],
         max_speed: float,
         max_accel: float,
         *,
         max_heading_accel: float = 4.0,
         heading: float = 0.0,
+        period: float | None = None,
+        duration: float | None = None,
     ) -> Reference: ...
     def at(self, t: float) -> _Target: ...
 

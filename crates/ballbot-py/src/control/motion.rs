@@ -34,6 +34,47 @@ fn refused(e: ReferenceError) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
+/// Most times a velocity callback is called: a million, a joystick script
+/// of 17 minutes at 1 kHz.
+const MAX_CALLS: f64 = 1e6;
+
+/// The commands a velocity callback gives every `period` up to `duration`:
+/// one at 0, then one at each sample where its answer changes.
+fn sampled(callback: &Bound<'_, PyAny>, period: f64, duration: f64) -> PyResult<Vec<VelocityCommand<f64>>> {
+    if !(period.is_finite() && period > 0.0) {
+        return Err(PyValueError::new_err(format!("period = {period}: expected a positive time (s)")));
+    }
+    if !(duration.is_finite() && duration >= 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "duration = {duration}: expected a finite time from 0 (s)"
+        )));
+    }
+    let calls = (duration / period).floor() + 1.0;
+    if calls > MAX_CALLS {
+        return Err(PyValueError::new_err(format!(
+            "duration / period = {calls:e} calls of the callback, at most {MAX_CALLS:e}"
+        )));
+    }
+    let mut commands: Vec<VelocityCommand<f64>> = Vec::new();
+    for k in 0..calls as usize {
+        let t = k as f64 * period;
+        let answer = callback.call1((t,))?;
+        let [vx, vy, rate] = vector::<3>(&answer, &format!("the callback's answer at t = {t}"))?;
+        let command = VelocityCommand { t, velocity: [vx, vy], heading_rate: rate };
+        if commands.last().is_some_and(|c| c.velocity == command.velocity && c.heading_rate == rate) {
+            continue;
+        }
+        if commands.len() == MAX_POINTS {
+            return Err(PyValueError::new_err(format!(
+                "the callback's command changes more than {MAX_POINTS} times by t = {t} s; \
+                 sample it less often (a longer period)"
+            )));
+        }
+        commands.push(command);
+    }
+    Ok(commands)
+}
+
 /// What a ballbot follows: the ball's position, velocity and acceleration
 /// on the floor and the body's heading over time, from rest at the origin.
 ///
@@ -121,20 +162,43 @@ impl Reference {
 
     /// Velocity commands, rows ``(t, vx, vy, heading_rate)`` in time order
     /// (s, m/s, rad/s), each reached along a minimum-jerk blend within
-    /// ``max_accel`` and ``max_heading_accel``.
+    /// ``max_accel`` and ``max_heading_accel``. ``commands`` may instead be
+    /// a callback ``f(t) -> (vx, vy, heading_rate)``, a joystick script:
+    /// it is called every ``period`` (s) from 0 to ``duration`` (s) when
+    /// the reference is made, and each change it makes is a command.
     #[staticmethod]
-    #[pyo3(signature = (commands, max_speed, max_accel, *, max_heading_accel = 4.0, heading = 0.0))]
+    #[pyo3(signature = (
+        commands, max_speed, max_accel, *, max_heading_accel = 4.0, heading = 0.0, period = None, duration = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
     fn velocity(
         commands: &Bound<'_, PyAny>,
         max_speed: f64,
         max_accel: f64,
         max_heading_accel: f64,
         heading: f64,
+        period: Option<f64>,
+        duration: Option<f64>,
     ) -> PyResult<Self> {
-        let commands: Vec<VelocityCommand<f64>> = rows(commands, "commands", 4)?
-            .into_iter()
-            .map(|r| VelocityCommand { t: r[0], velocity: [r[1], r[2]], heading_rate: r[3] })
-            .collect();
+        let (commands, given) = if commands.is_callable() {
+            let (Some(period), Some(duration)) = (period, duration) else {
+                return Err(PyTypeError::new_err("a velocity callback needs period= and duration= (s)"));
+            };
+            (sampled(commands, period, duration)?, "callback")
+        } else {
+            if period.is_some() || duration.is_some() {
+                return Err(PyTypeError::new_err(
+                    "period= and duration= sample a velocity callback; commands given as rows carry their times",
+                ));
+            }
+            let rows = rows(commands, "commands", 4)?;
+            (
+                rows.into_iter()
+                    .map(|r| VelocityCommand { t: r[0], velocity: [r[1], r[2]], heading_rate: r[3] })
+                    .collect(),
+                "commands",
+            )
+        };
         let joystick = VelocityCommands::<f64, MAX_POINTS>::new(
             &commands,
             max_speed,
@@ -145,7 +209,7 @@ impl Reference {
         .map_err(refused)?;
         Ok(Self::of(
             joystick,
-            format!("Reference.velocity(<{} commands>, max_speed={max_speed:?})", commands.len()),
+            format!("Reference.velocity(<{} {given}>, max_speed={max_speed:?})", commands.len()),
         ))
     }
 

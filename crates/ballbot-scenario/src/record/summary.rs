@@ -39,6 +39,10 @@ pub struct RunSummary {
     pub tracking_error_rms: Option<f64>,
     /// The largest such distance (m); `None` without a `[reference]`.
     pub tracking_error_peak: Option<f64>,
+    /// The ball's distance at the end from where it should be (m): the
+    /// reference's position at the last sample, else the position the
+    /// controller holds; `None` for a controller that holds none.
+    pub final_position_error: Option<f64>,
     /// Final state.
     pub final_state: Vec<f64>,
     /// Control samples taken.
@@ -96,14 +100,24 @@ pub struct SummaryRecorder<'a, P> {
     /// The tracking error's sum of squares (m^2), count and peak (m) over
     /// the samples that had a reference.
     tracking: (f64, usize, f64),
+    /// The tracking error at the last sample that had a reference (m).
+    last_tracking: Option<f64>,
+    /// The position the controller holds without a reference (m).
+    goal: Option<[f64; 2]>,
     samples: usize,
     end: Option<Ending>,
 }
 
 impl<'a, P> SummaryRecorder<'a, P> {
     /// The summary of the run of the scenario `name` on `model`, whose
-    /// controller holds the body angles `angles` (rad).
-    pub fn new<const N: usize, const M: usize>(model: &'a P, name: &str, angles: [f64; 3]) -> Self
+    /// controller holds the body angles `angles` (rad) and the ball at
+    /// `goal` (m) when it follows no reference.
+    pub fn new<const N: usize, const M: usize>(
+        model: &'a P,
+        name: &str,
+        angles: [f64; 3],
+        goal: Option<[f64; 2]>,
+    ) -> Self
     where
         P: LoggedModel<N, M>,
     {
@@ -116,6 +130,8 @@ impl<'a, P> SummaryRecorder<'a, P> {
             peak_torque: 0.0,
             last_unsettled: 0.0,
             tracking: (0.0, 0, 0.0),
+            last_tracking: None,
+            goal,
             samples: 0,
             end: None,
         }
@@ -138,6 +154,9 @@ impl<'a, P> SummaryRecorder<'a, P> {
             final_position: end.position,
             tracking_error_rms: tracked.map(|n| (squares / n).sqrt()),
             tracking_error_peak: tracked.map(|_| peak),
+            final_position_error: self
+                .last_tracking
+                .or_else(|| self.goal.map(|g| (end.position[0] - g[0]).hypot(end.position[1] - g[1]))),
             final_state: end.state,
             samples: self.samples,
             log,
@@ -164,6 +183,7 @@ impl<P: LoggedModel<N, M>, const N: usize, const M: usize> Recorder<N, M> for Su
                     *squares += e * e;
                     *count += 1;
                     *peak = peak.max(e);
+                    self.last_tracking = Some(e);
                 }
                 self.samples = step.k + 1;
             }

@@ -169,6 +169,17 @@ fn descend<'i>(
     }
 }
 
+/// The value below `value` at `steps`.
+fn walk(value: toml::Value, steps: &[Step]) -> Option<toml::Value> {
+    let Some((first, rest)) = steps.split_first() else { return Some(value) };
+    let inner = match (value, first) {
+        (toml::Value::Table(mut t), Step::Key(k)) => t.remove(k)?,
+        (toml::Value::Array(mut a), Step::Index(i)) if *i < a.len() => a.swap_remove(*i),
+        _ => return None,
+    };
+    walk(inner, rest)
+}
+
 /// One override: a path and the TOML text of its value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
@@ -279,6 +290,22 @@ impl Spec {
             self.set(path.as_ref(), value)?;
         }
         Ok(self)
+    }
+
+    /// The value at `path` as the file and its overrides give it (a later
+    /// override wins); `None` where neither says (a default applies) or
+    /// `path` is no path.
+    pub fn value(&self, path: &str) -> Option<toml::Value> {
+        let want = steps(path).ok()?;
+        for o in self.overrides.iter().rev() {
+            let Ok(set) = steps(&o.path) else { continue };
+            if want.starts_with(&set) {
+                let mut one: toml::Table = toml::from_str(&format!("v = {}", o.value)).ok()?;
+                return walk(one.remove("v")?, &want[set.len()..]);
+            }
+        }
+        let table: toml::Table = toml::from_str(&self.text).ok()?;
+        walk(toml::Value::Table(table), &want)
     }
 
     /// The overrides set so far, in order.

@@ -157,6 +157,18 @@ impl MpcSpec {
 }
 
 impl ControllerSpec {
+    /// The ball position the controller holds without a reference (m):
+    /// an LQR's or MPC's target, a PID position loop's; `None` for a
+    /// controller that holds no position.
+    pub fn position_target(&self) -> Option<[f64; 2]> {
+        match self {
+            Self::Lqr { target, .. } => Some([target[coord::X], target[coord::Y]]),
+            Self::Mpc(m) => Some([m.target[coord::X], m.target[coord::Y]]),
+            Self::Pid(p) => p.position.map(|l| l.target),
+            Self::None | Self::TorqueSchedule(_) => None,
+        }
+    }
+
     /// The body angles the controller holds (rad: `psi_x`, `psi_y`,
     /// `psi_z`): upright at its heading, or an LQR's operating point; zero
     /// for open-loop control.

@@ -1,0 +1,68 @@
+//! `ballbot sweep SWEEP.toml -o RESULTS.parquet`: every case of a sweep on
+//! this machine's cores, with progress and an ETA on a terminal; resumable.
+
+use std::io::IsTerminal;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use ballbot_scenario::sweep::{run_sweep, Sweep, SweepError, SweepOptions, DEFAULT_CHUNK};
+
+use crate::{exit, fail, interrupted_code, progress, stop_on_signals, Cancelled};
+
+/// Runs the sweep file `file` into `output`, `chunk` cases at a time.
+pub fn command(file: &Path, output: &Path, chunk: Option<u64>) -> std::process::ExitCode {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let signal = Arc::new(AtomicUsize::new(0));
+    if let Err(e) = stop_on_signals(&cancel, &signal) {
+        return fail(exit::IO, format!("cannot handle signals: {e}"));
+    }
+    let sweep = match Sweep::from_path(file) {
+        Ok(s) => s,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let isa = match ballbot_batch::simd::chosen() {
+        Ok(isa) => isa,
+        Err(e) => return fail(exit::USAGE, e),
+    };
+    let mut inputs: Vec<&Path> = vec![file];
+    inputs.extend(sweep.base.origin.as_deref());
+    let started = Instant::now();
+    let bar = progress::counter(sweep.cases(), "cases");
+    let terminal = std::io::stderr().is_terminal();
+    let mut shown = |done: u64, _cases: u64| {
+        if terminal && bar.is_hidden() && started.elapsed() > Duration::from_secs(1) {
+            progress::show(&bar);
+        }
+        bar.set_position(done);
+    };
+    let options = SweepOptions { isa, chunk: chunk.unwrap_or(DEFAULT_CHUNK), progress: &mut shown };
+    let result = run_sweep(&sweep, output, &inputs, options, &mut Cancelled(&cancel));
+    bar.finish_and_clear();
+    match result {
+        Ok(summary) => {
+            let outcomes: Vec<String> =
+                summary.outcomes.iter().map(|(name, n)| format!("{n} {name}")).collect();
+            let resumed = match summary.resumed {
+                0 => String::new(),
+                n => format!(", {n} of them from an earlier run"),
+            };
+            outln!(
+                "{}: {} cases ({}){resumed} in {:.1} s; wrote {}",
+                sweep.file,
+                summary.cases,
+                outcomes.join(", "),
+                started.elapsed().as_secs_f64(),
+                output.display()
+            );
+            std::process::ExitCode::SUCCESS
+        }
+        Err(e @ SweepError::Interrupted { .. }) => {
+            errln!("{e}");
+            std::process::ExitCode::from(interrupted_code(signal.load(Ordering::SeqCst)))
+        }
+        Err(e @ SweepError::Refused { .. }) => fail(exit::USAGE, e),
+        Err(e @ SweepError::Write { .. }) => fail(exit::IO, e),
+    }
+}

@@ -1,0 +1,124 @@
+//! `ballbot sweep`: a case's row is what `ballbot run BASE --set PATH=VALUE`
+//! of that case prints, bit for bit; bad files and outputs exit 2 with the
+//! place named; an interrupted sweep exits by its signal and resumes.
+
+mod common;
+
+use common::{bin, stderr, stdout};
+
+use ballbot_scenario::sweep::results::Cell;
+use ballbot_scenario::sweep::Results;
+
+const SWEEP: &str = r#"
+base = "robot-rezero-pid"
+seed = 3
+record = ["outcome", "fall_time", "settling_time", "peak_tilt_deg", "peak_torque", "final_position_error", "t_end"]
+
+[[grid]]
+path = "simulation.duration"
+values = [1.5]
+
+[[grid]]
+path = "initial.q[3]"
+values = { from = -0.25, to = 0.35, steps = 3 }
+
+[[draw]]
+path = "model.params.body_mass"
+dist = { kind = "lognormal", mean = 0.0, sd = 0.1, relative = true }
+count = 2
+"#;
+
+#[test]
+fn a_cases_row_is_its_single_run_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("roa.toml");
+    std::fs::write(&file, SWEEP).unwrap();
+    let out = dir.path().join("results/roa.parquet");
+    let run = bin().arg("sweep").arg(&file).arg("-o").arg(&out).output().unwrap();
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert!(stdout(&run).contains("6 cases"), "{}", stdout(&run));
+    let results = Results::read(&out).unwrap();
+    assert_eq!(results.rows.len(), 6);
+    let col = |name: &str| results.column(name).unwrap();
+    for row in &results.rows {
+        let mut single = bin();
+        single.args(["run", "robot-rezero-pid", "--no-log", "--json"]);
+        for path in ["simulation.duration", "initial.q[3]", "model.params.body_mass"] {
+            let Cell::Number(v) = row[col(path)] else { panic!("{path}: {:?}", row[col(path)]) };
+            single.arg("--set").arg(format!("{path}={v:?}"));
+        }
+        let Cell::Integer(seed) = row[col("seed")] else { panic!() };
+        single.arg("--set").arg(format!("simulation.seed={seed}"));
+        let alone = single.output().unwrap();
+        let summary: serde_json::Value = serde_json::from_slice(&alone.stdout).unwrap();
+        assert_eq!(row[col("outcome")], Cell::Text(summary["outcome"].as_str().unwrap().into()));
+        for (column, key) in [
+            ("settling_time", "settling_time"),
+            ("peak_tilt_deg", "peak_tilt_deg"),
+            ("peak_torque", "peak_torque"),
+            ("final_position_error", "final_position_error"),
+            ("t_end", "t_end"),
+        ] {
+            let want = summary[key].as_f64().map_or(Cell::Null, Cell::Number);
+            assert_eq!(row[col(column)], want, "{column}: {summary}");
+        }
+        let fell = summary["outcome"] == "fell";
+        assert_eq!(row[col("fall_time")] != Cell::Null, fell);
+    }
+}
+
+#[test]
+fn bad_sweeps_and_outputs_exit_2_naming_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.toml");
+    std::fs::write(&file, "base = \"lqr\"\n[[grid]]\npath = \"initial.q[2]\"\nvalues = []\n").unwrap();
+    let run = bin().arg("sweep").arg(&file).arg("-o").arg(dir.path().join("r.parquet")).output().unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    assert!(stderr(&run).contains("bad.toml:4:10: values is empty"), "{}", stderr(&run));
+    std::fs::write(&file, SWEEP).unwrap();
+    for out in [file.clone(), dir.path().to_owned()] {
+        let run = bin().arg("sweep").arg(&file).arg("-o").arg(&out).output().unwrap();
+        assert_eq!(run.status.code(), Some(2), "{}", stderr(&run));
+        assert!(stderr(&run).contains("refusing to write results"), "{}", stderr(&run));
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), SWEEP);
+}
+
+#[cfg(unix)]
+#[test]
+fn an_interrupted_sweep_exits_by_its_signal_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("long.toml");
+    // Long enough to be mid-way when the signal comes.
+    std::fs::write(
+        &file,
+        SWEEP.replace("values = [1.5]", "values = [4.0]").replace("count = 2", "count = 8"),
+    )
+    .unwrap();
+    let out = dir.path().join("long.csv");
+    let journal = dir.path().join("long.csv.partial");
+    let mut child =
+        bin().arg("sweep").arg(&file).arg("-o").arg(&out).arg("--chunk").arg("2").spawn().unwrap();
+    // Waits for the first chunk in the journal, then stops the sweep.
+    let started = std::time::Instant::now();
+    while std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(started.elapsed().as_secs() < 600, "no chunk journalled");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill").arg("-TERM").arg(child.id().to_string()).status().unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(143));
+    assert!(!out.exists() && journal.exists());
+    let kept = std::fs::read_to_string(&journal).unwrap().lines().count() - 1;
+    assert!((2..24).contains(&kept), "{kept} cases kept");
+    let run = bin().arg("sweep").arg(&file).arg("-o").arg(&out).output().unwrap();
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert!(stdout(&run).contains(&format!("{kept} of them from an earlier run")), "{}", stdout(&run));
+    assert!(!journal.exists());
+    // The same file as a sweep never interrupted.
+    let whole = dir.path().join("whole.csv");
+    let run = bin().arg("sweep").arg(&file).arg("-o").arg(&whole).output().unwrap();
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&whole).unwrap());
+}
