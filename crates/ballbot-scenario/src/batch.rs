@@ -90,7 +90,7 @@ where
     }
 
     fn start(&self) -> Result<ScenarioLane<'_, P, N, M>, BatchResult> {
-        let ctrl = self.model.controller(self.scenario).map_err(Err)?;
+        let ctrl = self.scenario.designed_on(self.model).controller(self.scenario).map_err(Err)?;
         let run =
             Run::start(self.model, ctrl, self.scenario, Logging::default(), Vec::new(), None).map_err(Err)?;
         Ok(ScenarioLane { run, begun: None, ended: None })

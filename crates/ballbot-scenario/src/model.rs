@@ -26,7 +26,7 @@ pub const SETTLED: f64 = 1e-3;
 /// A model the scenario runner can simulate and log, with `N` states and
 /// `M` inputs.
 pub trait LoggedModel<const N: usize, const M: usize>:
-    Dynamics<f64, N, M> + BodyTilt<f64, N> + Sensed<f64, N, M>
+    Dynamics<f64, N, M> + BodyTilt<f64, N> + Sensed<f64, N, M> + 'static
 {
     /// The state channel's topic, schema name and JSON Schema.
     fn state_channel(&self) -> (&'static str, &'static str, String);

@@ -66,6 +66,11 @@ macro_rules! from_ballbot {
 from_ballbot!(Ballbot3 = 3, Ballbot4 = 4, Ballbot5 = 5, Ballbot6 = 6);
 
 impl Plant {
+    /// The model inside, to be taken back as its own type.
+    pub fn as_any(&self) -> &dyn std::any::Any {
+        each_ballbot!(self, m => m as &dyn std::any::Any, Plant::Thesis(m) => m, Plant::Cart(m) => m)
+    }
+
     /// The rest state at `heading` (rad) of a ballbot whose upright is no
     /// equilibrium ([`Ballbot::trim`]: tilted so that body and wheels
     /// balance over the ball); `None` where the upright is the rest.

@@ -47,9 +47,9 @@ pub struct RunOptions<'a> {
 /// (nothing is written then); how the simulation ended is in the summary.
 pub fn run(scenario: &Scenario, options: RunOptions<'_>) -> Result<RunSummary, RunError> {
     each_ballbot!(&scenario.plant,
-        m => run_model(m, m.controller(scenario)?, scenario, options),
-        Plant::Thesis(m) => run_model(m, m.controller(scenario)?, scenario, options),
-        Plant::Cart(m) => run_model(m, m.controller(scenario)?, scenario, options),
+        m => run_model(m, scenario.designed_on(m).controller(scenario)?, scenario, options),
+        Plant::Thesis(m) => run_model(m, scenario.designed_on(m).controller(scenario)?, scenario, options),
+        Plant::Cart(m) => run_model(m, scenario.designed_on(m).controller(scenario)?, scenario, options),
     )
 }
 
@@ -183,8 +183,12 @@ impl<'a, 'r, P: LoggedModel<N, M>, const N: usize, const M: usize> Run<'a, 'r, P
             estimator: None,
             estimate: None,
         };
-        run.estimator =
-            model.estimator(&scenario.estimator, &scenario.sensors, scenario.plant_step(), &x0)?;
+        run.estimator = scenario.designed_on(model).estimator(
+            &scenario.estimator,
+            &scenario.sensors,
+            scenario.plant_step(),
+            &x0,
+        )?;
         if let (Some(sensing), Some(estimator)) = (&mut run.sensing, &mut run.estimator) {
             sensing.feed(&mut **estimator);
         }

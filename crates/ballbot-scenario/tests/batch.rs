@@ -77,7 +77,8 @@ fn variations(name: &str, rng: &mut ChaCha8Rng) -> Vec<Scenario> {
 /// Every summary the same as running its case alone, to the bit (the
 /// `Debug` form of an `f64` is exact).
 fn same_as_alone(plans: &[Scenario], what: &str) -> Vec<RunOutcome> {
-    let alone: Vec<String> = plans.iter().map(|p| format!("{:?}", run(p, RunOptions::default()))).collect();
+    let runs: Vec<BatchResult> = plans.iter().map(|p| run(p, RunOptions::default())).collect();
+    let alone: Vec<String> = runs.iter().map(|r| format!("{r:?}")).collect();
     let refs: Vec<&Scenario> = plans.iter().collect();
     for isa in Isa::detected() {
         let batch = run_batch(&refs, isa, &mut Never).unwrap();
@@ -86,7 +87,7 @@ fn same_as_alone(plans: &[Scenario], what: &str) -> Vec<RunOutcome> {
             assert_eq!(&format!("{b:?}"), a, "{what} case {i} in {}", isa.name());
         }
     }
-    plans.iter().map(|p| run(p, RunOptions::default()).unwrap().outcome).collect()
+    runs.into_iter().map(|r| r.unwrap().outcome).collect()
 }
 
 #[test]

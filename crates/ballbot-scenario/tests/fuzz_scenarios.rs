@@ -11,9 +11,11 @@ use std::time::Instant;
 use ballbot_testkit::fuzz::check::{minimize, quiet_panics, Finding, Oracle, Verdict};
 use ballbot_testkit::fuzz::{case_rng, env_number, shipped_corpus, DEFAULT_SEED};
 
-/// Cases of the test command's run: about 30-60 s in a debug build on two
-/// busy cores (docs/fuzzing.md has the measured rate).
-const DEFAULT_CASES: u64 = 1500;
+/// Cases of the test command's run: about 80 s in a debug build on two
+/// busy cores since the tracking and MPC scenarios, ten times dearer a
+/// case than a balance loop's, joined the corpus (docs/fuzzing.md has the
+/// measured rates).
+const DEFAULT_CASES: u64 = 1000;
 
 /// Attempts to shorten each failing case before it is reported.
 const MINIMIZE_ATTEMPTS: usize = 120;

@@ -397,8 +397,10 @@ pub const SCHEMA_VERSION: u32 = 3;
 /// The metadata record of a log: the scenario text, its overrides and the
 /// resolved settings.
 fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
-    let params: serde_json::Map<String, Value> =
-        sc.model.parameters().into_iter().map(|(n, v)| (n.to_owned(), json!(v))).collect();
+    let table = |m: &crate::ModelSpec| -> serde_json::Map<String, Value> {
+        m.parameters().into_iter().map(|(n, v)| (n.to_owned(), json!(v))).collect()
+    };
+    let params = table(&sc.model);
     let mut metadata = BTreeMap::from([
         ("schema_version".to_owned(), SCHEMA_VERSION.to_string()),
         ("scenario".to_owned(), sc.text.clone()),
@@ -434,6 +436,10 @@ fn metadata(sc: &Scenario) -> BTreeMap<String, String> {
     }
     if sc.delay > 0 {
         metadata.insert("delay".to_owned(), sc.delay.to_string());
+    }
+    // `parameters` are the plant's; the controller's design believed these.
+    if let Some(design) = &sc.design {
+        metadata.insert("design_parameters".to_owned(), Value::Object(table(&design.model)).to_string());
     }
     if !sc.sensors.is_empty() {
         metadata.insert("sensors".to_owned(), sensors_json(sc).to_string());

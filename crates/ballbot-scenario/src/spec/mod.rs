@@ -21,6 +21,6 @@ pub use document::{Override, Spec};
 pub use lqr::{design_lqr, DesignError, LqrStates, OperatingPoint, Weights, TILT_HEADING};
 pub use reference::{DynReference, ReferenceShape, ReferenceSpec, MAX_POINTS};
 pub use scenario::{
-    ControllerKind, ControllerSpec, Disturbance, EncoderSetup, EstimatorSpec, ImuSetup, ModelKind, ModelSpec,
-    MpcSpec, OutputSpec, PidSpec, Scenario, SensorSpec,
+    ControllerKind, ControllerSpec, Design, Disturbance, EncoderSetup, EstimatorSpec, ImuSetup, ModelKind,
+    ModelSpec, MpcSpec, OutputSpec, PidSpec, Scenario, SensorSpec,
 };

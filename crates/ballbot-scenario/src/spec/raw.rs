@@ -127,13 +127,17 @@ pub(super) enum RawContact {
     NoSlip,
 }
 
-#[derive(Deserialize)]
+#[derive(Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct RawModel {
     pub(super) kind: Spanned<ModelKind>,
     pub(super) robot: Option<Spanned<String>>,
     #[serde(default)]
     pub(super) params: BTreeMap<Spanned<String>, Spanned<f64>>,
+    /// The robot as it actually is where it differs from `params`, which
+    /// the controller, estimator and reference are designed on.
+    #[serde(default)]
+    pub(super) actual: Option<Spanned<BTreeMap<Spanned<String>, Spanned<f64>>>>,
     pub(super) contact: Option<Spanned<RawContact>>,
 }
 

@@ -317,8 +317,14 @@ pub struct Scenario {
     pub overrides: Vec<Override>,
     /// The model and its parameters, with the file's overrides applied.
     pub model: ModelSpec,
-    /// The model built from them, once, when the scenario was resolved.
+    /// The model built from them, once, when the scenario was resolved:
+    /// the plant simulated.
     pub plant: Plant,
+    /// The model the controller, estimator and reference are designed on,
+    /// where it differs from the plant (`[model.actual]` gives the plant's
+    /// differences): `model` and `plant` are then the robot as it actually
+    /// is, this the robot as believed.
+    pub design: Option<Design>,
     /// Initial state `(q, q_dot)`: 10 numbers for the ballbot, 6 for the cart.
     pub x0: Vec<f64>,
     /// Simulated time (s).
@@ -359,6 +365,16 @@ pub struct Scenario {
     pub notes: Vec<String>,
 }
 
+/// The robot as the controller, estimator and reference believe it, where
+/// the simulated one differs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Design {
+    /// Its numbers.
+    pub model: ModelSpec,
+    /// Built.
+    pub plant: Plant,
+}
+
 /// The plant's step (s): an RK4 step of `integrator` over a control
 /// period of `control_period` (s), or the period itself under Dopri5, whose
 /// steps are its own. Sensors read on this grid.
@@ -370,6 +386,12 @@ pub fn plant_step(control_period: f64, integrator: &PlantIntegrator<f64>) -> f64
 }
 
 impl Scenario {
+    /// The model the controller and estimator of a run of `plant` are
+    /// built from: [`Self::design`] where there is one, else `plant`.
+    pub fn designed_on<'a, P: 'static>(&'a self, plant: &'a P) -> &'a P {
+        self.design.as_ref().and_then(|d| d.plant.as_any().downcast_ref::<P>()).unwrap_or(plant)
+    }
+
     /// The plant's step (s) ([`plant_step`]).
     pub fn plant_step(&self) -> f64 {
         plant_step(self.control_period, &self.integrator)

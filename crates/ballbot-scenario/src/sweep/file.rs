@@ -361,7 +361,8 @@ fn base_spec(base: &Spanned<String>, dir: &Path) -> Result<Spec, String> {
 }
 
 /// The number at `path` of the base scenario: its file's, else a model
-/// parameter's resolved value.
+/// parameter's resolved value (for `model.params.NAME` and
+/// `model.actual.NAME` alike: the actual robot's starts as the believed).
 fn base_value(spec: &Spec, scenario: &Scenario, path: &str) -> Option<f64> {
     if let Some(v) = spec.value(path) {
         return match v {
@@ -370,7 +371,7 @@ fn base_value(spec: &Spec, scenario: &Scenario, path: &str) -> Option<f64> {
             _ => None,
         };
     }
-    let name = path.strip_prefix("model.params.")?;
+    let name = path.strip_prefix("model.params.").or_else(|| path.strip_prefix("model.actual."))?;
     scenario.model.parameters().into_iter().find(|(n, _)| *n == name).map(|(_, v)| v)
 }
 

@@ -11,7 +11,7 @@ use toml::Spanned;
 
 use super::document::Spec;
 use super::raw::StateRate;
-use super::{ControllerSpec, EstimatorSpec, ModelKind, ModelSpec, OutputSpec, Scenario};
+use super::{ControllerSpec, Design, EstimatorSpec, ModelKind, ModelSpec, OutputSpec, Scenario};
 use crate::error::{RunError, ScenarioError, Source};
 use crate::plant::each_ballbot;
 
@@ -115,7 +115,18 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
     let c = Checker { src: Source { name: &spec.file, text, overrides: &paths }, notes: Default::default() };
     // A robot file is found relative to the scenario's folder.
     let base = origin.and_then(Path::parent).unwrap_or(Path::new(""));
-    let (model, plant) = model::model(&c, &raw.model, base)?;
+    // The model the controller, estimator and reference are designed on,
+    // and the plant simulated: the same unless `[model.actual]` says how
+    // the robot differs from it.
+    let (design_model, design_plant) = model::model(&c, &raw.model, base)?;
+    let (model, plant, design) = match model::actual(&raw.model) {
+        Some(m) => {
+            let (model, plant) = model::model(&c, &m, base)?;
+            (model, plant, Some((design_model, design_plant)))
+        }
+        None => (design_model, design_plant, None),
+    };
+    let (design_model, design_plant) = design.as_ref().map_or((&model, &plant), |(m, p)| (m, p));
     let x0 = model::initial_state(&c, raw.initial.as_ref(), &model)?;
     let sim = &raw.simulation;
     let duration = c.number(&sim.duration, "duration", |x| x > 0.0, "a positive time in seconds")?;
@@ -192,7 +203,7 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
     {
         // Designed here too, so that a filter that cannot be is an error at
         // its kind, not at the run.
-        let designed = each_ballbot!(&plant,
+        let designed = each_ballbot!(design_plant,
             m => <[f64; STATES]>::try_from(x0.as_slice()).map_err(|_| "the initial state's size".to_owned()).and_then(|x| {
                 crate::model::kalman_design(m, (imu, encoders), (torque_noise, steady), step, &x).map(|_| ())
             }),
@@ -207,9 +218,11 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
         ));
     }
     let delay = stages::delay(&c, raw_ctrl.and_then(|r| r.get_ref().delay.as_ref()))?;
-    let reference = reference::reference(&c, raw.reference.as_ref(), raw_ctrl, &plant, &x0)?;
+    let reference = reference::reference(&c, raw.reference.as_ref(), raw_ctrl, design_plant, &x0)?;
     let controller = match raw_ctrl {
-        Some(rc) => controller::controller(&c, rc, &model, &plant, control_period, duration, torques)?,
+        Some(rc) => {
+            controller::controller(&c, rc, design_model, design_plant, control_period, duration, torques)?
+        }
         None => ControllerSpec::None,
     };
     if let (ModelSpec::Cart(..) | ModelSpec::Thesis(_), Some(d)) = (&model, raw.disturbances.first()) {
@@ -266,6 +279,7 @@ pub(super) fn scenario(spec: &Spec) -> Result<Scenario, ScenarioError> {
         description: raw.description,
         text: text.to_owned(),
         overrides: spec.overrides().to_vec(),
+        design: design.map(|(model, plant)| Design { model, plant }),
         model,
         plant,
         x0,

@@ -34,6 +34,18 @@ pub(super) fn robot_spec(c: &Checker<'_>, m: &RawModel, base: &Path) -> Result<R
     Ok(robot)
 }
 
+/// `m` with its `[model.actual]` values in place of its parameters': the
+/// robot as simulated; `None` without any.
+pub(super) fn actual(m: &RawModel) -> Option<RawModel> {
+    let table = m.actual.as_ref().filter(|t| !t.get_ref().is_empty())?;
+    let mut actual = m.clone();
+    actual.actual = None;
+    for (key, value) in table.get_ref() {
+        actual.params.insert(key.clone(), value.clone());
+    }
+    Some(actual)
+}
+
 /// The scenario's model: its numbers, with the file's overrides, and the
 /// model built from them, once.
 pub(super) fn model(c: &Checker<'_>, m: &RawModel, base: &Path) -> Result<(ModelSpec, Plant), ScenarioError> {
