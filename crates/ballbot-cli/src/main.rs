@@ -117,7 +117,8 @@ enum Command {
     /// to a Parquet (or CSV) file; an interrupted sweep resumes.
     #[command(after_help = SWEEP_EXIT_CODES)]
     Sweep {
-        /// The sweep file (TOML; docs/sweeps.md).
+        /// The sweep file (TOML; docs/sweeps.md), or the name of a shipped
+        /// sweep (`sweeps/`); a file that exists wins.
         sweep: PathBuf,
         /// Results file: .parquet or .csv; missing folders are created.
         #[arg(short, long)]

@@ -18,7 +18,7 @@ pub fn command(file: &Path, output: &Path, chunk: Option<u64>) -> std::process::
     if let Err(e) = stop_on_signals(&cancel, &signal) {
         return fail(exit::IO, format!("cannot handle signals: {e}"));
     }
-    let sweep = match Sweep::from_path(file) {
+    let sweep = match Sweep::load(file) {
         Ok(s) => s,
         Err(e) => return fail(exit::USAGE, e),
     };
@@ -27,6 +27,7 @@ pub fn command(file: &Path, output: &Path, chunk: Option<u64>) -> std::process::
         Err(e) => return fail(exit::USAGE, e),
     };
     let mut inputs: Vec<&Path> = vec![file];
+    inputs.retain(|f| f.exists());
     inputs.extend(sweep.base.origin.as_deref());
     let started = Instant::now();
     let bar = progress::counter(sweep.cases(), "cases");

@@ -29,8 +29,14 @@ pub fn toml_files(dir: &Path) -> Result<Vec<(String, PathBuf)>, String> {
 /// text)` of each of `files` (as [`toml_files`] lists them), each text an
 /// `include_str!` of the file's canonical path.
 pub fn shipped_table(what: &str, files: &[(String, PathBuf)]) -> Result<String, String> {
+    named_table(what, "SHIPPED", files)
+}
+
+/// [`shipped_table`] as the constant `constant`, for a crate that embeds
+/// more than one kind of file.
+pub fn named_table(what: &str, constant: &str, files: &[(String, PathBuf)]) -> Result<String, String> {
     let mut out = format!("/// `(file stem, file text)` of every shipped {what}, sorted by stem.\n");
-    out.push_str("const SHIPPED: &[(&str, &str)] = &[\n");
+    let _ = writeln!(out, "const {constant}: &[(&str, &str)] = &[");
     for (stem, path) in files {
         let canonical = path.canonicalize().map_err(|e| format!("{}: {e}", path.display()))?;
         let canonical = canonical

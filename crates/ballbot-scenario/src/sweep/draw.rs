@@ -3,6 +3,7 @@
 //! draw's place and the case's index alone, never on which thread or Ray
 //! worker runs it or in which order.
 
+use ballbot_core::display::Num;
 use ballbot_core::sim::noise::{Noise, MAX_DRAWS};
 use serde::Deserialize;
 
@@ -88,8 +89,8 @@ impl Dist {
             return Err(format!(
                 "min = {} and max = {} keep {mass:.2e} of the {} distribution, at least {LEAST_MASS}: \
                  widen them or move the mean",
-                self.min,
-                self.max,
+                Num(self.min),
+                Num(self.max),
                 self.kind.name()
             ));
         }

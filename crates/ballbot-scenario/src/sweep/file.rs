@@ -6,6 +6,7 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use ballbot_core::display::Num;
 use ballbot_robot::input::{read_text, short_numbers};
 use serde::Deserialize;
 use toml::Spanned;
@@ -29,6 +30,9 @@ struct RawSweep {
     #[serde(default)]
     description: Option<String>,
     base: Spanned<String>,
+    /// Overrides of the base every case shares: `"path" = value`.
+    #[serde(default)]
+    set: Option<Spanned<toml::Table>>,
     #[serde(default)]
     seed: Option<Spanned<i64>>,
     #[serde(default)]
@@ -138,6 +142,32 @@ pub const DEFAULT_RECORD: [Quantity; 6] = [
 ];
 
 impl Sweep {
+    /// The sweep `name_or_path` stands for: the file there if there is
+    /// one, else the shipped sweep of that name (`NAME` or `NAME.toml`).
+    pub fn load(name_or_path: &Path) -> Result<Self, ScenarioError> {
+        if std::fs::symlink_metadata(name_or_path).is_ok() {
+            return Self::from_path(name_or_path);
+        }
+        let given = name_or_path.to_string_lossy();
+        let stem = given.strip_suffix(".toml").unwrap_or(&given);
+        match SHIPPED_SWEEPS.iter().find(|(name, _)| *name == stem) {
+            Some((name, text)) => Self::parse(&format!("sweeps/{name}.toml"), text, Path::new("")),
+            None => {
+                let names = shipped_names();
+                let guess = ballbot_robot::input::did_you_mean(stem, names.iter().copied())
+                    .map_or_else(String::new, |g| format!("did you mean `{g}`? "));
+                Err(ScenarioError {
+                    file: given.into_owned(),
+                    location: None,
+                    message: format!(
+                        "no such file, and no shipped sweep of that name: {guess}expected a sweep file or one of {}",
+                        names.join(", ")
+                    ),
+                })
+            }
+        }
+    }
+
     /// The sweep file at `path`; its `base` is a shipped scenario's name or
     /// a path relative to the sweep file's folder.
     pub fn from_path(path: &Path) -> Result<Self, ScenarioError> {
@@ -159,8 +189,17 @@ impl Sweep {
         let raw: RawSweep =
             toml::from_str(text).map_err(|e| at(e.span(), short_numbers(e.message().trim_end())))?;
         let mut base = base_spec(&raw.base, dir).map_err(|e| at(Some(raw.base.span()), e))?;
-        let resolved =
-            base.resolve().map_err(|e| at(Some(raw.base.span()), format!("the base scenario: {e}")))?;
+        if let Some(set) = &raw.set {
+            for (path, value) in set.get_ref() {
+                let set_error =
+                    |e: ScenarioError| at(Some(set.span()), format!("set `{path}`: {}", e.message));
+                base.set(path, value.clone()).map_err(set_error)?;
+            }
+        }
+        let resolved = base.resolve().map_err(|e| {
+            let span = raw.set.as_ref().map_or(raw.base.span(), Spanned::span);
+            at(Some(span), format!("the base scenario: {e}"))
+        })?;
         // An entry of an initial state the base leaves at rest: the whole
         // state written out first, so that the entry has an array to be in.
         let swept =
@@ -256,7 +295,8 @@ impl Sweep {
                     return Err(at(
                         Some(d.path.span()),
                         format!(
-                            "`{path}` is {base} in the base scenario: a relative draw needs a finite number"
+                            "`{path}` is {} in the base scenario: a relative draw needs a finite number",
+                            Num(base)
                         ),
                     ));
                 }
@@ -320,7 +360,7 @@ impl Sweep {
                 let mut spec = sweep.base.clone();
                 let set = spec.set(path, value).map(|_| ()).and_then(|()| spec.resolve().map(|_| ()));
                 if let Err(e) = set {
-                    return Err(at(Some(span.clone()), format!("`{path}` = {value}: {}", e.message)));
+                    return Err(at(Some(span.clone()), format!("`{path}` = {}: {}", Num(value), e.message)));
                 }
             }
         }
@@ -341,6 +381,18 @@ impl Sweep {
     pub(crate) fn sweeps_seed(&self) -> bool {
         self.paths().contains(&SEED_PATH)
     }
+}
+
+include!(concat!(env!("OUT_DIR"), "/sweeps.rs"));
+
+/// The names of the shipped sweeps (`sweeps/*.toml`), sorted.
+pub fn shipped_names() -> Vec<&'static str> {
+    SHIPPED_SWEEPS.iter().map(|(name, _)| *name).collect()
+}
+
+/// The text of the shipped sweep `name`, if one ships.
+pub fn shipped_text(name: &str) -> Option<&'static str> {
+    SHIPPED_SWEEPS.iter().find(|(n, _)| *n == name).map(|(_, text)| *text)
 }
 
 /// The scenario path of the noise seed, which each case sets to its own
@@ -385,7 +437,7 @@ fn finite(v: &toml::Value, name: &str) -> Result<f64, String> {
         other => return Err(format!("{name} is a {}: expected a number", other.type_str())),
     };
     if !x.is_finite() {
-        return Err(format!("{name} = {x}: expected a finite number"));
+        return Err(format!("{name} = {}: expected a finite number", Num(x)));
     }
     Ok(x)
 }
@@ -421,7 +473,9 @@ fn grid_values(values: &toml::Value) -> Result<Vec<f64>, Located> {
             })?;
             if steps == 1 && from != to {
                 return Err(here(format!(
-                    "steps = 1 from {from} to {to}: one step is one value (from = to)"
+                    "steps = 1 from {} to {}: one step is one value (from = to)",
+                    Num(from),
+                    Num(to)
                 )));
             }
             let n = steps as usize;
@@ -444,7 +498,9 @@ fn dist(raw: &Spanned<RawDist>) -> Result<Dist, Located> {
         match v {
             None => Ok(None),
             Some(x) if x.get_ref().is_finite() => Ok(Some(*x.get_ref())),
-            Some(x) => Err((Some(x.span()), format!("{name} = {}: expected a finite number", x.get_ref()))),
+            Some(x) => {
+                Err((Some(x.span()), format!("{name} = {}: expected a finite number", Num(*x.get_ref()))))
+            }
         }
     };
     let kind = *d.kind.get_ref();
@@ -471,7 +527,7 @@ fn dist(raw: &Spanned<RawDist>) -> Result<Dist, Located> {
             let sd_value = need(sd, "sd")?;
             if sd_value <= 0.0 {
                 let span = d.sd.as_ref().map(Spanned::span);
-                return Err((span, format!("sd = {sd_value}: expected a positive spread")));
+                return Err((span, format!("sd = {}: expected a positive spread", Num(sd_value))));
             }
             (need(mean, "mean")?, sd_value)
         }
@@ -479,7 +535,7 @@ fn dist(raw: &Spanned<RawDist>) -> Result<Dist, Located> {
     if let (Some(lo), Some(hi)) = (min, max) {
         if lo >= hi {
             let span = d.min.as_ref().map(Spanned::span);
-            return Err((span, format!("min = {lo} is not below max = {hi}")));
+            return Err((span, format!("min = {} is not below max = {}", Num(lo), Num(hi))));
         }
     }
     let dist = Dist {
