@@ -149,9 +149,11 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Plot a log's coordinates and wheel torques over time (SVG or PNG).
+    /// Plot a log's coordinates and wheel torques over time, or a sweep's
+    /// results (SVG or PNG).
     Plot {
-        /// An MCAP log written by `ballbot run`.
+        /// An MCAP log written by `ballbot run`, or the .parquet results of
+        /// `ballbot sweep` (a success map, success rate and histograms).
         log: PathBuf,
         /// Output image; the extension picks the format (.svg or .png).
         /// Missing folders are created.

@@ -122,3 +122,44 @@ fn an_interrupted_sweep_exits_by_its_signal_and_resumes() {
     assert!(run.status.success(), "{}", stderr(&run));
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&whole).unwrap());
 }
+
+/// The texts of an SVG image.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.to_owned()))
+        .collect()
+}
+
+#[test]
+fn results_plot_as_a_success_map_and_histograms() {
+    let dir = tempfile::tempdir().unwrap();
+    // A region of attraction over two axes, and a Monte Carlo study of
+    // draws alone.
+    let roa = SWEEP.replace("count = 2", "count = 1")
+        + "\n[[grid]]\npath = \"initial.q_dot[3]\"\nvalues = [-1.0, 1.0]\n";
+    let mc = "base = \"robot-kugle-lqr\"\n[set]\n\"simulation.duration\" = 1.0\n[[draw]]\npath = \"model.actual.body_mass\"\n\
+              dist = { kind = \"uniform\", min = -0.2, max = 0.2, relative = true }\ncount = 6\n";
+    for (name, text, map) in [("roa", roa.as_str(), true), ("mc", mc, false)] {
+        let file = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let results = dir.path().join(format!("{name}.parquet"));
+        let run = bin().arg("sweep").arg(&file).arg("-o").arg(&results).output().unwrap();
+        assert!(run.status.success(), "{}", stderr(&run));
+        let image = dir.path().join(format!("{name}.svg"));
+        let plot = bin().arg("plot").arg(&results).arg("-o").arg(&image).output().unwrap();
+        assert!(plot.status.success(), "{}", stderr(&plot));
+        let texts = svg_texts(&std::fs::read_to_string(&image).unwrap());
+        let has = |t: &str| texts.iter().any(|x| x.contains(t));
+        assert_eq!(has("region of attraction"), map, "{name}: {texts:?}");
+        assert_eq!(has("initial.q[3]"), map, "{name}");
+        assert!(has("completed") && has("95 % interval"), "{name}: {texts:?}");
+        assert!(has("peak torque (N m)"), "{name}: {texts:?}");
+    }
+    // A Parquet file of no sweep is bad input.
+    let other = dir.path().join("other.parquet");
+    std::fs::write(&other, b"PAR1 not really").unwrap();
+    let plot = bin().arg("plot").arg(&other).arg("-o").arg(dir.path().join("o.svg")).output().unwrap();
+    assert_eq!(plot.status.code(), Some(2), "{}", stderr(&plot));
+    assert!(stderr(&plot).contains("not a Parquet file"), "{}", stderr(&plot));
+}

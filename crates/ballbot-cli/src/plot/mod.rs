@@ -23,6 +23,36 @@ use plotters::prelude::*;
 use crate::numbers::unsigned_zero;
 use ballbot_scenario::output::prepare;
 
+mod sweep;
+
+/// What `plot` draws: its height (px) and how, on any backend.
+trait Figure {
+    fn height(&self) -> u32;
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// A log's panels under its title.
+struct LogFigure {
+    panels: Vec<Panel>,
+    title: String,
+}
+
+impl Figure for LogFigure {
+    /// 1200 px square for up to four panels, 300 px more for each beyond.
+    fn height(&self) -> u32 {
+        1200.max(300 * u32::try_from(self.panels.len()).unwrap_or(u32::MAX / 300))
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, &self.panels, &self.title)
+    }
+}
+
 /// Why a plot was not drawn.
 pub enum PlotError {
     /// The log is corrupt, truncated or holds nothing to plot, or the
@@ -297,20 +327,19 @@ impl Format {
     }
 }
 
-/// The image of `panels` in `format`, drawn in memory.
-fn render(panels: &[Panel], title: &str, format: Format) -> Result<Vec<u8>, String> {
-    // 1200 px square for up to four panels, 300 px more for each beyond.
-    let height = 1200.max(300 * u32::try_from(panels.len()).unwrap_or(u32::MAX / 300));
+/// The image of `figure` in `format`, drawn in memory.
+fn render(figure: &impl Figure, format: Format) -> Result<Vec<u8>, String> {
+    let height = figure.height();
     const WIDTH: u32 = 1200;
     match format {
         Format::Svg => {
             let mut svg = String::new();
-            draw(SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area(), panels, title)?;
+            figure.draw(SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area())?;
             Ok(svg.into_bytes())
         }
         Format::Png => {
             let mut rgb = vec![0u8; WIDTH as usize * height as usize * 3];
-            draw(BitMapBackend::with_buffer(&mut rgb, (WIDTH, height)).into_drawing_area(), panels, title)?;
+            figure.draw(BitMapBackend::with_buffer(&mut rgb, (WIDTH, height)).into_drawing_area())?;
             let mut png = Vec::new();
             PngEncoder::new(&mut png)
                 .write_image(&rgb, WIDTH, height, ColorType::Rgb8)
@@ -320,8 +349,8 @@ fn render(panels: &[Panel], title: &str, format: Format) -> Result<Vec<u8>, Stri
     }
 }
 
-/// Plots `log` to `output` (.svg or .png), creating its folder as `run`
-/// creates a log's.
+/// Plots `log` (an MCAP log, or a sweep's Parquet results) to `output`
+/// (.svg or .png), creating its folder as `run` creates a log's.
 pub fn plot(log: &Path, output: &Path) -> Result<(), PlotError> {
     let Some(format) = Format::of(output) else {
         return Err(PlotError::BadInput(format!(
@@ -333,8 +362,27 @@ pub fn plot(log: &Path, output: &Path) -> Result<(), PlotError> {
     // One bundled font, so text renders the same everywhere without system fonts.
     plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
         .map_err(|_| PlotError::Io("the bundled font failed to load".to_owned()))?;
-    let panels = read(log)?;
-    prepare(output, &[log]).map_err(|e| match e {
+    let title = format!("{}", log.file_stem().map_or_else(|| "log".into(), |s| s.to_string_lossy()));
+    let image = if sweep::is_results(log) {
+        let figure = sweep::read(log, title)?;
+        ready(output, log)?;
+        render(&figure, format)
+    } else {
+        let figure = LogFigure { panels: read(log)?, title };
+        ready(output, log)?;
+        render(&figure, format)
+    }
+    .map_err(|e| PlotError::Io(format!("cannot draw {}: {e}", output.display())))?;
+    std::fs::write(output, image).map_err(|e| {
+        // What was written of it is no image.
+        let _ = std::fs::remove_file(output);
+        PlotError::Io(format!("cannot write {}: {}", output.display(), io_message(&e)))
+    })
+}
+
+/// Readies `output` for an image drawn from `input`.
+fn ready(output: &Path, input: &Path) -> Result<(), PlotError> {
+    prepare(output, &[input]).map_err(|e| match e {
         RunError::Log { path, message } => {
             PlotError::Io(format!("cannot write {}: {message}", path.display()))
         }
@@ -342,14 +390,6 @@ pub fn plot(log: &Path, output: &Path) -> Result<(), PlotError> {
             PlotError::BadInput(format!("refusing to write {}: {message}", path.display()))
         }
         RunError::Invalid(message) => PlotError::BadInput(message),
-    })?;
-    let title = format!("{}", log.file_stem().map_or_else(|| "log".into(), |s| s.to_string_lossy()));
-    let image = render(&panels, &title, format)
-        .map_err(|e| PlotError::Io(format!("cannot draw {}: {e}", output.display())))?;
-    std::fs::write(output, image).map_err(|e| {
-        // What was written of it is no image.
-        let _ = std::fs::remove_file(output);
-        PlotError::Io(format!("cannot write {}: {}", output.display(), io_message(&e)))
     })
 }
 
