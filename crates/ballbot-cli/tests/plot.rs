@@ -42,53 +42,63 @@ fn every_shipped_scenario_logs_a_plot_of_its_models_coordinates_and_torques() {
         .collect();
     files.sort();
     assert!(files.iter().any(|f| f.file_stem().unwrap().to_string_lossy().starts_with("cart")));
-    for file in &files {
-        let stem = file.file_stem().unwrap().to_string_lossy();
-        let log = dir.path().join(format!("{stem}.mcap"));
-        // What is plotted depends on the channels, not on how long they
-        // run: the longer scenarios are cut to their first seconds.
-        let text: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
-        let duration = text["simulation"]["duration"].as_float().unwrap();
-        let mut run = bin();
-        run.arg("run").arg(file).arg("-o").arg(&log);
-        if duration > PLOTTED {
-            run.arg("--set").arg(format!("simulation.duration={PLOTTED}"));
+    // Two at a time: each run is one process on one core.
+    let (even, odd): (Vec<_>, Vec<_>) = files.iter().enumerate().partition(|(i, _)| i % 2 == 0);
+    std::thread::scope(|scope| {
+        for half in [even, odd] {
+            let dir = dir.path();
+            scope.spawn(move || half.into_iter().for_each(|(_, file)| plots_of(file, dir)));
         }
-        let out = run.output().unwrap();
-        assert!(matches!(out.status.code(), Some(0 | 1)), "{stem}: {}", stderr(&out));
-        let image = dir.path().join(format!("{stem}.svg"));
-        let out = bin().arg("plot").arg(&log).arg("-o").arg(&image).output().unwrap();
-        assert_eq!(out.status.code(), Some(0), "{stem}: {}", stderr(&out));
-        let svg = std::fs::read_to_string(&image).unwrap();
-        let texts = svg_texts(&svg);
-        // Every coordinate of the model's state, and one torque per wheel.
-        let ns = if stem.starts_with("cart") { "/cart" } else { "/ballbot" };
-        let state = first_message(&log, &format!("{ns}/state"));
-        for name in state["q"].as_object().unwrap().keys() {
-            assert!(texts.contains(&name.as_str()), "{stem}: no {name} in the plot");
-        }
-        let wheels = first_message(&log, &format!("{ns}/control"))["applied"].as_array().unwrap().len();
-        for i in 1..=wheels {
-            assert!(texts.contains(&format!("tau_{i}").as_str()), "{stem}: no tau_{i}");
-        }
-        assert!(!texts.contains(&format!("tau_{}", wheels + 1).as_str()), "{stem}: too many torques");
-        // A controller that read an estimate: its tilts beside the true ones.
-        let estimated = texts.contains(&"psi_x estimated") && texts.contains(&"psi_y estimated");
-        let has_estimate = mcap::MessageStream::new(&std::fs::read(&log).unwrap())
-            .unwrap()
-            .any(|m| m.unwrap().channel.topic == "/ballbot/estimate");
-        assert_eq!(estimated, has_estimate, "{stem}: the estimate's panel");
-        // A controller that followed a reference: its error, and the path
-        // from above over the reference's.
-        let tracked =
-            ["tracking error", "path from above", "reference", "x (m)"].iter().all(|t| texts.contains(t));
-        let has_reference = mcap::MessageStream::new(&std::fs::read(&log).unwrap())
-            .unwrap()
-            .any(|m| m.unwrap().channel.topic == "/ballbot/reference");
-        assert_eq!(tracked, has_reference, "{stem}: the tracking panels");
-        let signed: Vec<&&str> = texts.iter().filter(|t| negative_zero(t)).collect();
-        assert!(signed.is_empty(), "{stem}: tick labels {signed:?}");
+    });
+}
+
+/// Runs the shipped scenario `file` into `dir` and checks its plot.
+fn plots_of(file: &Path, dir: &Path) {
+    let stem = file.file_stem().unwrap().to_string_lossy();
+    let log = dir.join(format!("{stem}.mcap"));
+    // What is plotted depends on the channels, not on how long they
+    // run: the longer scenarios are cut to their first seconds.
+    let text: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
+    let duration = text["simulation"]["duration"].as_float().unwrap();
+    let mut run = bin();
+    run.arg("run").arg(file).arg("-o").arg(&log);
+    if duration > PLOTTED {
+        run.arg("--set").arg(format!("simulation.duration={PLOTTED}"));
     }
+    let out = run.output().unwrap();
+    assert!(matches!(out.status.code(), Some(0 | 1)), "{stem}: {}", stderr(&out));
+    let image = dir.join(format!("{stem}.svg"));
+    let out = bin().arg("plot").arg(&log).arg("-o").arg(&image).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{stem}: {}", stderr(&out));
+    let svg = std::fs::read_to_string(&image).unwrap();
+    let texts = svg_texts(&svg);
+    // Every coordinate of the model's state, and one torque per wheel.
+    let ns = if stem.starts_with("cart") { "/cart" } else { "/ballbot" };
+    let state = first_message(&log, &format!("{ns}/state"));
+    for name in state["q"].as_object().unwrap().keys() {
+        assert!(texts.contains(&name.as_str()), "{stem}: no {name} in the plot");
+    }
+    let wheels = first_message(&log, &format!("{ns}/control"))["applied"].as_array().unwrap().len();
+    for i in 1..=wheels {
+        assert!(texts.contains(&format!("tau_{i}").as_str()), "{stem}: no tau_{i}");
+    }
+    assert!(!texts.contains(&format!("tau_{}", wheels + 1).as_str()), "{stem}: too many torques");
+    // A controller that read an estimate: its tilts beside the true ones.
+    let estimated = texts.contains(&"psi_x estimated") && texts.contains(&"psi_y estimated");
+    let has_estimate = mcap::MessageStream::new(&std::fs::read(&log).unwrap())
+        .unwrap()
+        .any(|m| m.unwrap().channel.topic == "/ballbot/estimate");
+    assert_eq!(estimated, has_estimate, "{stem}: the estimate's panel");
+    // A controller that followed a reference: its error, and the path
+    // from above over the reference's.
+    let tracked =
+        ["tracking error", "path from above", "reference", "x (m)"].iter().all(|t| texts.contains(t));
+    let has_reference = mcap::MessageStream::new(&std::fs::read(&log).unwrap())
+        .unwrap()
+        .any(|m| m.unwrap().channel.topic == "/ballbot/reference");
+    assert_eq!(tracked, has_reference, "{stem}: the tracking panels");
+    let signed: Vec<&&str> = texts.iter().filter(|t| negative_zero(t)).collect();
+    assert!(signed.is_empty(), "{stem}: tick labels {signed:?}");
 }
 
 /// A log of `scenario` in `dir`.
