@@ -123,9 +123,17 @@ enum Command {
         /// Results file: .parquet or .csv; missing folders are created.
         #[arg(short, long)]
         output: PathBuf,
-        /// Cases run together and journalled at a time.
+        /// Cases run together and journalled at a time (on Ray: per task).
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         chunk: Option<u64>,
+        /// Where the cases run: this machine's cores, or Ray (through the
+        /// Python package: `pip install 'ballbot[ray]'`; the interpreter is
+        /// BALLBOT_PYTHON, else python3).
+        #[arg(long, value_enum, default_value_t = sweep::Engine::Local)]
+        engine: sweep::Engine,
+        /// The Ray cluster to join (default: RAY_ADDRESS, else a local Ray).
+        #[arg(long)]
+        address: Option<String>,
     },
     /// List the shipped scenarios with their descriptions.
     List {
@@ -332,7 +340,15 @@ fn main() -> ExitCode {
         }
         Some(Command::Run(args)) => run_command(args),
         Some(Command::Batch { scenarios, set, json }) => batch_command(&scenarios, &set, json),
-        Some(Command::Sweep { sweep, output, chunk }) => sweep::command(&sweep, &output, chunk),
+        Some(Command::Sweep { sweep, output, chunk, engine: sweep::Engine::Local, address: None }) => {
+            sweep::command(&sweep, &output, chunk)
+        }
+        Some(Command::Sweep { engine: sweep::Engine::Local, .. }) => {
+            fail(exit::USAGE, "--address names a Ray cluster: it needs --engine ray")
+        }
+        Some(Command::Sweep { sweep, output, chunk, engine: sweep::Engine::Ray, address }) => {
+            sweep::on_ray(&sweep, &output, chunk, address.as_deref())
+        }
         Some(Command::List { dir }) => list(dir.as_deref()),
         Some(Command::Check { files, set }) => check(&files, &set),
         Some(Command::Lqr(args)) => lqr_command(&args),

@@ -11,6 +11,70 @@ use ballbot_scenario::sweep::{run_sweep, Sweep, SweepError, SweepOptions, DEFAUL
 
 use crate::{exit, fail, interrupted_code, progress, stop_on_signals, Cancelled};
 
+/// Where a sweep's cases run.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Engine {
+    /// Every core of this machine.
+    Local,
+    /// Ray tasks, through the Python package.
+    Ray,
+}
+
+/// Runs the sweep on Ray through the Python package (`python -m
+/// ballbot.sweeps`), which prints its progress and summary; its exit code.
+pub fn on_ray(
+    file: &Path,
+    output: &Path,
+    chunk: Option<u64>,
+    address: Option<&str>,
+) -> std::process::ExitCode {
+    let python = std::env::var_os("BALLBOT_PYTHON").unwrap_or_else(|| "python3".into());
+    let mut command = std::process::Command::new(&python);
+    command.args(["-m", "ballbot.sweeps"]).arg(file).arg("-o").arg(output).args(["--engine", "ray"]);
+    if let Some(chunk) = chunk {
+        command.arg("--chunk").arg(chunk.to_string());
+    }
+    if let Some(address) = address {
+        command.arg("--address").arg(address);
+    }
+    let shown = python.to_string_lossy();
+    // The package first, so that its absence is named as such.
+    let probe = std::process::Command::new(&python).args(["-c", "import ballbot.sweeps"]).output();
+    match probe {
+        Err(e) => {
+            return fail(
+                exit::USAGE,
+                format!(
+                    "the Ray engine runs in the Python package, through {shown}, which could not be started: {e} \
+                     (set BALLBOT_PYTHON to the interpreter that has `ballbot[ray]`)"
+                ),
+            )
+        }
+        Ok(p) if !p.status.success() => {
+            let why = String::from_utf8_lossy(&p.stderr);
+            return fail(
+                exit::USAGE,
+                format!(
+                    "the Ray engine runs in the Python package, which {shown} cannot import ({}): \
+                     pip install 'ballbot[ray]', or set BALLBOT_PYTHON to the interpreter that has it",
+                    why.trim().lines().last().unwrap_or("no message")
+                ),
+            );
+        }
+        Ok(_) => {}
+    }
+    // Ctrl-C reaches both processes; the Python side keeps the journal and
+    // says so, and this one waits for it.
+    let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::new(AtomicBool::new(false)));
+    match command.status() {
+        Ok(status) => match status.code() {
+            Some(code) => std::process::ExitCode::from(u8::try_from(code).unwrap_or(exit::IO)),
+            None => std::process::ExitCode::from(exit::INTERRUPTED),
+        },
+        Err(e) => fail(exit::IO, format!("cannot run {shown}: {e}")),
+    }
+}
+
 /// Runs the sweep file `file` into `output`, `chunk` cases at a time.
 pub fn command(file: &Path, output: &Path, chunk: Option<u64>) -> std::process::ExitCode {
     let cancel = Arc::new(AtomicBool::new(false));
@@ -39,7 +103,7 @@ pub fn command(file: &Path, output: &Path, chunk: Option<u64>) -> std::process::
         bar.set_position(done);
     };
     let options = SweepOptions { isa, chunk: chunk.unwrap_or(DEFAULT_CHUNK), progress: &mut shown };
-    let result = run_sweep(&sweep, output, &inputs, options, &mut Cancelled(&cancel));
+    let result = run_sweep(&sweep, Some(output), &inputs, options, &mut Cancelled(&cancel));
     bar.finish_and_clear();
     match result {
         Ok(summary) => {

@@ -163,3 +163,56 @@ fn results_plot_as_a_success_map_and_histograms() {
     assert_eq!(plot.status.code(), Some(2), "{}", stderr(&plot));
     assert!(stderr(&plot).contains("not a Parquet file"), "{}", stderr(&plot));
 }
+
+#[test]
+fn the_ray_engine_without_the_python_package_is_named_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("s.toml");
+    std::fs::write(&file, SWEEP).unwrap();
+    let out = dir.path().join("s.parquet");
+    let missing = dir.path().join("no-such-python");
+    let run = bin()
+        .arg("sweep")
+        .arg(&file)
+        .arg("-o")
+        .arg(&out)
+        .args(["--engine", "ray"])
+        .env("BALLBOT_PYTHON", &missing)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2), "{}", stderr(&run));
+    assert!(
+        stderr(&run).contains("could not be started") && stderr(&run).contains("BALLBOT_PYTHON"),
+        "{}",
+        stderr(&run)
+    );
+    // An interpreter without the package (a fresh venv's has none).
+    let venv = dir.path().join("venv");
+    let made = std::process::Command::new("python3")
+        .args(["-m", "venv", "--without-pip"])
+        .arg(&venv)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let run = bin()
+        .arg("sweep")
+        .arg(&file)
+        .arg("-o")
+        .arg(&out)
+        .args(["--engine", "ray"])
+        .env("BALLBOT_PYTHON", venv.join("bin/python"))
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2), "{}", stderr(&run));
+    assert!(
+        stderr(&run).contains("cannot import (ModuleNotFoundError: No module named 'ballbot')"),
+        "{}",
+        stderr(&run)
+    );
+    assert!(stderr(&run).contains("pip install 'ballbot[ray]'"), "{}", stderr(&run));
+    let run =
+        bin().arg("sweep").arg(&file).arg("-o").arg(&out).args(["--address", "ray://x:1"]).output().unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    assert!(stderr(&run).contains("needs --engine ray"), "{}", stderr(&run));
+    assert!(!out.exists());
+}

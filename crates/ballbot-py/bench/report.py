@@ -6,7 +6,9 @@
 4. MuJoCo on a comparable model (mujoco_compare.py), when it is installed.
 5. simulate against scipy's solve_ivp on the same closed loop (bench.py).
 6. The MPC's solves against OSQP's on the same problems (mpc_osqp.py).
-7. A summary of the ratios and rates against the performance aims.
+7. Sweep throughput: the local engine and Ray against the batch engine and
+   simulate one case at a time (sweeps.py; Ray only in a full run).
+8. A summary of the ratios and rates against the performance aims.
 
 What each measures and the latest numbers: docs/performance.md.
 
@@ -33,6 +35,7 @@ import bench
 import mpc_osqp
 import mujoco_compare
 import parallel
+import sweeps
 from workload import ROBOTS, STEPS, usable_cpus
 
 
@@ -94,7 +97,13 @@ def derivative_rhs():
 
 
 def summary(
-    widths: list[parallel.Efficiency], peers: dict | None, closed_loop: dict, mpc: dict, *, smoke: bool
+    widths: list[parallel.Efficiency],
+    peers: dict | None,
+    closed_loop: dict,
+    mpc: dict,
+    sweep_rates: dict,
+    *,
+    smoke: bool,
 ) -> None:
     rows = [("simulate vs solve_ivp, same problem and evaluations (processor time)",
              f"{closed_loop['ratio']:.0f}x", ">= 1000x"),
@@ -109,6 +118,13 @@ def summary(
     for horizon, (ratio, ours) in mpc.items():
         rows.append((f"MPC solve, horizon {horizon}, vs OSQP warm-started (median)", f"{ratio:.1f}x ({ours:.1f} us)",
                      "> 1x"))
+    rows.append(("sweep, local engine's time vs the batch engine's",
+                 f"{sweep_rates['batch'] / sweep_rates['local']:.2f}x ({sweep_rates['local']:.0f} cases/s)", "<= 1.2x"))
+    if "ray" in sweep_rates:
+        rows.append(("sweep on a local Ray, overhead over the local engine",
+                     f"{100 * (sweep_rates['local'] / sweep_rates['ray'] - 1):.1f} %", "< 10 % at 100,000 cases"))
+    rows.append(("sweep, local engine vs simulate one case at a time",
+                 f"{sweep_rates['local'] / sweep_rates['simulate']:.1f}x", ""))
     if not widths:
         rows.append(("step_batch's rate and parallel efficiency", "not measured: no CPU pinning here", ""))
     for e in widths:
@@ -154,7 +170,12 @@ def main() -> None:
     print()
     mpc = mpc_osqp.report(seconds=0.1 if args.smoke else 3.0)
     print()
-    summary(widths, peers, closed_loop, mpc, smoke=args.smoke)
+    if args.smoke:
+        sweep_rates = sweeps.report(cases=8, duration=0.2, ray_engine=False)
+    else:
+        sweep_rates = sweeps.report(cases=10_000, duration=10.0, ray_engine=True)
+    print()
+    summary(widths, peers, closed_loop, mpc, sweep_rates, smoke=args.smoke)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ pub mod signals;
 pub mod sim;
 pub mod simd;
 pub mod stages;
+pub mod sweep;
 pub mod thesis;
 pub mod wrapped;
 
@@ -92,6 +93,9 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_local, m)?)?;
+    m.add_class::<sweep::PySweep>()?;
+    m.add_class::<sweep::PySweepJob>()?;
     m.add_function(wrap_pyfunction!(robots::robots, m)?)?;
     m.add_function(wrap_pyfunction!(robots::robot, m)?)?;
     m.add_function(wrap_pyfunction!(simd::simd, m)?)?;

@@ -51,7 +51,7 @@ fn isa() -> ballbot_batch::Isa {
 fn sweep_into(sweep: &Sweep, out: &Path, chunk: u64, stop: &mut dyn Stop) -> Result<(), SweepError> {
     let mut progress = |_: u64, _: u64| {};
     let options = SweepOptions { isa: isa(), chunk, progress: &mut progress };
-    run_sweep(sweep, out, &[], options, stop).map(|_| ())
+    run_sweep(sweep, Some(out), &[], options, stop).map(|_| ())
 }
 
 #[test]
@@ -161,7 +161,7 @@ fn an_interrupted_sweep_resumes_to_the_same_file() {
     let flag = std::sync::atomic::AtomicBool::new(false);
     let mut progress = |done: u64, _: u64| flag.store(done >= 8, std::sync::atomic::Ordering::SeqCst);
     let options = SweepOptions { isa: isa(), chunk: 4, progress: &mut progress };
-    let message = run_sweep(&sweep, &out, &[], options, &mut Flag(&flag)).unwrap_err().to_string();
+    let message = run_sweep(&sweep, Some(&out), &[], options, &mut Flag(&flag)).unwrap_err().to_string();
     assert!(
         message.contains("after 8 of 24 cases") && message.contains("the same command resumes"),
         "{message}"
@@ -261,7 +261,7 @@ fn an_output_that_must_not_be_replaced_is_refused_before_anything_runs() {
     ] {
         let mut progress = |_: u64, _: u64| {};
         let options = SweepOptions { isa: isa(), chunk: 512, progress: &mut progress };
-        let e = run_sweep(&sweep, out, &[&file], options, &mut Never).unwrap_err().to_string();
+        let e = run_sweep(&sweep, Some(out), &[&file], options, &mut Never).unwrap_err().to_string();
         assert!(e.contains(says), "{}: {e}", out.display());
     }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), SMALL);

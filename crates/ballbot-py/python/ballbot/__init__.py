@@ -19,7 +19,10 @@ cart; ``run_scenario(path, log=...)`` runs a scenario file exactly as the
 {"model.params.body_mass": 12.0}).run()`` runs it with numbers changed by
 path (``.plan()`` resolves it without running); ``run_batch(plans)`` runs
 many plans at once on the closed-loop batch engine, each summary as its
-plan alone gives it. ``simulate(..., imu=ballbot.Imu(...),
+plan alone gives it; ``sweep("roa-lqr-kugle", "roa.parquet")`` runs a sweep
+file's cases (a region of attraction, a Monte Carlo study) the same way,
+as ``ballbot sweep`` does, or on Ray with ``engine="ray"``
+(``ballbot.sweeps``, ``docs/sweeps.md``). ``simulate(..., imu=ballbot.Imu(...),
 encoders=ballbot.Encoders(...), estimator=ballbot.Kalman())`` reads the
 robot through its sensors and has the controller read the estimate, as a
 scenario's ``[sensors]`` and ``[estimator]`` do (``docs/python.md``).
@@ -67,10 +70,13 @@ from ballbot._ballbot import (
     read_log,
     robot,
     robots,
+    Sweep,
+    SweepJob,
     run_batch,
     run_scenario,
     simd,
 )
+from ballbot.sweeps import sweep
 
 try:
     __version__ = version("ballbot")
@@ -105,4 +111,7 @@ __all__ = [
     "run_batch",
     "run_scenario",
     "simd",
+    "sweep",
+    "Sweep",
+    "SweepJob",
 ]

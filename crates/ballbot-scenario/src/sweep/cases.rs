@@ -96,8 +96,21 @@ impl Sweep {
     /// `isa`'s lanes on every core, polling `stop`.
     pub fn run_cases(&self, range: Range<u64>, isa: Isa, stop: &mut dyn Stop) -> Result<Vec<Row>, Stopped> {
         let cases: Vec<Case> = range.map(|i| self.case(i)).collect();
-        let resolved: Vec<Result<Scenario, String>> =
-            cases.iter().map(|c| self.spec(c).and_then(|s| s.resolve()).map_err(|e| e.to_string())).collect();
+        // Each case's scenario resolved (its model built, its controller
+        // designed) on every core, in order.
+        let resolve = |c: &Case| self.spec(c).and_then(|s| s.resolve()).map_err(|e| e.to_string());
+        let threads = ballbot_batch::schedule::cores().min(cases.len()).max(1);
+        let per = cases.len().div_ceil(threads).max(1);
+        let resolved: Vec<Result<Scenario, String>> = std::thread::scope(|scope| {
+            let parts: Vec<_> = cases
+                .chunks(per)
+                .map(|part| scope.spawn(move || part.iter().map(resolve).collect::<Vec<_>>()))
+                .collect();
+            parts
+                .into_iter()
+                .flat_map(|p| p.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic)))
+                .collect()
+        });
         let runnable: Vec<&Scenario> = resolved.iter().filter_map(|r| r.as_ref().ok()).collect();
         let mut results = run_batch(&runnable, isa, stop)?.into_iter();
         Ok(cases

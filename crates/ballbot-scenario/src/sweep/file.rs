@@ -117,7 +117,10 @@ pub struct Sweep {
     pub text: String,
     /// One-line description, if given.
     pub description: Option<String>,
-    /// The base scenario.
+    /// The base scenario as `base` names it.
+    pub found: Spec,
+    /// The base scenario with the sweep's `[set]` (and a filled-in initial
+    /// state) on it: what every case's overrides go on.
     pub base: Spec,
     /// The seed every case's draws and noise seed derive from.
     pub seed: u64,
@@ -184,11 +187,27 @@ impl Sweep {
     /// The sweep of `text`, reported as `file`, with a base path taken
     /// relative to `dir`.
     pub fn parse(file: &str, text: &str, dir: &Path) -> Result<Self, ScenarioError> {
+        Self::parse_on(file, text, |name| base_spec(name, dir))
+    }
+
+    /// The sweep of `text` on the base scenario `found` (as `base` named
+    /// it, before the sweep's own overrides): how a sweep is rebuilt where
+    /// its files are not, such as on a cluster's workers.
+    pub fn with_base(file: &str, text: &str, found: Spec) -> Result<Self, ScenarioError> {
+        Self::parse_on(file, text, |_| Ok(found.clone()))
+    }
+
+    fn parse_on(
+        file: &str,
+        text: &str,
+        find: impl Fn(&Spanned<String>) -> Result<Spec, String>,
+    ) -> Result<Self, ScenarioError> {
         let src = TextSource { name: file, text, overrides: &[] };
         let at = |span: Option<Range<usize>>, message: String| ScenarioError::at(&src, span, message);
         let raw: RawSweep =
             toml::from_str(text).map_err(|e| at(e.span(), short_numbers(e.message().trim_end())))?;
-        let mut base = base_spec(&raw.base, dir).map_err(|e| at(Some(raw.base.span()), e))?;
+        let found = find(&raw.base).map_err(|e| at(Some(raw.base.span()), e))?;
+        let mut base = found.clone();
         if let Some(set) = &raw.set {
             for (path, value) in set.get_ref() {
                 let set_error =
@@ -340,6 +359,7 @@ impl Sweep {
             file: file.to_owned(),
             text: text.to_owned(),
             description: raw.description,
+            found,
             base,
             seed,
             record,

@@ -105,6 +105,37 @@ impl Line {
     }
 }
 
+/// `rows` as the journal's lines: how rows travel from a worker to the
+/// process that keeps them, every number exactly.
+pub fn encode(rows: &[Row]) -> String {
+    let mut text = String::new();
+    for row in rows {
+        // A line of numbers and strings always serialises.
+        text.push_str(&serde_json::to_string(&Line::of(row)).unwrap_or_default());
+        text.push('\n');
+    }
+    text
+}
+
+/// The rows of `text` ([`encode`]'s lines), each checked to be a case of
+/// `sweep`; an error names the first line that is not.
+pub fn decode(text: &str, sweep: &Sweep) -> Result<Vec<Row>, String> {
+    text.lines()
+        .enumerate()
+        .map(|(k, line)| {
+            let row = serde_json::from_str::<Line>(line).map_err(|e| format!("row {k}: {e}"))?.row();
+            fits(&row, sweep).then_some(row).ok_or_else(|| format!("row {k}: not a case of this sweep"))
+        })
+        .collect()
+}
+
+/// Whether `row` can be a row of `sweep`.
+fn fits(row: &Row, sweep: &Sweep) -> bool {
+    row.case.index < sweep.cases()
+        && row.case.values.len() == sweep.paths().len()
+        && row.recorded.len() == sweep.record.len()
+}
+
 /// The journal open for appending.
 pub struct Journal {
     file: File,
@@ -130,10 +161,7 @@ impl Journal {
                         break;
                     };
                     let row = l.row();
-                    let fits = row.case.index < sweep.cases()
-                        && row.case.values.len() == sweep.paths().len()
-                        && row.recorded.len() == sweep.record.len();
-                    if !fits {
+                    if !fits(&row, sweep) {
                         break;
                     }
                     rows.insert(row.case.index, row);
@@ -166,12 +194,7 @@ impl Journal {
 
     /// Appends `rows` and makes them durable.
     pub fn append(&mut self, rows: &[Row]) -> io::Result<()> {
-        let mut text = String::new();
-        for row in rows {
-            text.push_str(&serde_json::to_string(&Line::of(row)).map_err(io::Error::other)?);
-            text.push('\n');
-        }
-        self.file.write_all(text.as_bytes())?;
+        self.file.write_all(encode(rows).as_bytes())?;
         self.file.sync_data()
     }
 

@@ -15,4 +15,4 @@ pub mod run;
 pub use cases::{Case, Row};
 pub use file::{Sweep, MAX_CASES};
 pub use results::{Format, Results};
-pub use run::{run_sweep, SweepError, SweepOptions, SweepSummary, DEFAULT_CHUNK};
+pub use run::{run_sweep, Job, SweepError, SweepOptions, SweepSummary, DEFAULT_CHUNK};
