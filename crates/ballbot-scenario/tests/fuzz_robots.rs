@@ -14,7 +14,7 @@ use std::sync::mpsc;
 use ballbot_core::models::ballbot::{MAX_WHEELS, MIN_WHEELS, STATES};
 use ballbot_robot::{self as robot, Robot, RobotError};
 use ballbot_scenario::{run, RunOptions, Scenario};
-use ballbot_testkit::fuzz::check::{quiet_panics, HANG_TIMEOUT, LONGEST_DIGITS};
+use ballbot_testkit::fuzz::check::{message_problem, quiet_panics, HANG_TIMEOUT};
 use ballbot_testkit::fuzz::{case_rng, env_number, mutate::Corpus, DEFAULT_SEED};
 
 /// Cases of the test command's run (under ten seconds in a debug build).
@@ -32,11 +32,6 @@ fn corpus() -> Corpus {
         .collect();
     corpus.add(&names);
     corpus
-}
-
-/// The longest run of digits in `text`.
-fn longest_digits(text: &str) -> usize {
-    text.split(|c: char| !c.is_ascii_digit()).map(str::len).max().unwrap_or(0)
 }
 
 /// What a loaded robot must satisfy; `Ok(true)` if its scenario ran.
@@ -74,23 +69,15 @@ fn loaded(robot: &Robot, dir: &Path) -> Result<bool, String> {
 
 /// What a refused robot file's error must satisfy.
 fn refused(e: &RobotError, file: &Path, text: &[u8]) -> Result<(), String> {
-    let shown = e.to_string();
-    if e.file != file.display().to_string() || !shown.starts_with(&e.file) || e.message.trim().is_empty() {
-        return Err(format!("error without the file: {shown}"));
+    match message_problem(
+        &file.display().to_string(),
+        (&e.file, e.location, &e.message),
+        &e.to_string(),
+        text,
+    ) {
+        Some(why) => Err(why),
+        None => Ok(()),
     }
-    if longest_digits(&e.message) > LONGEST_DIGITS {
-        return Err(format!("a number of more than {LONGEST_DIGITS} digits: {shown}"));
-    }
-    if let Some(at) = e.location {
-        let lines = String::from_utf8_lossy(text).lines().count().max(1);
-        if at.line == 0 || at.column == 0 || at.line > lines + 1 {
-            return Err(format!(
-                "location {}:{} outside the file of {lines} lines: {shown}",
-                at.line, at.column
-            ));
-        }
-    }
-    Ok(())
 }
 
 /// The check the build makes of a file in the embedded `robots/` folder

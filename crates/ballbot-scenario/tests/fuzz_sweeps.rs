@@ -11,7 +11,7 @@ use std::sync::mpsc;
 
 use ballbot_scenario::sweep::file::{shipped_names, shipped_text};
 use ballbot_scenario::sweep::{Sweep, MAX_CASES};
-use ballbot_testkit::fuzz::check::{quiet_panics, HANG_TIMEOUT, LONGEST_DIGITS};
+use ballbot_testkit::fuzz::check::{message_problem, quiet_panics, HANG_TIMEOUT};
 use ballbot_testkit::fuzz::{case_rng, env_number, mutate::Corpus, DEFAULT_SEED};
 
 /// Cases of the test command's run (a few seconds in a debug build: each
@@ -48,24 +48,10 @@ fn read(sweep: &Sweep) -> Result<(), String> {
 }
 
 fn refused(e: &ballbot_scenario::ScenarioError, text: &[u8]) -> Result<(), String> {
-    let shown = e.to_string();
-    if e.file != "case.toml" || e.message.trim().is_empty() {
-        return Err(format!("error without the file: {shown}"));
+    match message_problem("case.toml", (&e.file, e.location, &e.message), &e.to_string(), text) {
+        Some(why) => Err(why),
+        None => Ok(()),
     }
-    let digits = e.message.split(|c: char| !c.is_ascii_digit()).map(str::len).max().unwrap_or(0);
-    if digits > LONGEST_DIGITS {
-        return Err(format!("a number of more than {LONGEST_DIGITS} digits: {shown}"));
-    }
-    if let Some(at) = e.location {
-        let lines = String::from_utf8_lossy(text).lines().count().max(1);
-        if at.line == 0 || at.column == 0 || at.line > lines + 1 {
-            return Err(format!(
-                "location {}:{} outside the file of {lines} lines: {shown}",
-                at.line, at.column
-            ));
-        }
-    }
-    Ok(())
 }
 
 /// One case in a worker thread: `Ok(read)`, or the broken promise.

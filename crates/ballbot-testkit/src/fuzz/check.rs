@@ -17,7 +17,9 @@ use std::sync::{mpsc, Arc};
 use std::time::Duration;
 
 use ballbot_core::sim::{PlantIntegrator, MAX_SUBSTEPS};
-use ballbot_scenario::{run, RunError, RunOptions, RunOutcome, RunSummary, Scenario, ScenarioError};
+use ballbot_scenario::{
+    run, Location, RunError, RunOptions, RunOutcome, RunSummary, Scenario, ScenarioError,
+};
 
 /// Most control samples an accepted scenario may ask for: the core's
 /// [`ballbot_core::sim::MAX_SAMPLES`], as a float to compare ratios with.
@@ -370,30 +372,42 @@ fn work(path: &Path, log: &Path, cancel: &AtomicBool, tx: &mpsc::Sender<Report>)
 
 /// A scenario error must name the file, and its place when it has one.
 fn check_error(e: &ScenarioError, path: &Path, bytes: &[u8]) -> Result<(), Finding> {
-    let text = e.to_string();
     let file = path.display().to_string();
-    let bad = |why: &str| Err(Finding::new("message", format!("{why}: {text}")));
-    if e.file != file || !text.starts_with(&format!("{file}:")) {
-        return bad("does not name the file");
+    match message_problem(&file, (&e.file, e.location, &e.message), &e.to_string(), bytes) {
+        Some(why) => Err(Finding::new("message", why)),
+        None => Ok(()),
     }
-    if let Some(l) = e.location {
+}
+
+/// What is wrong with an error about the file `file` of `bytes`, given as
+/// `(its file, its place, its message)` and shown as `shown`, if anything:
+/// it must name the file first and its place (when it has one, inside the
+/// file) right after, say something, and print no number of more than
+/// [`LONGEST_DIGITS`] digits (1e300 is no 301-digit number).
+pub fn message_problem(
+    file: &str,
+    (named, location, message): (&str, Option<Location>, &str),
+    shown: &str,
+    bytes: &[u8],
+) -> Option<String> {
+    if named != file || !shown.starts_with(&format!("{file}:")) {
+        return Some(format!("does not name the file: {shown}"));
+    }
+    if let Some(l) = location {
         let lines = bytes.iter().filter(|&&b| b == b'\n').count() + 1;
         if l.line == 0
             || l.column == 0
             || l.line > lines
-            || !text.starts_with(&format!("{file}:{}:{}: ", l.line, l.column))
+            || !shown.starts_with(&format!("{file}:{}:{}: ", l.line, l.column))
         {
-            return bad("names no place in the file");
+            return Some(format!("names no place in the file: {shown}"));
         }
     }
-    if e.message.trim().is_empty() {
-        return bad("says nothing");
+    if message.trim().is_empty() {
+        return Some(format!("says nothing: {shown}"));
     }
-    let longest = e.message.split(|c: char| !c.is_ascii_digit()).map(str::len).max().unwrap_or(0);
-    if longest > LONGEST_DIGITS {
-        return Err(Finding::new("message", format!("prints a {longest}-digit number")));
-    }
-    Ok(())
+    let longest = message.split(|c: char| !c.is_ascii_digit()).map(str::len).max().unwrap_or(0);
+    (longest > LONGEST_DIGITS).then(|| format!("prints a {longest}-digit number: {shown}"))
 }
 
 /// Names of the files under `dir`, relative and sorted.
