@@ -496,7 +496,8 @@ fn inputs_that_are_no_regular_file_are_bad_input_not_a_hang() {
         (Path::new("/dev/zero"), "it is a device"),
     ];
     for (input, why) in inputs {
-        let commands: [&[&str]; 3] = [&["check"], &["run", "--no-log"], &["plot", "-o", "out.svg"]];
+        let commands: [&[&str]; 4] =
+            [&["check"], &["run", "--no-log"], &["plot", "-o", "out.svg"], &["sweep", "-o", "out.parquet"]];
         for args in commands {
             let child = bin()
                 .args(args)
@@ -513,5 +514,5 @@ fn inputs_that_are_no_regular_file_are_bad_input_not_a_hang() {
             assert!(err.contains(&*input.to_string_lossy()) && err.contains(why), "{what}: {err}");
         }
     }
-    assert!(!dir.join("out.svg").exists());
+    assert!(!dir.join("out.svg").exists() && !dir.join("out.parquet").exists());
 }

@@ -41,10 +41,12 @@ pub(super) struct SweepFigure {
     histograms: Vec<Histogram>,
 }
 
-/// Whether `path` is a Parquet file (its first four bytes say `PAR1`).
+/// Whether `path` is a Parquet file: a regular file (opening a FIFO would
+/// wait for a writer) whose first four bytes say `PAR1`.
 pub(super) fn is_results(path: &Path) -> bool {
     let mut magic = [0u8; 4];
-    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic)).is_ok()
+    std::fs::metadata(path).is_ok_and(|m| m.is_file())
+        && std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic)).is_ok()
         && &magic == b"PAR1"
 }
 
