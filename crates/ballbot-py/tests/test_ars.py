@@ -3,6 +3,8 @@ vector environment on the robot's own sensors improves its return within a
 small budget, gives the same training spread over Ray workers as in one
 process, and the environments work under the wrappers RL libraries use."""
 
+import signal
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import ClipAction, NormalizeObservation, RecordEpisodeStatistics
@@ -27,9 +29,12 @@ def test_a_small_budget_of_training_raises_the_return() -> None:
 
 def test_rollouts_over_ray_workers_train_the_same_policy() -> None:
     here = ars.train(SENSORS, 2)
+    handlers = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]
     spread = ars.train(SENSORS, 2, workers=2)
     assert np.array_equal(here["policy"], spread["policy"])
     assert here["history"] == spread["history"]
+    # The Ray it started is gone, and with it the signal handlers it set.
+    assert [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)] == handlers
 
 
 def test_the_environments_run_under_the_wrappers_rl_libraries_use() -> None:

@@ -13,9 +13,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import ray
 
 import ballbot
+from ballbot.sweeps import ray_session
 
 SWEEP = """
 base = "robot-kugle-lqr"
@@ -38,9 +38,8 @@ count = {count}
 
 @pytest.fixture(scope="module")
 def local_ray() -> Iterator[None]:
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield
-    ray.shutdown()
+    with ray_session(num_cpus=2):
+        yield
 
 
 def sweep_file(tmp_path: Path, duration: float, count: int) -> Path:

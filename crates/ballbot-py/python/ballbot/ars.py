@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ballbot.envs import BalanceVectorEnv
+from ballbot.sweeps import ray_session
 
 _FloatArray = npt.NDArray[np.float64]
 
@@ -156,21 +157,10 @@ def train(settings: Settings, iterations: int, *, workers: int = 0, log: bool = 
     probe.close()
     m = np.zeros((n_act, n_obs))
     norm = Normalizer(n_obs)
-    remote, started_ray = None, False
-    if workers:
-        import ray
-
-        if not ray.is_initialized():
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-            started_ray = True
-        remote = ray.remote(_remote_rollouts)
-    try:
-        return _iterate(settings, iterations, rng, m, norm, remote, workers, log)
-    finally:
-        if started_ray:
-            import ray
-
-            ray.shutdown()
+    if not workers:
+        return _iterate(settings, iterations, rng, m, norm, None, workers, log)
+    with ray_session(num_cpus=workers) as ray:
+        return _iterate(settings, iterations, rng, m, norm, ray.remote(_remote_rollouts), workers, log)
 
 
 def _iterate(

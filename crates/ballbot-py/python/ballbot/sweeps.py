@@ -27,9 +27,13 @@ does the same from a shell (``ballbot sweep --engine ray`` runs it).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from typing import Any
 
 from ballbot._ballbot import Sweep, SweepJob, _sweep_local
@@ -58,17 +62,36 @@ def _progress(done: int, cases: int, started: float) -> None:
     sys.stderr.flush()
 
 
-def _on_ray(plan: Sweep, output: Any, chunk: int, address: str | None) -> dict[str, Any]:
+@contextlib.contextmanager
+def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iterator[Any]:
+    """Ray, started for the length of the block unless it is running: a
+    local Ray (of ``num_cpus``), or the cluster at ``address`` (else
+    ``RAY_ADDRESS``). A Ray started here is shut down at the end, and the
+    signal handlers ``ray.init`` installs (its SIGTERM handler ends the
+    process) are put back as they were."""
     try:
         import ray
     except ImportError as e:
         raise ImportError(
             "engine='ray' needs Ray, which is not installed: pip install 'ballbot[ray]' (or pip install ray)"
         ) from e
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(address=address or os.environ.get("RAY_ADDRESS"), log_to_driver=False)
+    if ray.is_initialized():
+        yield ray
+        return
+    on_main = threading.current_thread() is threading.main_thread()
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)} if on_main else {}
+    ray.init(address=address or os.environ.get("RAY_ADDRESS"), num_cpus=num_cpus, log_to_driver=False)
     try:
+        yield ray
+    finally:
+        ray.shutdown()
+        for s, handler in handlers.items():
+            if handler is not None:
+                signal.signal(s, handler)
+
+
+def _on_ray(plan: Sweep, output: Any, chunk: int, address: str | None) -> dict[str, Any]:
+    with ray_session(address) as ray:
         job = SweepJob(plan, output)
         task = ray.remote(max_retries=TASK_RETRIES)(_run_cases)
         shared = ray.put(plan)
@@ -86,9 +109,6 @@ def _on_ray(plan: Sweep, output: Any, chunk: int, address: str | None) -> dict[s
                 ray.cancel(ref, force=True)
             raise
         return job.finish()
-    finally:
-        if started_here:
-            ray.shutdown()
 
 
 def sweep(
