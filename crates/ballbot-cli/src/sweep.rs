@@ -90,9 +90,6 @@ pub fn command(file: &Path, output: &Path, chunk: Option<u64>) -> std::process::
         Ok(isa) => isa,
         Err(e) => return fail(exit::USAGE, e),
     };
-    let mut inputs: Vec<&Path> = vec![file];
-    inputs.retain(|f| f.exists());
-    inputs.extend(sweep.base.origin.as_deref());
     let started = Instant::now();
     let bar = progress::counter(sweep.cases(), "cases");
     let terminal = std::io::stderr().is_terminal();
@@ -103,7 +100,7 @@ pub fn command(file: &Path, output: &Path, chunk: Option<u64>) -> std::process::
         bar.set_position(done);
     };
     let options = SweepOptions { isa, chunk: chunk.unwrap_or(DEFAULT_CHUNK), progress: &mut shown };
-    let result = run_sweep(&sweep, Some(output), &inputs, options, &mut Cancelled(&cancel));
+    let result = run_sweep(&sweep, Some(output), options, &mut Cancelled(&cancel));
     bar.finish_and_clear();
     match result {
         Ok(summary) => {

@@ -49,12 +49,16 @@ def plans(file: Path, columns: dict) -> list[ballbot.Plan]:
     """The sweep's cases as plans, from its results' columns."""
     plan = ballbot.Sweep.load(file)
     base = ballbot.Scenario.load("robot-kugle-lqr")
+    names = ballbot.Ballbot().STATE_NAMES
     duration = float(file.read_text().split('"simulation.duration" = ')[1].split()[0])
     out = []
     for k in range(plan.cases):
         overrides: dict[str, object] = {"simulation.duration": duration, "simulation.seed": int(columns["seed"][k])}
-        overrides["initial.q"] = [0.0, 0.0, float(columns["initial.q[2]"][k]), 0.0, 0.0]
-        overrides["initial.q_dot"] = [0.0, 0.0, float(columns["initial.q_dot[2]"][k]), 0.0, 0.0]
+        # The base gives q; q_dot starts at rest but for the swept rate.
+        overrides["initial.q[2]"] = float(columns["initial.q[2]"][k])
+        q_dot = [0.0] * (len(names) // 2)
+        q_dot[2] = float(columns["initial.q_dot[2]"][k])  # the sweep's path: initial.q_dot[2]
+        overrides["initial.q_dot"] = q_dot
         out.append(base.with_overrides(overrides).plan())
     return out
 

@@ -94,9 +94,6 @@ pub fn sweep_local<'py>(
     let plan = py.detach(|| Sweep::load(&file)).map_err(|e| scenario_error(py, e))?;
     let output: Option<PathBuf> = output.map(|o| fs_path(o, "output")).transpose()?;
     let isa = crate::simd::chosen_py()?;
-    let mut inputs: Vec<&std::path::Path> = vec![file.as_path()];
-    inputs.extend(plan.base.origin.as_deref());
-    inputs.retain(|f| f.exists());
     let sigterm = SigtermStops::install(py)?;
     let (result, signals) = py.detach(|| {
         let mut signals = Signals::new();
@@ -107,7 +104,7 @@ pub fn sweep_local<'py>(
             }
         };
         let options = SweepOptions { isa, chunk, progress: &mut progress };
-        let result = run_sweep(&plan, output.as_deref(), &inputs, options, &mut signals);
+        let result = run_sweep(&plan, output.as_deref(), options, &mut signals);
         (result.map(|s| (s.rows, s.resumed)), signals)
     });
     let raised = signals.into_raised();
@@ -281,16 +278,7 @@ impl PySweepJob {
     fn new(sweep: &Bound<'_, PySweep>, output: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
         let plan = sweep.get().sweep.clone();
         let output: Option<PathBuf> = output.map(|o| fs_path(o, "output")).transpose()?;
-        let files: Vec<PathBuf> = plan
-            .base
-            .origin
-            .iter()
-            .cloned()
-            .chain([PathBuf::from(&plan.file)])
-            .filter(|f| f.exists())
-            .collect();
-        let inputs: Vec<&std::path::Path> = files.iter().map(PathBuf::as_path).collect();
-        let job = Job::open(plan, output.as_deref(), &inputs).map_err(|e| sweep_error(e, None))?;
+        let job = Job::open(plan, output.as_deref()).map_err(|e| sweep_error(e, None))?;
         Ok(Self { job: Some(job), output })
     }
 

@@ -41,7 +41,7 @@ def test_every_row_is_its_cases_run_alone(tmp_path: Path) -> None:
     for k in range(4):
         overrides = {
             "simulation.duration": 1.0,
-            "initial.q": [0.0, 0.0, float(columns["initial.q[2]"][k]), 0.0, 0.0],
+            "initial.q[2]": float(columns["initial.q[2]"][k]),
             "model.actual.body_com_height": float(columns["model.actual.body_com_height"][k]),
             "simulation.seed": int(columns["seed"][k]),
         }

@@ -51,7 +51,7 @@ fn isa() -> ballbot_batch::Isa {
 fn sweep_into(sweep: &Sweep, out: &Path, chunk: u64, stop: &mut dyn Stop) -> Result<(), SweepError> {
     let mut progress = |_: u64, _: u64| {};
     let options = SweepOptions { isa: isa(), chunk, progress: &mut progress };
-    run_sweep(sweep, Some(out), &[], options, stop).map(|_| ())
+    run_sweep(sweep, Some(out), options, stop).map(|_| ())
 }
 
 #[test]
@@ -161,7 +161,7 @@ fn an_interrupted_sweep_resumes_to_the_same_file() {
     let flag = std::sync::atomic::AtomicBool::new(false);
     let mut progress = |done: u64, _: u64| flag.store(done >= 8, std::sync::atomic::Ordering::SeqCst);
     let options = SweepOptions { isa: isa(), chunk: 4, progress: &mut progress };
-    let message = run_sweep(&sweep, Some(&out), &[], options, &mut Flag(&flag)).unwrap_err().to_string();
+    let message = run_sweep(&sweep, Some(&out), options, &mut Flag(&flag)).unwrap_err().to_string();
     assert!(
         message.contains("after 8 of 24 cases") && message.contains("the same command resumes"),
         "{message}"
@@ -182,6 +182,22 @@ fn an_interrupted_sweep_resumes_to_the_same_file() {
     let seeds = Results::read(&out).unwrap();
     assert_eq!(seeds.rows[0][1], Cell::Integer(other.case(0).seed as i64));
     assert_ne!(other.case(0).seed, sweep.case(0).seed);
+}
+
+#[test]
+fn a_whole_number_path_is_swept_in_whole_numbers() {
+    // The MPC's horizon and the noise seed take whole numbers: a grid of
+    // them reads (each end resolved as one) and its cases run as such.
+    let text = "base = \"robot-kugle-mpc\"\n[set]\n\"simulation.duration\" = 0.1\n\
+                [[grid]]\npath = \"controller.horizon\"\nvalues = [10, 20]\n\
+                [[grid]]\npath = \"simulation.seed\"\nvalues = { from = 3, to = 5, steps = 3 }\n";
+    let sweep = Sweep::parse("whole.toml", text, Path::new(".")).unwrap();
+    let rows = sweep.run_cases(0..sweep.cases(), isa(), &mut Never).unwrap();
+    assert!(rows.iter().all(|r| r.error.is_none()), "{rows:?}");
+    assert_eq!(rows.iter().map(|r| r.case.seed).collect::<Vec<_>>(), [3, 4, 5, 3, 4, 5]);
+    let spec = sweep.spec(&rows[4].case).unwrap();
+    assert_eq!(spec.value("controller.horizon"), Some(toml::Value::Integer(20)));
+    assert_eq!(spec.value("simulation.seed"), Some(toml::Value::Integer(4)));
 }
 
 /// The error of the sweep `text`.
@@ -243,10 +259,11 @@ fn bad_sweep_files_are_errors_at_their_line_and_column() {
 #[cfg(unix)]
 #[test]
 fn an_output_that_must_not_be_replaced_is_refused_before_anything_runs() {
-    let sweep = small();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("sweep.toml");
     std::fs::write(&file, SMALL).unwrap();
+    let sweep = Sweep::from_path(&file).unwrap();
+    assert_eq!(sweep.inputs(), [file.as_path()]);
     let folder = dir.path().join("folder.parquet");
     std::fs::create_dir(&folder).unwrap();
     let link = dir.path().join("link.parquet");
@@ -261,7 +278,7 @@ fn an_output_that_must_not_be_replaced_is_refused_before_anything_runs() {
     ] {
         let mut progress = |_: u64, _: u64| {};
         let options = SweepOptions { isa: isa(), chunk: 512, progress: &mut progress };
-        let e = run_sweep(&sweep, Some(out), &[&file], options, &mut Never).unwrap_err().to_string();
+        let e = run_sweep(&sweep, Some(out), options, &mut Never).unwrap_err().to_string();
         assert!(e.contains(says), "{}: {e}", out.display());
     }
     assert_eq!(std::fs::read_to_string(&file).unwrap(), SMALL);

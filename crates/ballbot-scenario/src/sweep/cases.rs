@@ -72,8 +72,8 @@ impl Sweep {
     /// value and the noise seed to the case's.
     pub fn spec(&self, case: &Case) -> Result<Spec, ScenarioError> {
         let mut spec = self.base.clone();
-        for (path, value) in self.paths().into_iter().zip(&case.values) {
-            spec.set(path, self.typed(path, *value))?;
+        for (k, (path, value)) in self.paths().into_iter().zip(&case.values).enumerate() {
+            spec.set(path, self.typed(k, *value))?;
         }
         if !self.sweeps_seed() {
             spec.set(SEED_PATH, toml::Value::Integer(case.seed as i64))?;
@@ -81,11 +81,10 @@ impl Sweep {
         Ok(spec)
     }
 
-    /// `value` as the TOML value its path takes: a whole number where the
+    /// `value` as the TOML value path `k` takes: a whole number where the
     /// base scenario has one there (or for the seed), else a float.
-    pub(crate) fn typed(&self, path: &str, value: f64) -> toml::Value {
-        let integer = path == SEED_PATH || matches!(self.base.value(path), Some(toml::Value::Integer(_)));
-        if integer && value.fract() == 0.0 && value.abs() < 9.0e15 {
+    pub(crate) fn typed(&self, k: usize, value: f64) -> toml::Value {
+        if self.whole[k] && value.fract() == 0.0 && value.abs() < 9.0e15 {
             toml::Value::Integer(value as i64)
         } else {
             toml::Value::Float(value)

@@ -113,6 +113,8 @@ impl Draw {
 pub struct Sweep {
     /// The file name in messages.
     pub file: String,
+    /// The file it was read from, if any: a results file must not replace it.
+    pub origin: Option<PathBuf>,
     /// The sweep file's text (kept in the results' metadata).
     pub text: String,
     /// One-line description, if given.
@@ -132,6 +134,8 @@ pub struct Sweep {
     pub draws: Vec<Draw>,
     /// Draws per grid point (1 without draws).
     pub count: u64,
+    /// Whether each path of [`Self::paths`] takes a whole number.
+    pub(crate) whole: Vec<bool>,
 }
 
 /// The quantities recorded when a sweep names none.
@@ -181,7 +185,15 @@ impl Sweep {
             message: format!("cannot read the sweep: {why}"),
         })?;
         let dir = path.parent().map(Path::to_owned).unwrap_or_default();
-        Self::parse(&file, &text, &dir)
+        let mut sweep = Self::parse(&file, &text, &dir)?;
+        sweep.origin = Some(path.to_owned());
+        Ok(sweep)
+    }
+
+    /// The files the sweep was read from (its own and its base
+    /// scenario's): what its results must not replace.
+    pub fn inputs(&self) -> Vec<&Path> {
+        self.origin.as_deref().into_iter().chain(self.base.origin.as_deref()).collect()
     }
 
     /// The sweep of `text`, reported as `file`, with a base path taken
@@ -355,8 +367,9 @@ impl Sweep {
                 }
             }
         }
-        let sweep = Self {
+        let mut sweep = Self {
             file: file.to_owned(),
+            origin: None,
             text: text.to_owned(),
             description: raw.description,
             found,
@@ -366,7 +379,14 @@ impl Sweep {
             axes,
             draws,
             count,
+            whole: Vec::new(),
         };
+        // Whole numbers go where the base has one (or the seed goes).
+        sweep.whole = sweep
+            .paths()
+            .iter()
+            .map(|p| *p == SEED_PATH || matches!(sweep.base.value(p), Some(toml::Value::Integer(_))))
+            .collect();
         // Each path must name a number of the scenario: its first case's
         // value there, and each grid axis's ends, must resolve.
         for (k, (path, span)) in paths.iter().enumerate() {
@@ -378,7 +398,8 @@ impl Sweep {
                 };
             for value in probes {
                 let mut spec = sweep.base.clone();
-                let set = spec.set(path, value).map(|_| ()).and_then(|()| spec.resolve().map(|_| ()));
+                let typed = sweep.typed(k, value);
+                let set = spec.set(path, typed).map(|_| ()).and_then(|()| spec.resolve().map(|_| ()));
                 if let Err(e) = set {
                     return Err(at(Some(span.clone()), format!("`{path}` = {}: {}", Num(value), e.message)));
                 }

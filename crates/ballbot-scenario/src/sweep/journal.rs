@@ -172,11 +172,9 @@ impl Journal {
         }
         let file = match valid_len {
             Some(len) => {
-                let file = OpenOptions::new().write(true).open(path)?;
-                // Drops a torn or foreign tail.
+                let file = OpenOptions::new().append(true).open(path)?;
+                // Drops a torn or foreign tail; appends go after what is kept.
                 file.set_len(len)?;
-                let mut file = OpenOptions::new().append(true).open(path)?;
-                file.flush()?;
                 file
             }
             None => {

@@ -115,18 +115,18 @@ pub struct Job {
 }
 
 impl Job {
-    /// The job of `sweep` into `output` (read from `inputs`: its file and
-    /// the base scenario's, which the output must not replace), resuming
-    /// from the journal beside it if one of the same sweep is there.
-    pub fn open(sweep: Sweep, output: Option<&Path>, inputs: &[&Path]) -> Result<Self, SweepError> {
+    /// The job of `sweep` into `output` (which must not replace any of
+    /// [`Sweep::inputs`]), resuming from the journal beside it if one of
+    /// the same sweep is there.
+    pub fn open(sweep: Sweep, output: Option<&Path>) -> Result<Self, SweepError> {
         let Some(output) = output else {
             return Ok(Self { sweep, rows: BTreeMap::new(), resumed: 0, out: None });
         };
         let format =
             Format::of(output).map_err(|message| SweepError::Refused { path: output.to_owned(), message })?;
         let journal_path = journal::path_for(output);
-        prepare(output, inputs)?;
-        prepare(&journal_path, inputs)?;
+        prepare(output, &sweep.inputs())?;
+        prepare(&journal_path, &sweep.inputs())?;
         let (journal, rows) =
             Journal::open(&journal_path, &sweep).map_err(|e| write_error(&journal_path, e))?;
         let resumed = rows.len() as u64;
@@ -215,11 +215,10 @@ fn write_error(path: &Path, e: std::io::Error) -> SweepError {
 pub fn run_sweep(
     sweep: &Sweep,
     output: Option<&Path>,
-    inputs: &[&Path],
     options: SweepOptions<'_>,
     stop: &mut dyn Stop,
 ) -> Result<SweepSummary, SweepError> {
-    let mut job = Job::open(sweep.clone(), output, inputs)?;
+    let mut job = Job::open(sweep.clone(), output)?;
     (options.progress)(job.done(), sweep.cases());
     for range in job.missing(options.chunk) {
         let rows = sweep.run_cases(range, options.isa, stop).map_err(|_| job.interrupted())?;
