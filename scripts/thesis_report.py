@@ -6,8 +6,9 @@
 (`scripts/thesis-report` runs this file in the project's venv.)
 
 The numbers and time series come from the Rust example
-`cargo run --release -p ballbot-core --example thesis_comparison` (JSON on
-stdout); this script only formats them: tables and verdicts that follow the
+`cargo run -p ballbot-core --example thesis_comparison` (JSON on stdout;
+the dev build `cargo test` makes anyway, ~20 s of runs, rather than a
+release build of the core's dev-dependencies for a 1 s run); this script only formats them: tables and verdicts that follow the
 numbers, filled into the page's prose in scripts/thesis_report.md
 (`string.Template`), and line plots drawn with matplotlib (pinned in
 crates/ballbot-py/requirements-test.txt; a fixed `svg.hashsalt` and no date
@@ -41,8 +42,8 @@ MODELS = (("thesis", "thesis model"), ("physical", "physical model"))
 
 
 def run_example() -> dict:
-    cmd = ["cargo", "run", "--release", "-p", "ballbot-core", "--example", "thesis_comparison"]
-    print("thesis-report: " + " ".join(cmd) + " (a release build the first time, then the runs)", flush=True)
+    cmd = ["cargo", "run", "--locked", "-p", "ballbot-core", "--example", "thesis_comparison"]
+    print("thesis-report: " + " ".join(cmd) + " (a build the first time, then ~20 s of runs)", flush=True)
     out = subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout
     print("thesis-report: formatting the page and drawing the plots", flush=True)
     return json.loads(out)
