@@ -8,7 +8,9 @@
 6. The MPC's solves against OSQP's on the same problems (mpc_osqp.py).
 7. Sweep throughput: the local engine and Ray against the batch engine and
    simulate one case at a time (sweeps.py; Ray only in a full run).
-8. A summary of the ratios and rates against the performance aims.
+8. The vector environment's env-steps per second against the batch
+   engine's raw rate for the same substeps (envs.py).
+9. A summary of the ratios and rates against the performance aims.
 
 What each measures and the latest numbers: docs/performance.md.
 
@@ -32,6 +34,7 @@ from dataclasses import dataclass
 
 import ballbot
 import bench
+import envs
 import mpc_osqp
 import mujoco_compare
 import parallel
@@ -102,6 +105,7 @@ def summary(
     closed_loop: dict,
     mpc: dict,
     sweep_rates: dict,
+    env_rates: dict,
     *,
     smoke: bool,
 ) -> None:
@@ -125,6 +129,9 @@ def summary(
                      f"{100 * (sweep_rates['local'] / sweep_rates['ray'] - 1):.1f} %", "< 10 % at 100,000 cases"))
     rows.append(("sweep, local engine vs simulate one case at a time",
                  f"{sweep_rates['local'] / sweep_rates['simulate']:.1f}x", ""))
+    for observation, (env_rate, raw_rate) in env_rates.items():
+        rows.append((f"vector env (observation={observation}) vs the raw batch step",
+                     f"{env_rate / raw_rate:.2f}x ({env_rate / 1e3:.0f} k env-steps/s)", ">= 0.8x at 4,096 robots"))
     if not widths:
         rows.append(("step_batch's rate and parallel efficiency", "not measured: no CPU pinning here", ""))
     for e in widths:
@@ -175,7 +182,9 @@ def main() -> None:
     else:
         sweep_rates = sweeps.report(cases=10_000, duration=10.0, ray_engine=True)
     print()
-    summary(widths, peers, closed_loop, mpc, sweep_rates, smoke=args.smoke)
+    env_rates = envs.report(robots=16, seconds=0.05) if args.smoke else envs.report(robots=4096, seconds=3.0)
+    print()
+    summary(widths, peers, closed_loop, mpc, sweep_rates, env_rates, smoke=args.smoke)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ use pyo3::types::{PyDict, PyTuple};
 
 use crate::control::{build_mpc, design_pid, AnyMpc, AnyPid, MpcArgs, PidDesign};
 use crate::convert::{array1, check_shape, real_array, vector};
+use crate::episodes::{episodes, AnyEpisodes, Task};
 use crate::model::{Methods, ModelClass};
 use crate::params::{as_dict, from_kwargs};
 use crate::sensor_batch::{sensor_rows, Rows};
@@ -64,6 +65,14 @@ pub trait Robot: Send + Sync {
         steps: (f64, usize),
         size: usize,
     ) -> PyResult<Box<dyn Rows>>;
+    /// `size` robots doing `task` ([`crate::episodes::episodes`]).
+    fn episodes(
+        &self,
+        task: Task,
+        steps: (f64, usize),
+        sensors: Option<(&PyImu, &PyEncoders)>,
+        size: usize,
+    ) -> PyResult<Box<dyn AnyEpisodes>>;
 }
 
 impl<const W: usize> Robot for Ballbot<f64, W> {
@@ -106,6 +115,15 @@ impl<const W: usize> Robot for Ballbot<f64, W> {
         size: usize,
     ) -> PyResult<Box<dyn Rows>> {
         sensor_rows(self, imu, encoders, steps, size)
+    }
+    fn episodes(
+        &self,
+        task: Task,
+        steps: (f64, usize),
+        sensors: Option<(&PyImu, &PyEncoders)>,
+        size: usize,
+    ) -> PyResult<Box<dyn AnyEpisodes>> {
+        episodes(self, task, steps, sensors, size)
     }
 }
 

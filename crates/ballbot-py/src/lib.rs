@@ -17,6 +17,7 @@ pub mod ballbot;
 pub mod cart;
 pub mod control;
 mod convert;
+pub mod episodes;
 pub mod errors;
 pub mod integrator;
 pub mod model;
@@ -84,6 +85,7 @@ fn _ballbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<stages::PyComplementary>()?;
     m.add_class::<stages::PyKalman>()?;
     m.add_class::<sensor_batch::PySensorBatch>()?;
+    m.add_class::<episodes::PyEpisodeBatch>()?;
     m.add("IntegrationError", m.py().get_type::<errors::IntegrationError>())?;
     m.add("ScenarioError", m.py().get_type::<errors::ScenarioError>())?;
     m.add_function(wrap_pyfunction!(control::lqr, m)?)?;

@@ -354,16 +354,27 @@ impl PySensorBatch {
 /// The batch of `size` robots of `model` with `imu` and `encoders` on RK4
 /// steps of `h` (s), `substeps` a control period; the IMU at the body's
 /// centre of mass unless placed.
-pub fn sensor_rows<const W: usize>(
+pub fn sensed_rows<const W: usize>(
     model: &Ballbot<f64, W>,
     imu: &PyImu,
     encoders: &PyEncoders,
     (h, substeps): (f64, usize),
     size: usize,
-) -> PyResult<Box<dyn Rows>> {
+) -> PyResult<SensedRows<W>> {
     let control_rate = 1.0 / (h * substeps as f64);
     let centre = [0.0, 0.0, model.params().body_com_height];
     let imu = imu.setup(centre, control_rate, h)?;
     let encoders = encoders.setup(control_rate, h)?;
-    Ok(Box::new(SensedRows::new(model, imu, encoders, (h, substeps), size)?))
+    SensedRows::new(model, imu, encoders, (h, substeps), size)
+}
+
+/// [`sensed_rows`] for a model whose wheel count is known at run time.
+pub fn sensor_rows<const W: usize>(
+    model: &Ballbot<f64, W>,
+    imu: &PyImu,
+    encoders: &PyEncoders,
+    steps: (f64, usize),
+    size: usize,
+) -> PyResult<Box<dyn Rows>> {
+    Ok(Box::new(sensed_rows(model, imu, encoders, steps, size)?))
 }

@@ -3,6 +3,8 @@ vector environment against the single one, and the velocity-command task."""
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -312,6 +314,81 @@ def test_the_sensor_batch_checks_its_arguments() -> None:
     with pytest.raises(ballbot.IntegrationError, match=r"1 of 2 states became non-finite .*first: row 1") as e:
         batch.step(states, tau)
     assert e.value.outcome.kind == "diverged" and e.value.outcome.cause == "non_finite"
+
+
+def test_the_episode_batch_checks_its_arguments() -> None:
+    robot = ballbot.Ballbot.from_robot("kugle")
+    task = {"dt": 1e-3, "steps": 10, "max_torque": 2.0, "max_tilt": 0.35, "arena": 2.0, "initial_tilt": 0.05,
+            "max_steps": 100}
+    with pytest.raises(TypeError, match="model must be a ballbot.Ballbot"):
+        ballbot.EpisodeBatch(ballbot.Cart(), 2, **task)  # type: ignore[arg-type]
+    for name, value, message in [("max_tilt", -1.0, "max_tilt must be positive"),
+                                 ("initial_tilt", 0.5, r"initial_tilt must lie in \[0, max_tilt = 0.35\)"),
+                                 ("max_steps", 0, "max_steps must be at least 1"),
+                                 ("steps", 0, "steps must be at least 1"),
+                                 ("arena", math.nan, "arena must be positive and finite")]:
+        with pytest.raises(ValueError, match=message):
+            ballbot.EpisodeBatch(robot, 2, **{**task, name: value})
+    with pytest.raises(ValueError, match="goal must be 'balance' or 'velocity', got \"run\""):
+        ballbot.EpisodeBatch(robot, 2, **task, goal="run")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="the velocity goal needs max_speed"):
+        ballbot.EpisodeBatch(robot, 2, **task, goal="velocity")
+    with pytest.raises(ValueError, match="give both imu and encoders, or neither"):
+        ballbot.EpisodeBatch(robot, 2, **task, imu=ballbot.Imu())
+    with pytest.raises(ValueError, match="the velocity task observes the true state"):
+        ballbot.EpisodeBatch(robot, 2, **task, goal="velocity", max_speed=0.5, imu=ballbot.Imu(),
+                             encoders=ballbot.Encoders())
+    batch = ballbot.EpisodeBatch(robot, 2, **task)
+    with pytest.raises(ValueError, match="reset the batch before the first step"):
+        batch.step(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="states must be finite"):
+        batch.reset(np.full((2, 10), np.nan), seed=0)
+    batch.reset(np.zeros((2, 10)), seed=0)
+    with pytest.raises(ValueError, match="actions"):
+        batch.step(np.zeros((2, 4)))
+    actions = np.zeros((2, 3))
+    actions[1, 2] = np.inf
+    with pytest.raises(ValueError, match="actions must be finite: robot 1 has inf"):
+        batch.step(actions)
+    sensed = ballbot.EpisodeBatch(robot, 2, **task, imu=ballbot.Imu(), encoders=ballbot.Encoders())
+    with pytest.raises(ValueError, match=r"noise_seeds has 0 entries: expected one per robot \(2\)"):
+        sensed.reset(np.zeros((2, 10)), seed=0)
+    # Clipped actions: 10 and 1 are the same torque.
+    a = ballbot.EpisodeBatch(robot, 1, **task)
+    b = ballbot.EpisodeBatch(robot, 1, **task)
+    a.reset(np.zeros((1, 10)), seed=0)
+    b.reset(np.zeros((1, 10)), seed=0)
+    a.step(np.full((1, 3), 10.0))
+    b.step(np.ones((1, 3)))
+    assert_bits_equal(a.states, b.states, "clipped")
+
+
+def test_a_robots_restarts_depend_on_its_index_and_the_seed_alone() -> None:
+    """Robot 0 falls at once and restarts every other step: its fresh starts
+    are the same in batches of one and of four, and change with the seed."""
+    robot = ballbot.Ballbot.from_robot("rezero")
+    task = {"dt": 1e-3, "steps": 10, "max_torque": 1.0, "max_tilt": 0.2, "arena": 2.0, "initial_tilt": 0.1,
+            "max_steps": 1000}
+
+    def restarts(size: int, seed: int) -> list[np.ndarray]:
+        batch = ballbot.EpisodeBatch(robot, size, **task)
+        starts = np.zeros((size, 10))
+        starts[0, 2] = 0.25  # beyond max_tilt: it ends on its first step
+        batch.reset(starts, seed=seed)
+        fresh = []
+        for _ in range(8):
+            obs, reward, terminated, truncated = batch.step(np.zeros((size, 3)))
+            if reward[0] == 0.0:
+                fresh.append(obs[0].copy())
+                assert not terminated[0] and not truncated[0]
+                assert np.all(np.abs(obs[0, 2:4]) <= 0.1) and np.all(obs[0, 5:] == 0.0)
+        return fresh
+
+    alone = restarts(1, 7)
+    assert len(alone) >= 1
+    for got, want in zip(restarts(4, 7), alone):
+        assert_bits_equal(got, want, "restart")
+    assert not np.array_equal(restarts(1, 8)[0], alone[0])
 
 
 def velocity_policy(env: VelocityEnv, follow: bool):

@@ -307,6 +307,33 @@ def test_envs(data: st.DataObject, vector: bool) -> None:
         documented(lambda: env.step(data.draw(hostile(action_shape))))
 
 
+@given(st.data(), st.sampled_from(["balance", "velocity", "other"]), st.booleans())
+def test_episode_batch(data: st.DataObject, goal: str, sensed: bool) -> None:
+    robot = ballbot.Ballbot.from_robot(data.draw(st.sampled_from(ROBOT_NAMES)))
+    size = data.draw(st.integers(1, 3))
+    numbers = {name: data.draw(st.one_of(st.just(default), any_float)) for name, default in
+               [("dt", 1e-3), ("max_torque", 2.0), ("max_tilt", 0.35), ("arena", 2.0), ("initial_tilt", 0.05)]}
+    speed = data.draw(st.one_of(st.none(), st.just(0.5), any_float))
+    sensors = {"imu": ballbot.Imu(), "encoders": ballbot.Encoders()} if sensed else {}
+    batch = documented(lambda: ballbot.EpisodeBatch(
+        robot, size, steps=data.draw(st.integers(0, 3)), max_steps=data.draw(st.integers(0, 5)), goal=goal,
+        max_speed=speed, **numbers, **sensors))  # type: ignore[arg-type]
+    if batch is None:
+        return
+    m = robot.INPUT_SIZE
+    seeds = list(range(size)) if sensed else None
+    documented(lambda: batch.reset(data.draw(hostile((size, 10))), seed=1, noise_seeds=seeds))
+    batch.reset(np.zeros((size, 10)), seed=1, noise_seeds=seeds)
+    documented(lambda: batch.set_commands(data.draw(hostile((size, 2)))))
+    for _ in range(3):
+        result = documented(lambda: batch.step(data.draw(hostile((size, m)))))
+        if result is not None:
+            obs, reward, terminated, truncated = result
+            high = batch.observation_high
+            assert np.all(np.abs(obs) <= high) and np.all(np.isfinite(reward))
+            assert terminated.shape == truncated.shape == (size,)
+
+
 #: Scales of finite states, by state size (the ballbots', the cart's).
 finite_states = {
     10: np.array([1.0, 1.0, 0.3, 0.3, 3.0, 0.5, 0.5, 1.0, 1.0, 2.0]),

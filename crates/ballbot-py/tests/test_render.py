@@ -69,10 +69,10 @@ def test_frames_of_an_episode_for_video() -> None:
     among the pinned test dependencies)."""
     env = RenderCollection(gym.make(ENV_ID, render_mode="rgb_array"))
     env.reset(seed=1)
-    states = [env.unwrapped._states[0].copy()]  # type: ignore[attr-defined]
+    states = [env.unwrapped.state]  # type: ignore[attr-defined]
     for _ in range(3):
         env.step(np.full(4, 0.5))
-        states.append(env.unwrapped._states[0].copy())  # type: ignore[attr-defined]
+        states.append(env.unwrapped.state)  # type: ignore[attr-defined]
     frames = env.render()
     assert isinstance(frames, list) and len(frames) == len(states)
     model = env.unwrapped.model  # type: ignore[attr-defined]
@@ -88,7 +88,7 @@ def test_the_vector_env_renders_each_robot() -> None:
     frames = vec.render()
     assert isinstance(frames, tuple) and len(frames) == 3
     single = BalanceEnv(render_mode="rgb_array")
-    for frame, state in zip(frames, vec._states):
+    for frame, state in zip(frames, vec.states):
         assert np.array_equal(frame, frame_of(single, list(state)))
     assert BalanceVectorEnv(2).render() is None
 

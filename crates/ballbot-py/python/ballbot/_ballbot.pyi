@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 _FloatArray = npt.NDArray[np.float64]
+_BoolArray = npt.NDArray[np.bool_]
 #: A controller callable: ``controller(t, x) -> tau``, ``t`` in s.
 _ControllerFn = Callable[[float, _FloatArray], npt.ArrayLike]
 _Method = Literal["rk4", "rk45"]
@@ -73,6 +74,7 @@ __all__ = [
     "Reference",
     "Scenario",
     "SensorBatch",
+    "EpisodeBatch",
     "StateFeedback",
     "ThesisBallbot",
     "dlqr",
@@ -213,6 +215,46 @@ class SensorBatch:
     def restart(self, rows: Sequence[int], states: npt.ArrayLike, seeds: Sequence[int]) -> None: ...
     def step(self, states: _FloatArray, tau: npt.ArrayLike) -> None: ...
     def observations(self) -> _FloatArray: ...
+
+@final
+class EpisodeBatch:
+    """The Gymnasium environments' robots stepped together in Rust: actions,
+    plant, sensors, observations, rewards, ends and restarts."""
+
+    def __new__(
+        cls,
+        model: Ballbot,
+        size: int,
+        *,
+        dt: float,
+        steps: int,
+        max_torque: float,
+        max_tilt: float,
+        arena: float,
+        initial_tilt: float,
+        max_steps: int,
+        goal: Literal["balance", "velocity"] = "balance",
+        max_speed: float | None = None,
+        imu: Imu | None = None,
+        encoders: Encoders | None = None,
+        autoreset: bool = True,
+    ) -> EpisodeBatch: ...
+    @property
+    def size(self) -> int: ...
+    @property
+    def observation_high(self) -> _FloatArray: ...
+    def reset(self, states: npt.ArrayLike, *, seed: int, noise_seeds: Sequence[int] | None = None) -> _FloatArray: ...
+    def observations(self) -> _FloatArray: ...
+    def step(self, actions: npt.ArrayLike) -> tuple[_FloatArray, _FloatArray, _BoolArray, _BoolArray]: ...
+    @property
+    def states(self) -> _FloatArray: ...
+    @property
+    def tilts(self) -> _FloatArray: ...
+    @property
+    def steps(self) -> npt.NDArray[np.uint64]: ...
+    @property
+    def commands(self) -> _FloatArray: ...
+    def set_commands(self, commands: npt.ArrayLike) -> None: ...
 
 @final
 class Outcome:

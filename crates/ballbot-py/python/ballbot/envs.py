@@ -22,7 +22,12 @@ the module before looking the id up:
 vectorization_mode="vector_entry_point")`` (after the same import, or with
 the same ``"ballbot.envs:ballbot/Balance-v0"`` id) a
 :class:`BalanceVectorEnv` that steps all ``n`` robots in one call to
-:meth:`ballbot.Ballbot.step_batch`.
+:meth:`ballbot.EpisodeBatch.step`: the actions' clipping, the RK4 substeps
+on the batch engine (or the sensors' stepping), the observations, rewards,
+terminations, truncations and auto-resets are computed in Rust, with no
+Python loop over robots. Both environments run on it, so a robot's episode
+in the vector environment is bit for bit the single environment's from the
+same state and actions.
 
 The task (both environments):
 
@@ -66,7 +71,11 @@ The task (both environments):
 - **Reset**: upright at the origin, at rest, with ``psi_x`` and ``psi_y``
   drawn uniformly from ``[-initial_tilt, initial_tilt]`` by the seeded
   generator; ``options={"state": x0}`` starts from a given state instead
-  (shape ``(10,)``, or ``(num_envs, 10)`` for the vector environment).
+  (shape ``(10,)``, or ``(num_envs, 10)`` for the vector environment). The
+  vector environment's automatic restarts draw their tilts and noise seeds
+  in Rust from a generator seeded by the environment's at ``reset``, by the
+  robot's index and its count of restarts: ``reset(seed=...)`` reproduces
+  them too.
 
 Each control period of ``1 / control_rate`` s is integrated by ``substeps``
 RK4 steps.
@@ -112,7 +121,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ballbot import render as _render
-from ballbot._ballbot import Ballbot, Encoders, Imu, SensorBatch, robot as _robot
+from ballbot._ballbot import Ballbot, Encoders, EpisodeBatch, Imu, robot as _robot
 
 __all__ = ["ENV_ID", "OBSERVATIONS", "RENDER_MODES", "VELOCITY_ENV_ID", "BalanceEnv", "BalanceVectorEnv", "VelocityEnv"]
 
@@ -132,12 +141,6 @@ RENDER_MODES = ["rgb_array"]
 #: What the environments observe: the true state, or the sensors' readings.
 OBSERVATIONS = ["true", "sensors"]
 
-#: The sensors' ranges in ``observation="sensors"``: the gyro's 2000 deg/s
-#: (rad/s) and the accelerometer's 16 g (m/s^2).
-GYRO_RANGE = math.radians(2000.0)
-ACCEL_RANGE = 16.0 * 9.80665
-
-
 def _default_imu() -> Imu:
     """An IMU at the body's centre of mass with the Xsens MTi-200's white
     noise densities."""
@@ -156,7 +159,10 @@ def _real_array(value: Any, name: str, shape: tuple[int, ...]) -> _FloatArray:
 
 
 class _Task:
-    """The balance task on ``size`` robots at once (rows of a ``(size, 10)`` array)."""
+    """The task on ``size`` robots at once: its checked settings, spaces and
+    the :class:`ballbot.EpisodeBatch` that steps them (actions, plant,
+    sensors, observations, rewards, ends and, with ``autoreset``, restarts
+    in Rust)."""
 
     def __init__(
         self,
@@ -174,6 +180,8 @@ class _Task:
         observation: str,
         imu: Imu | None,
         encoders: Encoders | None,
+        autoreset: bool = False,
+        max_speed: float | None = None,
     ) -> None:
         if model is not None and robot is not None:
             raise ValueError("give model or robot, not both")
@@ -211,54 +219,42 @@ class _Task:
         if render_mode is not None:
             _render._matplotlib()  # ImportError now, saying how to install it, not at the first frame
         self.model = model
+        self.size = size
         self.states = model.STATE_SIZE
         self.inputs = model.INPUT_SIZE
         self.h = 1.0 / control_rate / substeps
-        self.substeps = substeps
+        self.period = 1.0 / control_rate
         self.max_torque = max_torque
-        self.max_tilt = max_tilt
-        self.arena = arena
         self.initial_tilt = initial_tilt
-        self.max_steps = max(1, round(max_episode_seconds * control_rate))
-        speed, tilt_rate, heading_rate = 5.0, 10.0, 50.0
-        half_pi = math.pi / 2
-        high = np.array(
-            [arena, arena, half_pi, half_pi, math.pi, speed, speed, tilt_rate, tilt_rate, heading_rate],
-            dtype=np.float64,
+        self.arena = arena
+        # At most the batch's counter (an episode of 2**64 steps never ends).
+        self.max_steps = max(1, min(round(max_episode_seconds * control_rate), 2**64 - 1))
+        self.sensed = observation == "sensors"
+        sensors: dict[str, Any] = {}
+        if self.sensed:
+            sensors = {"imu": _default_imu() if imu is None else imu, "encoders": Encoders() if encoders is None else encoders}
+        self.batch = EpisodeBatch(
+            model,
+            size,
+            dt=self.h,
+            steps=substeps,
+            max_torque=max_torque,
+            max_tilt=max_tilt,
+            arena=arena,
+            initial_tilt=initial_tilt,
+            max_steps=self.max_steps,
+            goal="balance" if max_speed is None else "velocity",
+            max_speed=max_speed,
+            autoreset=autoreset,
+            **sensors,
         )
+        high = self.batch.observation_high
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.inputs,), dtype=np.float64)
-        self.high = high
-        self.sensors: SensorBatch | None = None
-        if observation == "sensors":
-            self.sensors = SensorBatch(
-                model,
-                size,
-                imu=_default_imu() if imu is None else imu,
-                encoders=Encoders() if encoders is None else encoders,
-                dt=self.h,
-                steps=substeps,
-            )
-            self.sensor_high = np.concatenate(
-                [np.full(3, GYRO_RANGE), np.full(3, ACCEL_RANGE), np.full(self.inputs, self._wheel_range())]
-            )
-            self.observation_space = spaces.Box(-self.sensor_high, self.sensor_high, dtype=np.float64)
-        else:
-            self.observation_space = spaces.Box(-high, high, dtype=np.float64)
-
-    def _wheel_range(self) -> float:
-        """The fastest wheel speed (rad/s) the state bounds give at the
-        upright: each rate at its bound, their effects on a wheel adding up."""
-        rates = self.high[5:]
-        most = np.zeros(self.inputs)
-        for i, bound in enumerate(rates):
-            unit = np.zeros(self.states)
-            unit[5 + i] = bound
-            most += np.abs(self.model.wheel_speeds(unit))
-        return float(most.max())
+        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
 
     def noise_seeds(self, rng: np.random.Generator, n: int, options: dict[str, Any] | None) -> list[int]:
-        """The sensors' noise seeds of ``n`` robots (re)starting: from
-        ``options["noise_seed"]`` if given (at a reset), else drawn from ``rng``."""
+        """The sensors' noise seeds of ``n`` robots starting: from
+        ``options["noise_seed"]`` if given, else drawn from ``rng``."""
         if options is not None and "noise_seed" in options:
             given = np.asarray(options["noise_seed"])
             if given.dtype.kind not in "iu":
@@ -270,61 +266,32 @@ class _Task:
             return [int(v) for v in given.reshape(n)]
         return [int(v) for v in rng.integers(0, 2**64, size=n, dtype=np.uint64)]
 
-    def restart(self, rows: npt.NDArray[np.int64], states: _FloatArray, seeds: list[int]) -> None:
-        """Starts the sensors of ``rows`` afresh at ``states`` (observation="sensors")."""
-        if self.sensors is not None and len(rows) > 0:
-            self.sensors.restart(rows.tolist(), states, seeds)
-
-    def initial_states(self, rng: np.random.Generator, n: int) -> _FloatArray:
-        states = np.zeros((n, self.states))
-        states[:, 2:4] = rng.uniform(-self.initial_tilt, self.initial_tilt, size=(n, 2))
-        return states
-
-    def given_states(self, state: Any, n: int) -> _FloatArray:
-        size = self.states
-        states = _real_array(state, "options['state']", (size,) if n == 1 else (n, size))
-        return states.reshape(n, size)
-
-    def actions(self, action: Any, n: int) -> _FloatArray:
-        m = self.inputs
-        a = _real_array(action, "action", (m,) if n == 1 else (n, m))
-        return np.clip(a, -1.0, 1.0).reshape(n, m)
-
-    def advance(self, states: _FloatArray, actions: _FloatArray) -> None:
-        """Integrates one control period in place (the sensors reading it)."""
-        torques = actions * self.max_torque
-        if self.sensors is None:
-            self.model.step_batch(states, torques, self.h, steps=self.substeps, out=states)
+    def reset(self, rng: np.random.Generator, options: dict[str, Any] | None) -> _FloatArray:
+        """Starts every robot: at ``options["state"]`` or random tilts, the
+        sensors' noise and the later restarts seeded from ``rng``; the
+        first observations."""
+        n = self.size
+        if options is not None and "state" in options:
+            states = _real_array(options["state"], "options['state']", (self.states,) if n == 1 else (n, self.states))
+            states = states.reshape(n, self.states)
         else:
-            self.sensors.step(states, torques)
+            states = np.zeros((n, self.states))
+            states[:, 2:4] = rng.uniform(-self.initial_tilt, self.initial_tilt, size=(n, 2))
+        seeds = self.noise_seeds(rng, n, options) if self.sensed else None
+        restarts = int(rng.integers(0, 2**64, dtype=np.uint64))
+        return self.batch.reset(states, seed=restarts, noise_seeds=seeds)
 
-    def observe(self, states: _FloatArray) -> tuple[_FloatArray, _FloatArray, _BoolArray]:
-        """Observations, tilts and terminations of the rows of ``states``."""
-        obs = states.copy()
-        obs[:, 4] = np.mod(obs[:, 4] + np.pi, 2 * np.pi) - np.pi
-        tilt = np.asarray(self.model.tilt(states), dtype=np.float64)
-        outside = np.any(np.abs(obs) > self.high, axis=1)
-        terminated = (tilt > self.max_tilt) | outside | ~np.all(np.isfinite(states), axis=1)
-        if self.sensors is not None:
-            readings = self.sensors.observations()
-            return np.clip(readings, -self.sensor_high, self.sensor_high), tilt, terminated
-        return np.clip(obs, -self.high, self.high), tilt, terminated
+    def step(self, action: Any) -> tuple[_FloatArray, _FloatArray, _BoolArray, _BoolArray]:
+        """One control period of every robot: observations, rewards,
+        terminations, truncations."""
+        n, m = self.size, self.inputs
+        a = _real_array(action, "action", (m,) if n == 1 else (n, m))
+        obs, reward, terminated, truncated = self.batch.step(a.reshape(n, m))
+        return obs, reward, terminated, truncated
 
-    def frames(self, states: _FloatArray | None) -> list[_Frame]:
-        """The pictures of the rows of ``states``."""
-        if states is None:
-            raise RuntimeError("call reset() before render()")
-        return [_render.draw(self.model, row, arena=self.arena) for row in states]
-
-    def reward(self, states: _FloatArray, tilt: _FloatArray, actions: _FloatArray) -> _FloatArray:
-        distance2 = states[:, 0] ** 2 + states[:, 1] ** 2
-        reward: _FloatArray = (
-            1.0
-            - (tilt / self.max_tilt) ** 2
-            - 0.5 * distance2 / self.arena**2
-            - 0.1 * np.mean(actions**2, axis=1)
-        )
-        return reward
+    def frames(self) -> list[_Frame]:
+        """The pictures of the robots."""
+        return [_render.draw(self.model, row, arena=self.arena) for row in self.batch.states]
 
 
 class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
@@ -390,8 +357,7 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
         self.action_space = self._task.action_space
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": control_rate}
-        self._states: _FloatArray | None = None
-        self._steps = 0
+        self._started = False
 
     @property
     def model(self) -> Ballbot:
@@ -403,40 +369,37 @@ class BalanceEnv(gym.Env[_FloatArray, _FloatArray]):
         """The wheel torque at ``action = 1`` (N m)."""
         return self._task.max_torque
 
+    @property
+    def state(self) -> _FloatArray:
+        """The robot's true state ``(STATE_SIZE,)`` now, a copy."""
+        return self._task.batch.states[0]
+
+    def _info(self) -> dict[str, Any]:
+        batch = self._task.batch
+        return {"tilt": float(batch.tilts[0]), "time": int(batch.steps[0]) * self._task.period}
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[_FloatArray, dict[str, Any]]:
         super().reset(seed=seed)
-        if options is not None and "state" in options:
-            self._states = self._task.given_states(options["state"], 1)
-        else:
-            self._states = self._task.initial_states(self.np_random, 1)
-        if self._task.sensors is not None:
-            seeds = self._task.noise_seeds(self.np_random, 1, options)
-            self._task.restart(np.arange(1), self._states, seeds)
-        self._steps = 0
-        obs, tilt, _ = self._task.observe(self._states)
-        return obs[0], {"tilt": float(tilt[0]), "time": 0.0}
+        obs = self._task.reset(self.np_random, options)
+        self._started = True
+        return obs[0], self._info()
 
     def step(self, action: _FloatArray) -> tuple[_FloatArray, float, bool, bool, dict[str, Any]]:
-        if self._states is None:
+        if not self._started:
             raise RuntimeError("call reset() before step()")
-        actions = self._task.actions(action, 1)
-        self._task.advance(self._states, actions)
-        self._steps += 1
-        obs, tilt, terminated = self._task.observe(self._states)
-        reward = float(self._task.reward(self._states, tilt, actions)[0])
-        done = bool(terminated[0])
-        truncated = not done and self._steps >= self._task.max_steps
-        info = {"tilt": float(tilt[0]), "time": self._steps * self._task.substeps * self._task.h}
-        return obs[0], reward, done, truncated, info
+        obs, reward, terminated, truncated = self._task.step(action)
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info()
 
     def render(self) -> _Frame | None:
         """The robot's side and top views ``(H, W, 3)`` uint8 in
         ``render_mode="rgb_array"``; None without a render mode."""
         if self.render_mode is None:
             return None
-        return self._task.frames(self._states)[0]
+        if not self._started:
+            raise RuntimeError("call reset() before render()")
+        return self._task.frames()[0]
 
 
 class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
@@ -446,7 +409,8 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
     every robot's sensors are stepped in Rust with the states). Sub-environments reset
     automatically on the step after they end (``AutoresetMode.NEXT_STEP``):
     that step ignores their action and returns their new first observation
-    with zero reward. Each robot's trajectory is bit-for-bit the one
+    with zero reward. Every step is one call into Rust
+    (:class:`ballbot.EpisodeBatch`). Each robot's trajectory is bit-for-bit the one
     :class:`BalanceEnv` gives from the same state and actions.
     """
 
@@ -491,6 +455,7 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
             observation,
             imu,
             encoders,
+            autoreset=True,
         )
         self.num_envs = num_envs
         self.render_mode = render_mode
@@ -499,9 +464,6 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         self.single_action_space = self._task.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._states = np.zeros((num_envs, self._task.states))
-        self._steps = np.zeros(num_envs, dtype=np.int64)
-        self._done = np.zeros(num_envs, dtype=np.bool_)
         self._started = False
 
     @property
@@ -514,21 +476,17 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         """The wheel torque at ``action = 1`` (N m)."""
         return self._task.max_torque
 
+    @property
+    def states(self) -> _FloatArray:
+        """Every robot's true state ``(num_envs, STATE_SIZE)`` now, a copy."""
+        return self._task.batch.states
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[_FloatArray, dict[str, Any]]:
         super().reset(seed=seed)
-        if options is not None and "state" in options:
-            self._states = self._task.given_states(options["state"], self.num_envs)
-        else:
-            self._states = self._task.initial_states(self.np_random, self.num_envs)
-        if self._task.sensors is not None:
-            seeds = self._task.noise_seeds(self.np_random, self.num_envs, options)
-            self._task.restart(np.arange(self.num_envs), self._states, seeds)
-        self._steps[:] = 0
-        self._done[:] = False
+        obs = self._task.reset(self.np_random, options)
         self._started = True
-        obs, _, _ = self._task.observe(self._states)
         return obs, {}
 
     def step(
@@ -537,26 +495,7 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         """Steps every robot; rewards, terminations and truncations are arrays ``(num_envs,)``."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        a = self._task.actions(actions, self.num_envs)
-        done = self._done
-        fresh = self._task.initial_states(self.np_random, int(done.sum()))
-        # Ended robots restart instead of stepping; give them a valid state
-        # to step alongside the others, then put the fresh state back.
-        self._states[done] = fresh
-        self._task.advance(self._states, a)
-        self._states[done] = fresh
-        if self._task.sensors is not None:
-            restarted = np.flatnonzero(done)
-            self._task.restart(restarted, fresh, self._task.noise_seeds(self.np_random, len(restarted), None))
-        self._steps += 1
-        self._steps[done] = 0
-        obs, tilt, terminated = self._task.observe(self._states)
-        reward = self._task.reward(self._states, tilt, a)
-        truncated = ~terminated & (self._steps >= self._task.max_steps)
-        reward[done] = 0.0
-        terminated[done] = False
-        truncated[done] = False
-        self._done = terminated | truncated
+        obs, reward, terminated, truncated = self._task.step(actions)
         return obs, reward, terminated, truncated, {}
 
     def render(self) -> tuple[_Frame, ...] | None:
@@ -564,7 +503,9 @@ class BalanceVectorEnv(VectorEnv[_FloatArray, _FloatArray, npt.NDArray[Any]]):
         ``render_mode="rgb_array"``; None without a render mode."""
         if self.render_mode is None:
             return None
-        return tuple(self._task.frames(self._states if self._started else None))
+        if not self._started:
+            raise RuntimeError("call reset() before render()")
+        return tuple(self._task.frames())
 
 
 class _VelocityTask(_Task):
@@ -575,34 +516,15 @@ class _VelocityTask(_Task):
         for name, value in (("max_speed", max_speed), ("command_seconds", command_seconds)):
             if not (value > 0 and math.isfinite(value)):
                 raise ValueError(f"{name} must be positive and finite, got {value}")
-        super().__init__(size, **task)
+        super().__init__(size, **task, max_speed=max_speed)
         self.max_speed = max_speed
         self.command_steps = max(1, round(command_seconds * task["control_rate"]))
-        self.commands = np.zeros((size, 2))
-        # The state's bounds but the position's, then the command's.
-        self.velocity_high = np.concatenate([self.high[2:], [max_speed, max_speed]])
-        self.observation_space = spaces.Box(-self.velocity_high, self.velocity_high, dtype=np.float64)
 
-    def draw_commands(self, rng: np.random.Generator, n: int) -> _FloatArray:
-        """``n`` commands uniform on the disc of radius ``max_speed``."""
-        radius = self.max_speed * np.sqrt(rng.uniform(0.0, 1.0, size=n))
-        angle = rng.uniform(-np.pi, np.pi, size=n)
-        return np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
-
-    def observe(self, states: _FloatArray) -> tuple[_FloatArray, _FloatArray, _BoolArray]:
-        obs = np.concatenate([states[:, 2:], self.commands], axis=1)
-        obs[:, 2] = np.mod(obs[:, 2] + np.pi, 2 * np.pi) - np.pi
-        tilt = np.asarray(self.model.tilt(states), dtype=np.float64)
-        outside = np.any(np.abs(obs) > self.velocity_high, axis=1)
-        terminated = (tilt > self.max_tilt) | outside | ~np.all(np.isfinite(states), axis=1)
-        return np.clip(obs, -self.velocity_high, self.velocity_high), tilt, terminated
-
-    def reward(self, states: _FloatArray, tilt: _FloatArray, actions: _FloatArray) -> _FloatArray:
-        error2 = np.sum((states[:, 5:7] - self.commands) ** 2, axis=1)
-        reward: _FloatArray = (
-            1.0 - (tilt / self.max_tilt) ** 2 - error2 / self.max_speed**2 - 0.1 * np.mean(actions**2, axis=1)
-        )
-        return reward
+    def draw_commands(self, rng: np.random.Generator) -> None:
+        """A command per robot, uniform on the disc of radius ``max_speed``."""
+        radius = self.max_speed * np.sqrt(rng.uniform(0.0, 1.0, size=self.size))
+        angle = rng.uniform(-np.pi, np.pi, size=self.size)
+        self.batch.set_commands(np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1))
 
 
 class VelocityEnv(BalanceEnv):
@@ -656,50 +578,41 @@ class VelocityEnv(BalanceEnv):
         self.action_space = self._task.action_space
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": control_rate}
-        self._states: _FloatArray | None = None
-        self._steps = 0
+        self._started = False
 
     @property
     def command(self) -> _FloatArray:
         """The velocity commanded now (m/s)."""
-        return self._velocity_task.commands[0].copy()
+        return np.asarray(self._task.batch.commands[0])
 
     @property
     def _velocity_task(self) -> _VelocityTask:
         assert isinstance(self._task, _VelocityTask)
         return self._task
 
+    def _info(self) -> dict[str, Any]:
+        return {**super()._info(), "command": self.command}
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[_FloatArray, dict[str, Any]]:
         gym.Env.reset(self, seed=seed)
         task = self._velocity_task
-        if options is not None and "state" in options:
-            self._states = task.given_states(options["state"], 1)
-        else:
-            self._states = task.initial_states(self.np_random, 1)
-        task.commands = task.draw_commands(self.np_random, 1)
-        self._steps = 0
-        obs, tilt, _ = task.observe(self._states)
-        return obs[0], {"tilt": float(tilt[0]), "time": 0.0, "command": self.command}
+        task.reset(self.np_random, options)
+        task.draw_commands(self.np_random)
+        self._started = True
+        return task.batch.observations()[0], self._info()
 
     def step(self, action: _FloatArray) -> tuple[_FloatArray, float, bool, bool, dict[str, Any]]:
-        if self._states is None:
+        if not self._started:
             raise RuntimeError("call reset() before step()")
         task = self._velocity_task
-        actions = task.actions(action, 1)
-        task.advance(self._states, actions)
-        self._steps += 1
         # The reward of the command the step was taken under; then the next.
-        obs, tilt, terminated = task.observe(self._states)
-        reward = float(task.reward(self._states, tilt, actions)[0])
-        if self._steps % task.command_steps == 0:
-            task.commands = task.draw_commands(self.np_random, 1)
-            obs, tilt, terminated = task.observe(self._states)
-        done = bool(terminated[0])
-        truncated = not done and self._steps >= task.max_steps
-        info = {"tilt": float(tilt[0]), "time": self._steps * task.substeps * task.h, "command": self.command}
-        return obs[0], reward, done, truncated, info
+        obs, reward, terminated, truncated = task.step(action)
+        if int(task.batch.steps[0]) % task.command_steps == 0:
+            task.draw_commands(self.np_random)
+            obs = task.batch.observations()
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._info()
 
 
 if VELOCITY_ENV_ID not in gym.registry:
