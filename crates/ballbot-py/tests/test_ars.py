@@ -27,6 +27,18 @@ def test_a_small_budget_of_training_raises_the_return() -> None:
     assert 0.0 <= ars.success_rate(SENSORS, trained, 8, seed=3) <= 1.0
 
 
+def test_training_returns_the_best_policy_it_scored() -> None:
+    settings = ars.Settings(robot="kugle", observation="true", evaluate_every=3, validation=8)
+    trained = ars.train(settings, 7)
+    # Scored after iterations 3, 6 and the last, 7.
+    assert trained["best_iteration"] in (3, 6, 7)
+    # The policy returned is the one scored: its validation episodes again.
+    checks = ars.starts(settings, np.random.default_rng([settings.seed, 1]), settings.validation)
+    policies = np.repeat(trained["policy"][None], settings.validation, axis=0)
+    returns, survived, _ = ars.rollouts(settings, policies, trained["mean"], trained["std"], *checks)
+    assert trained["validation"] == (float(np.mean(survived)), float(np.mean(returns)))
+
+
 def test_rollouts_over_ray_workers_train_the_same_policy() -> None:
     here = ars.train(SENSORS, 2)
     handlers = [signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)]

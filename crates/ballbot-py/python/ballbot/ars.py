@@ -9,9 +9,13 @@ iteration perturbs ``M`` along ``directions`` random directions both ways
 its own robot of one :class:`ballbot.envs.BalanceVectorEnv` (all
 ``2 directions`` robots stepped together in Rust), and moves ``M`` along the
 ``top`` best directions by the difference of their returns, scaled by
-those returns' spread. Rollouts can instead be spread over Ray workers
-(``workers=n``), each running a share of the directions on its own vector
-environment.
+those returns' spread. The step shrinks linearly to ``final_step`` of
+itself over the training, and every ``evaluate_every`` iterations the
+policy is scored on a fixed set of ``validation`` starts (the share it
+balances through, then its mean return): the best one scored is what
+training returns, so a late wander of the search costs nothing. Rollouts
+can instead be spread over Ray workers (``workers=n``), each running a
+share of the directions on its own vector environment.
 
 ``python -m ballbot.ars --robot kugle --observation sensors`` trains to
 balance from tilts up to 0.2 rad on the robot's own sensors and prints the
@@ -47,7 +51,12 @@ class Settings:
     directions: int = 16
     top: int = 8
     step: float = 0.05
+    #: The step at the last iteration, as a share of ``step``.
+    final_step: float = 0.2
     noise: float = 0.1
+    #: Iterations between scorings of the policy on the validation starts.
+    evaluate_every: int = 10
+    validation: int = 32
     seed: int = 0
 
     def env(self, num_envs: int) -> BalanceVectorEnv:
@@ -147,8 +156,9 @@ def _remote_rollouts(
 
 
 def train(settings: Settings, iterations: int, *, workers: int = 0, log: bool = False) -> dict[str, Any]:
-    """Trains for ``iterations``; the policy, its normalizer and the returns
-    of the unperturbed policy's evaluations along the way."""
+    """Trains for ``iterations``; the best policy scored on the validation
+    starts, its normalizer, the iteration it is from, its score (share
+    balanced, mean return) and each iteration's mean best-of-pair return."""
     rng = np.random.default_rng(settings.seed)
     probe = settings.env(1)
     obs_shape, act_shape = probe.single_observation_space.shape, probe.single_action_space.shape
@@ -176,6 +186,20 @@ def _iterate(
     n_act, n_obs = m.shape
     history = []
     started = time.monotonic()
+    # The validation starts: their own generator, the same every scoring.
+    checks = starts(settings, np.random.default_rng([settings.seed, 1]), settings.validation)
+    best: dict[str, Any] = {"score": (-1.0, -np.inf)}
+
+    def score(it: int) -> None:
+        policy = {"policy": m.copy(), "mean": norm.mean.copy(), "std": norm.std}
+        policies = np.repeat(policy["policy"][None], settings.validation, axis=0)
+        returns, survived, _ = rollouts(settings, policies, policy["mean"], policy["std"], *checks)
+        mark = (float(np.mean(survived)), float(np.mean(returns)))
+        if mark > best["score"]:
+            best.update(policy, score=mark, iteration=it)
+        if log:
+            print(f"iteration {it}: balances {100 * mark[0]:.1f} % of the validation starts (best {100 * best['score'][0]:.1f} %)")
+
     for it in range(iterations):
         deltas = rng.standard_normal((settings.directions, n_act, n_obs))
         policies = np.concatenate([m + settings.noise * deltas, m - settings.noise * deltas])
@@ -198,13 +222,19 @@ def _iterate(
             seen = np.concatenate([p[2] for p in parts])
         norm.add(seen)
         plus, minus = returns[: settings.directions], returns[settings.directions :]
-        best = np.argsort(-np.maximum(plus, minus))[: settings.top]
-        spread = np.concatenate([plus[best], minus[best]]).std() or 1.0
-        m += settings.step / (settings.top * spread) * np.einsum("k,kao->ao", plus[best] - minus[best], deltas[best])
+        top = np.argsort(-np.maximum(plus, minus))[: settings.top]
+        spread = np.concatenate([plus[top], minus[top]]).std() or 1.0
+        step = settings.step * (1.0 - (1.0 - settings.final_step) * it / max(1, iterations - 1))
+        m += step / (settings.top * spread) * np.einsum("k,kao->ao", plus[top] - minus[top], deltas[top])
         history.append(float(np.mean(np.maximum(plus, minus))))
         if log:
             print(f"iteration {it + 1}: best-of-pair mean return {history[-1]:.1f} ({time.monotonic() - started:.0f} s)")
-    return {"policy": m, "mean": norm.mean, "std": norm.std, "history": history, "seconds": time.monotonic() - started}
+        if (it + 1) % settings.evaluate_every == 0 or it + 1 == iterations:
+            score(it + 1)
+    if iterations == 0:
+        score(0)
+    return {"policy": best["policy"], "mean": best["mean"], "std": best["std"], "history": history,
+            "best_iteration": best["iteration"], "validation": best["score"], "seconds": time.monotonic() - started}
 
 
 def success_rate(settings: Settings, trained: dict[str, Any], episodes: int, seed: int) -> float:
