@@ -78,21 +78,24 @@ def one_by_one(cases: int, duration: float) -> float:
     return time.perf_counter() - started
 
 
-def report(*, cases: int, duration: float, ray_engine: bool) -> dict[str, float]:
-    """Cases per second of each way, printed and returned."""
+def report(*, cases: int, duration: float, ray_engine: bool, engines_only: bool = False) -> dict[str, float]:
+    """Cases per second of each way, printed and returned; ``engines_only``
+    times the local engine and Ray alone (Ray's overhead at sizes where the
+    other two would take as long again)."""
     with tempfile.TemporaryDirectory() as folder:
         file = sweep_file(Path(folder), cases, duration)
         n = ballbot.Sweep.load(file).cases
         started = time.perf_counter()
         columns = ballbot.sweep(file, Path(folder) / "local.parquet")["columns"]
         local = n / (time.perf_counter() - started)
-        made = plans(file, columns)
-        started = time.perf_counter()
-        ballbot.run_batch(made)
-        raw = n / (time.perf_counter() - started)
-        alone = min(n, 50)
-        simulate = alone / one_by_one(alone, duration)
-        rates = {"batch": raw, "local": local, "simulate": simulate}
+        rates = {"local": local}
+        if not engines_only:
+            made = plans(file, columns)
+            started = time.perf_counter()
+            ballbot.run_batch(made)
+            rates["batch"] = n / (time.perf_counter() - started)
+            alone = min(n, 50)
+            rates["simulate"] = alone / one_by_one(alone, duration)
         if ray_engine:
             import ray
 
@@ -104,12 +107,18 @@ def report(*, cases: int, duration: float, ray_engine: bool) -> dict[str, float]
             finally:
                 ray.shutdown()
     print(f"sweep of {n} cases of a {duration:g} s LQR closed loop (Kugle), cases per second:")
-    print(f"  batch engine, plans built beforehand  {raw:10.1f}")
-    print(f"  ballbot.sweep, local engine           {local:10.1f}  ({raw / local:.2f}x the batch engine's time)")
+    if "batch" in rates:
+        raw = rates["batch"]
+        print(f"  batch engine, plans built beforehand  {raw:10.1f}")
+        print(f"  ballbot.sweep, local engine           {local:10.1f}  ({raw / local:.2f}x the batch engine's time)")
+    else:
+        print(f"  ballbot.sweep, local engine           {local:10.1f}")
     if "ray" in rates:
         print(f"  ballbot.sweep, local Ray              {rates['ray']:10.1f}  "
               f"(overhead {100 * (local / rates['ray'] - 1):.1f} % over the local engine)")
-    print(f"  simulate, one case at a time          {simulate:10.1f}  (the local engine is {local / simulate:.1f}x)")
+    if "simulate" in rates:
+        simulate = rates["simulate"]
+        print(f"  simulate, one case at a time          {simulate:10.1f}  (the local engine is {local / simulate:.1f}x)")
     return rates
 
 
@@ -118,8 +127,10 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=10_000)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--no-ray", action="store_true")
+    parser.add_argument("--engines-only", action="store_true",
+                        help="time the local engine and Ray alone, not the batch engine or simulate")
     args = parser.parse_args()
-    report(cases=args.cases, duration=args.duration, ray_engine=not args.no_ray)
+    report(cases=args.cases, duration=args.duration, ray_engine=not args.no_ray, engines_only=args.engines_only)
 
 
 if __name__ == "__main__":
