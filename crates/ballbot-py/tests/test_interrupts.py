@@ -33,6 +33,19 @@ DELAY = 0.3
 HANG = 10.0
 
 
+@pytest.fixture(autouse=True)
+def python_sigint_handler() -> Iterator[None]:
+    """Python's own SIGINT handler, which raises KeyboardInterrupt, for each
+    test: a test process that starts with SIGINT ignored (a background job
+    of a shell without job control, ``nohup``) has none, and Python keeps
+    the inherited SIG_IGN."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
 @contextmanager
 def sigint_after(delay: float) -> Iterator[None]:
     """Sends SIGINT to this process ``delay`` seconds from now, from another thread."""
