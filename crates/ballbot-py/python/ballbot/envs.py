@@ -276,7 +276,8 @@ class _Task:
             states = states.reshape(n, self.states)
         else:
             states = np.zeros((n, self.states))
-            states[:, 2:4] = rng.uniform(-self.initial_tilt, self.initial_tilt, size=(n, 2))
+            tilts = [self.model.STATE_NAMES.index(name) for name in ("psi_x", "psi_y")]
+            states[:, tilts] = rng.uniform(-self.initial_tilt, self.initial_tilt, size=(n, 2))
         seeds = self.noise_seeds(rng, n, options) if self.sensed else None
         restarts = int(rng.integers(0, 2**64, dtype=np.uint64))
         return self.batch.reset(states, seed=restarts, noise_seeds=seeds)
